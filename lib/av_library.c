@@ -1,0 +1,597 @@
+/* av_library: building, saving and loading motion libraries (see av_library.h). */
+#include "av_library.h"
+#include "av_binfile.h"
+#include "av_fileio.h"
+
+#include <dirent.h>
+#include <errno.h>
+#include <jansson.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#define KIND_LIBRARY AV_FOURCC('L', 'I', 'B', 'R')
+#define SEC_META AV_FOURCC('M', 'E', 'T', 'A')
+#define SEC_CLIPS AV_FOURCC('C', 'L', 'I', 'P')
+#define SEC_SEGMENTS AV_FOURCC('S', 'E', 'G', 'S')
+#define SEC_POSES AV_FOURCC('P', 'O', 'S', 'E')
+
+/* ==== Collecting input files ==== */
+
+typedef struct strvec {
+    char **v;
+    int n, cap;
+} strvec;
+
+static int strvec_push(strvec *sv, char *s)
+{
+    if (!s)
+        return -1;
+    if (sv->n == sv->cap) {
+        int cap = sv->cap ? sv->cap * 2 : 64;
+        char **v = realloc(sv->v, (size_t)cap * sizeof *v);
+        if (!v) {
+            free(s);
+            return -1;
+        }
+        sv->v = v;
+        sv->cap = cap;
+    }
+    sv->v[sv->n++] = s;
+    return 0;
+}
+
+static int cmp_str(const void *a, const void *b)
+{
+    return strcmp(*(char *const *)a, *(char *const *)b);
+}
+
+static int has_bvh_ext(const char *name)
+{
+    size_t n = strlen(name);
+    return n > 4 && strcasecmp(name + n - 4, ".bvh") == 0;
+}
+
+static int collect_dir(const char *dir, strvec *out, int depth, av_error *err)
+{
+    if (depth > 32)
+        return av_error_set(err, "%s: directories nested too deep", dir);
+    DIR *d = opendir(dir);
+    if (!d)
+        return av_error_set(err, "%s: cannot open directory: %s", dir, strerror(errno));
+    strvec names = {0};
+    struct dirent *e;
+    int rc = 0;
+    while ((e = readdir(d)) != NULL)
+        if (e->d_name[0] != '.' && strvec_push(&names, strdup(e->d_name)) != 0)
+            rc = av_error_set(err, "%s: out of memory", dir);
+    closedir(d);
+    if (names.n)
+        qsort(names.v, (size_t)names.n, sizeof *names.v, cmp_str);
+    for (int i = 0; i < names.n && rc == 0; i++) {
+        char *path = av_path_join(dir, names.v[i]);
+        struct stat st;
+        if (!path) {
+            rc = av_error_set(err, "%s: out of memory", dir);
+        } else if (stat(path, &st) == 0 && S_ISDIR(st.st_mode)) {
+            rc = collect_dir(path, out, depth + 1, err);
+            free(path);
+        } else if (has_bvh_ext(names.v[i])) {
+            if (strvec_push(out, path) != 0)
+                rc = av_error_set(err, "%s: out of memory", dir);
+        } else {
+            free(path);
+        }
+    }
+    av_free_paths(names.v, names.n);
+    return rc;
+}
+
+int av_collect_bvh(const char *const *inputs, int ninputs, char ***paths, int *npaths,
+                   av_error *err)
+{
+    strvec out = {0};
+    for (int i = 0; i < ninputs; i++) {
+        struct stat st;
+        if (stat(inputs[i], &st) != 0) {
+            av_free_paths(out.v, out.n);
+            return av_error_set(err, "%s: %s", inputs[i], strerror(errno));
+        }
+        int rc = S_ISDIR(st.st_mode) ? collect_dir(inputs[i], &out, 0, err)
+                                     : strvec_push(&out, strdup(inputs[i]));
+        if (rc != 0) {
+            if (!S_ISDIR(st.st_mode))
+                av_error_set(err, "%s: out of memory", inputs[i]);
+            av_free_paths(out.v, out.n);
+            return -1;
+        }
+    }
+    *paths = out.v;
+    *npaths = out.n;
+    return 0;
+}
+
+void av_free_paths(char **paths, int n)
+{
+    for (int i = 0; i < n; i++)
+        free(paths[i]);
+    free(paths);
+}
+
+/* ==== Building ==== */
+
+/* Per-clip kinematics kept between the two passes of a build. */
+typedef struct clip_work {
+    av_kin kin;
+    av_span *spans;
+    int nspans;
+} clip_work;
+
+static char *unique_clip_name(const av_library *lib, const char *path)
+{
+    char *stem = av_path_stem(path);
+    if (!stem)
+        return NULL;
+    for (int suffix = 1;; suffix++) {
+        char cand[512];
+        if (suffix == 1)
+            snprintf(cand, sizeof cand, "%s", stem);
+        else
+            snprintf(cand, sizeof cand, "%s-%d", stem, suffix);
+        int taken = 0;
+        for (int i = 0; i < lib->nclips && !taken; i++)
+            taken = strcmp(lib->clips[i].name, cand) == 0;
+        if (!taken) {
+            free(stem);
+            return strdup(cand);
+        }
+    }
+}
+
+static int build_clip(const char *path, const av_library_options *opt, av_library *lib,
+                      clip_work *w, av_error *err)
+{
+    av_bvh bvh;
+    if (av_bvh_load(&bvh, path, err) != 0)
+        return -1;
+    av_traj traj;
+    if (av_traj_compute(&bvh, &opt->traj, path, &traj, err) != 0) {
+        av_bvh_free(&bvh);
+        return -1;
+    }
+    av_clip *c = &lib->clips[lib->nclips];
+    memset(c, 0, sizeof *c);
+    c->name = unique_clip_name(lib, path);
+    c->source = strdup(path);
+    size_t fl = c->name ? strlen(c->name) + 16 : 0;
+    c->file = fl ? malloc(fl) : NULL;
+    if (c->file)
+        snprintf(c->file, fl, "clips/%s.bvh", c->name);
+    c->nframes = bvh.nframes;
+    c->frame_time = bvh.frame_time;
+    c->njoints = bvh.njoints;
+    c->unit_scale = traj.unit_scale;
+    c->pose_dim = traj.pose_dim;
+    c->pose = traj.pose;
+    traj.pose = NULL;
+    av_bvh_free(&bvh);
+    int rc = (c->name && c->file && c->source) ? 0 : av_error_set(err, "%s: out of memory", path);
+    if (rc == 0)
+        rc = av_kin_compute(&traj, opt->smooth_sigma_s, &w->kin, err);
+    av_traj_free(&traj);
+    if (rc == 0 && c->nframes >= 3)
+        rc = av_segment_phases(w->kin.speed, w->kin.n, c->frame_time, &opt->seg, &w->spans,
+                               &w->nspans, &c->threshold, err);
+    lib->nclips++; /* owned by lib from here, freed with it on failure */
+    if (rc != 0)
+        return av_error_prefix(err, "%s", path);
+    return 0;
+}
+
+/* Second pass: h_rest and W, B over the whole corpus, then the segments. */
+static int finish_segments(av_library *lib, clip_work *work, const av_library_options *opt,
+                           av_error *err)
+{
+    long total_frames = 0;
+    int total_spans = 0;
+    for (int i = 0; i < lib->nclips; i++) {
+        total_frames += work[i].kin.n;
+        total_spans += work[i].nspans;
+    }
+    if (total_spans == 0)
+        return av_error_set(err, "no segments: every clip is shorter than 3 frames");
+    if (opt->norm) {
+        lib->norm = *opt->norm;
+    } else {
+        double *h = malloc((size_t)total_frames * sizeof *h);
+        if (!h)
+            return av_error_set(err, "out of memory");
+        long k = 0;
+        for (int i = 0; i < lib->nclips; i++)
+            for (int f = 0; f < work[i].kin.n; f++)
+                h[k++] = work[i].kin.height[f];
+        lib->norm.h_rest = av_quantile(h, (int)k, 0.02);
+        free(h);
+    }
+    lib->segments = calloc((size_t)total_spans, sizeof *lib->segments);
+    double *raw = malloc((size_t)total_spans * AV_NPARAMS * sizeof *raw);
+    if (!lib->segments || !raw) {
+        free(raw);
+        return av_error_set(err, "out of memory for %d segments", total_spans);
+    }
+    int s = 0;
+    for (int i = 0; i < lib->nclips; i++) {
+        lib->clips[i].first_segment = s;
+        lib->clips[i].nsegments = work[i].nspans;
+        for (int k = 0; k < work[i].nspans; k++, s++) {
+            av_lib_segment *g = &lib->segments[s];
+            const av_span *sp = &work[i].spans[k];
+            g->clip = i;
+            g->first = sp->first;
+            g->last = sp->last;
+            g->active = sp->active;
+            av_interruption_frames(sp->first, sp->last, g->interrupt);
+            g->prev = k > 0 ? s - 1 : -1;
+            g->next = k + 1 < work[i].nspans ? s + 1 : -1;
+            av_kin_params_raw(&work[i].kin, sp->first, sp->last, lib->norm.h_rest, g->raw);
+            memcpy(&raw[s * AV_NPARAMS], g->raw, sizeof g->raw);
+        }
+    }
+    lib->nsegments = s;
+    if (!opt->norm) {
+        av_norm_fit(raw, s, &lib->norm);
+        lib->norm_fitted = 1;
+    }
+    free(raw);
+    for (int i = 0; i < s; i++)
+        av_norm_apply(&lib->norm, lib->segments[i].raw, lib->segments[i].param);
+    return 0;
+}
+
+int av_library_build(const char *const *inputs, int ninputs, const av_library_options *opt,
+                     av_progress_fn progress, void *ud, av_library *lib, av_error *err)
+{
+    memset(lib, 0, sizeof *lib);
+    char **paths;
+    int n;
+    if (av_collect_bvh(inputs, ninputs, &paths, &n, err) != 0)
+        return -1;
+    if (n == 0) {
+        av_free_paths(paths, n);
+        return av_error_set(err, "no .bvh files in the given inputs");
+    }
+    lib->seg = opt->seg;
+    lib->name = strdup(opt->name ? opt->name : "library");
+    lib->clips = calloc((size_t)n, sizeof *lib->clips);
+    clip_work *work = calloc((size_t)n, sizeof *work);
+    int rc = (lib->name && lib->clips && work) ? 0 : av_error_set(err, "out of memory");
+    for (int i = 0; i < n && rc == 0; i++) {
+        rc = build_clip(paths[i], opt, lib, &work[i], err);
+        if (progress)
+            progress(ud, i + 1, n, paths[i]);
+    }
+    if (rc == 0)
+        rc = finish_segments(lib, work, opt, err);
+    for (int i = 0; work && i < n; i++) {
+        av_kin_free(&work[i].kin);
+        free(work[i].spans);
+    }
+    free(work);
+    av_free_paths(paths, n);
+    if (rc != 0)
+        av_library_free(lib);
+    return rc;
+}
+
+/* ==== Saving ==== */
+
+static void write_binary(const av_library *lib, av_bfw *w)
+{
+    av_bfw_init(w, KIND_LIBRARY, AV_LIBRARY_VERSION);
+    av_bfw_section(w, SEC_META);
+    av_bfw_str(w, lib->name);
+    av_bfw_str(w, AV_LIBRARY_MANIFEST);
+    av_bfw_f64(w, lib->norm.h_rest);
+    av_bfw_f64s(w, lib->norm.W, AV_NPARAMS);
+    av_bfw_f64s(w, lib->norm.B, AV_NPARAMS);
+    av_bfw_u32(w, (uint32_t)lib->norm_fitted);
+    av_bfw_f64(w, lib->seg.threshold);
+    av_bfw_f64(w, lib->seg.threshold_fraction);
+    av_bfw_f64(w, lib->seg.smooth_s);
+    av_bfw_f64(w, lib->seg.min_s);
+    av_bfw_f64(w, lib->seg.max_hold_s);
+
+    av_bfw_section(w, SEC_CLIPS);
+    av_bfw_u32(w, (uint32_t)lib->nclips);
+    for (int i = 0; i < lib->nclips; i++) {
+        const av_clip *c = &lib->clips[i];
+        av_bfw_str(w, c->name);
+        av_bfw_str(w, c->file);
+        av_bfw_str(w, c->source);
+        av_bfw_i32(w, c->nframes);
+        av_bfw_f64(w, c->frame_time);
+        av_bfw_i32(w, c->njoints);
+        av_bfw_f64(w, c->unit_scale);
+        av_bfw_f64(w, c->threshold);
+        av_bfw_i32(w, c->first_segment);
+        av_bfw_i32(w, c->nsegments);
+        av_bfw_i32(w, c->pose_dim);
+    }
+
+    av_bfw_section(w, SEC_SEGMENTS);
+    av_bfw_u32(w, (uint32_t)lib->nsegments);
+    for (int i = 0; i < lib->nsegments; i++) {
+        const av_lib_segment *g = &lib->segments[i];
+        av_bfw_i32(w, g->clip);
+        av_bfw_i32(w, g->first);
+        av_bfw_i32(w, g->last);
+        av_bfw_i32(w, g->active);
+        for (int k = 0; k < AV_NINTERRUPT; k++)
+            av_bfw_i32(w, g->interrupt[k]);
+        av_bfw_i32(w, g->next);
+        av_bfw_i32(w, g->prev);
+        av_bfw_f64s(w, g->raw, AV_NPARAMS);
+        av_bfw_f64s(w, g->param, AV_NPARAMS);
+    }
+
+    av_bfw_section(w, SEC_POSES);
+    for (int i = 0; i < lib->nclips; i++) {
+        const av_clip *c = &lib->clips[i];
+        av_bfw_f32s(w, c->pose, (size_t)c->nframes * (size_t)c->pose_dim);
+    }
+}
+
+static json_t *manifest_json(const av_library *lib)
+{
+    json_t *root = json_object();
+    json_object_set_new(root, "format", json_string("avatar-library"));
+    json_object_set_new(root, "version", json_integer(AV_LIBRARY_VERSION));
+    json_object_set_new(root, "name", json_string(lib->name));
+    double fps = lib->nclips ? 1.0 / lib->clips[0].frame_time : 0;
+    json_object_set_new(root, "fps", json_real(fps));
+    json_t *clips = json_array();
+    for (int i = 0; i < lib->nclips; i++) {
+        const av_clip *c = &lib->clips[i];
+        json_array_append_new(clips, json_pack("{s:s, s:s, s:i, s:f, s:f, s:i, s:i}",
+                              "name", c->name, "file", c->file, "frames", c->nframes,
+                              "frame_time", c->frame_time, "unit_scale", c->unit_scale,
+                              "first_segment", c->first_segment,
+                              "segments", c->nsegments));
+    }
+    json_object_set_new(root, "clips", clips);
+    /* One row per segment: [clip, first frame, last frame, active]. */
+    json_t *segs = json_array();
+    for (int i = 0; i < lib->nsegments; i++) {
+        const av_lib_segment *g = &lib->segments[i];
+        json_array_append_new(segs, json_pack("[i, i, i, b]", g->clip, g->first, g->last,
+                                              g->active));
+    }
+    json_object_set_new(root, "segment_columns",
+                        json_pack("[s, s, s, s]", "clip", "first", "last", "active"));
+    json_object_set_new(root, "segments", segs);
+    return root;
+}
+
+static int copy_clip(const av_clip *c, const char *dir, av_error *err)
+{
+    char *data;
+    size_t len;
+    if (av_file_read_all(c->source, &data, &len, err) != 0)
+        return av_error_prefix(err, "copying clip '%s'", c->name);
+    char *dst = av_path_join(dir, c->file);
+    int rc = dst ? av_file_write_atomic(dst, data, len, err)
+                 : av_error_set(err, "out of memory");
+    free(dst);
+    free(data);
+    return rc;
+}
+
+int av_library_save(const av_library *lib, const char *dir, av_error *err)
+{
+    char *clips = av_path_join(dir, "clips");
+    int rc = clips ? av_mkdir_p(clips, err) : av_error_set(err, "out of memory");
+    free(clips);
+    for (int i = 0; i < lib->nclips && rc == 0; i++)
+        rc = copy_clip(&lib->clips[i], dir, err);
+    if (rc != 0)
+        return -1;
+
+    json_t *m = manifest_json(lib);
+    char *text = m ? json_dumps(m, JSON_COMPACT) : NULL;
+    json_decref(m);
+    char *mpath = av_path_join(dir, AV_LIBRARY_MANIFEST);
+    rc = (text && mpath) ? av_file_write_atomic(mpath, text, strlen(text), err)
+                         : av_error_set(err, "%s: out of memory", dir);
+    free(text);
+    free(mpath);
+    if (rc != 0)
+        return -1;
+
+    av_bfw w;
+    write_binary(lib, &w);
+    char *path = av_path_join(dir, AV_LIBRARY_FILE);
+    rc = path ? av_bfw_commit(&w, path, err) : av_error_set(err, "out of memory");
+    if (!path)
+        av_bfw_discard(&w);
+    free(path);
+    return rc;
+}
+
+/* ==== Loading ==== */
+
+static int read_meta(av_bfcur *c, av_library *lib)
+{
+    lib->name = av_bfc_str(c);
+    free(av_bfc_str(c)); /* manifest name, fixed for version 1 */
+    lib->norm.h_rest = av_bfc_f64(c);
+    av_bfc_f64s(c, lib->norm.W, AV_NPARAMS);
+    av_bfc_f64s(c, lib->norm.B, AV_NPARAMS);
+    lib->norm_fitted = (int)av_bfc_u32(c);
+    lib->seg.threshold = av_bfc_f64(c);
+    lib->seg.threshold_fraction = av_bfc_f64(c);
+    lib->seg.smooth_s = av_bfc_f64(c);
+    lib->seg.min_s = av_bfc_f64(c);
+    lib->seg.max_hold_s = av_bfc_f64(c);
+    return c->bad ? -1 : 0;
+}
+
+static int read_clips(av_bfcur *c, av_library *lib, const char *path, av_error *err)
+{
+    uint32_t n = av_bfc_count(c, 56);
+    lib->clips = calloc(n ? n : 1, sizeof *lib->clips);
+    if (!lib->clips)
+        return av_error_set(err, "%s: out of memory", path);
+    for (uint32_t i = 0; i < n && !c->bad; i++) {
+        av_clip *k = &lib->clips[i];
+        lib->nclips++;
+        k->name = av_bfc_str(c);
+        k->file = av_bfc_str(c);
+        k->source = av_bfc_str(c);
+        k->nframes = av_bfc_i32(c);
+        k->frame_time = av_bfc_f64(c);
+        k->njoints = av_bfc_i32(c);
+        k->unit_scale = av_bfc_f64(c);
+        k->threshold = av_bfc_f64(c);
+        k->first_segment = av_bfc_i32(c);
+        k->nsegments = av_bfc_i32(c);
+        k->pose_dim = av_bfc_i32(c);
+        if (!c->bad && (k->nframes < 0 || k->pose_dim != 3 * k->njoints || k->njoints < 0 ||
+                        !(k->frame_time > 0) || k->nsegments < 0 || k->first_segment < 0))
+            return av_error_set(err, "%s: corrupted library: clip %u has inconsistent "
+                                "sizes", path, i);
+    }
+    return c->bad ? av_error_set(err, "%s: corrupted library: clip table cut short", path) : 0;
+}
+
+static int check_segment(const av_library *lib, int i, const av_lib_segment *g)
+{
+    if (g->clip < 0 || g->clip >= lib->nclips)
+        return -1;
+    const av_clip *c = &lib->clips[g->clip];
+    if (g->first < 0 || g->last < g->first || g->last >= c->nframes)
+        return -1;
+    if (i < c->first_segment || i >= c->first_segment + c->nsegments)
+        return -1;
+    for (int k = 0; k < AV_NINTERRUPT; k++)
+        if (g->interrupt[k] < g->first || g->interrupt[k] > g->last)
+            return -1;
+    if (g->next < -1 || g->next >= lib->nsegments || g->prev < -1 || g->prev >= lib->nsegments)
+        return -1;
+    for (int p = 0; p < AV_NPARAMS; p++)
+        if (!isfinite(g->raw[p]) || !isfinite(g->param[p]))
+            return -1;
+    return 0;
+}
+
+static int read_segments(av_bfcur *c, av_library *lib, const char *path, av_error *err)
+{
+    uint32_t n = av_bfc_count(c, 4 * (6 + AV_NINTERRUPT) + 8 * 2 * AV_NPARAMS);
+    lib->segments = calloc(n ? n : 1, sizeof *lib->segments);
+    if (!lib->segments)
+        return av_error_set(err, "%s: out of memory", path);
+    lib->nsegments = (int)n;
+    for (uint32_t i = 0; i < n; i++) {
+        av_lib_segment *g = &lib->segments[i];
+        g->clip = av_bfc_i32(c);
+        g->first = av_bfc_i32(c);
+        g->last = av_bfc_i32(c);
+        g->active = av_bfc_i32(c);
+        for (int k = 0; k < AV_NINTERRUPT; k++)
+            g->interrupt[k] = av_bfc_i32(c);
+        g->next = av_bfc_i32(c);
+        g->prev = av_bfc_i32(c);
+        av_bfc_f64s(c, g->raw, AV_NPARAMS);
+        av_bfc_f64s(c, g->param, AV_NPARAMS);
+    }
+    if (c->bad)
+        return av_error_set(err, "%s: corrupted library: segment table cut short", path);
+    for (int i = 0; i < lib->nsegments; i++)
+        if (check_segment(lib, i, &lib->segments[i]) != 0)
+            return av_error_set(err, "%s: corrupted library: segment %d is inconsistent "
+                                "with its clip", path, i);
+    return 0;
+}
+
+static int read_poses(av_bfcur *c, av_library *lib, const char *path, av_error *err)
+{
+    for (int i = 0; i < lib->nclips; i++) {
+        av_clip *k = &lib->clips[i];
+        size_t n = (size_t)k->nframes * (size_t)k->pose_dim;
+        if ((size_t)(c->end - c->p) / 4 < n)
+            return av_error_set(err, "%s: corrupted library: poses of clip '%s' cut short",
+                                path, k->name);
+        k->pose = malloc(n ? n * sizeof *k->pose : 1);
+        if (!k->pose)
+            return av_error_set(err, "%s: out of memory", path);
+        av_bfc_f32s(c, k->pose, n);
+    }
+    return c->p == c->end ? 0
+                          : av_error_set(err, "%s: corrupted library: stray pose data", path);
+}
+
+int av_library_load(av_library *lib, const char *path, av_error *err)
+{
+    memset(lib, 0, sizeof *lib);
+    struct stat st;
+    char *file = (stat(path, &st) == 0 && S_ISDIR(st.st_mode))
+                     ? av_path_join(path, AV_LIBRARY_FILE) : strdup(path);
+    if (!file)
+        return av_error_set(err, "%s: out of memory", path);
+    av_bfr r;
+    av_bfcur c;
+    int rc = av_bfr_open(&r, file, KIND_LIBRARY, AV_LIBRARY_VERSION, "motion library", err);
+    if (rc == 0) {
+        rc = av_bfr_section(&r, SEC_META, &c, err);
+        if (rc == 0 && read_meta(&c, lib) != 0)
+            rc = av_error_set(err, "%s: corrupted library: metadata cut short", file);
+        if (rc == 0)
+            rc = av_bfr_section(&r, SEC_CLIPS, &c, err);
+        if (rc == 0)
+            rc = read_clips(&c, lib, file, err);
+        if (rc == 0)
+            rc = av_bfr_section(&r, SEC_SEGMENTS, &c, err);
+        if (rc == 0)
+            rc = read_segments(&c, lib, file, err);
+        if (rc == 0)
+            rc = av_bfr_section(&r, SEC_POSES, &c, err);
+        if (rc == 0)
+            rc = read_poses(&c, lib, file, err);
+        av_bfr_close(&r);
+    }
+    free(file);
+    if (rc != 0)
+        av_library_free(lib);
+    return rc;
+}
+
+void av_library_free(av_library *lib)
+{
+    for (int i = 0; i < lib->nclips; i++) {
+        free(lib->clips[i].name);
+        free(lib->clips[i].file);
+        free(lib->clips[i].source);
+        free(lib->clips[i].pose);
+    }
+    free(lib->clips);
+    free(lib->segments);
+    free(lib->name);
+    memset(lib, 0, sizeof *lib);
+}
+
+long av_library_frames(const av_library *lib)
+{
+    long n = 0;
+    for (int i = 0; i < lib->nclips; i++)
+        n += lib->clips[i].nframes;
+    return n;
+}
+
+double av_library_seconds(const av_library *lib)
+{
+    double s = 0;
+    for (int i = 0; i < lib->nclips; i++)
+        s += lib->clips[i].nframes * lib->clips[i].frame_time;
+    return s;
+}

@@ -1,0 +1,24 @@
+# lib/: the method as a library (motion, prosody, inference, control).
+# Pure computation and file formats: no sockets, no threads of its own.
+lib_sources = files(
+  'av_error.c',
+  'av_fileio.c',
+  'av_binfile.c',
+  'av_bvh.c',
+  'av_fk.c',
+  'av_trajectory.c',
+  'av_kinematics.c',
+  'av_segment.c',
+  'av_library.c',
+)
+
+lib_deps = [m_dep, jansson_dep]
+
+libavatar = static_library('avatar', lib_sources,
+  include_directories : config_inc,
+  dependencies : lib_deps)
+
+libavatar_dep = declare_dependency(
+  link_with : libavatar,
+  include_directories : include_directories('.'),
+  dependencies : lib_deps)

@@ -1,0 +1,44 @@
+# avatar: a networked avatar server that gives avatars body language from
+# their owners' live voices (Levine et al., "Gesture Controllers", 2010).
+#
+# Layout: lib/ is the method as a library (pure computation and file formats),
+# proto/ the wire protocol, server/ the daemon and the command-line tool,
+# client-web/ the browser client, tests/ the suites, configs/ the configs.
+project('avatar', 'c',
+  version : '0.1.0',
+  license : 'MIT',
+  meson_version : '>= 1.0.0',
+  default_options : [
+    'c_std=gnu11',
+    'warning_level=2',     # -Wall -Wextra
+    'werror=true',
+    'buildtype=debugoptimized',
+    'b_ndebug=if-release',
+  ])
+
+cc = meson.get_compiler('c')
+add_project_arguments('-D_GNU_SOURCE', language : 'c')
+
+m_dep       = cc.find_library('m')
+thread_dep  = dependency('threads')
+libuv_dep   = dependency('libuv')
+opus_dep    = dependency('opus')
+lws_dep     = dependency('libwebsockets')
+jansson_dep = dependency('jansson')
+sndfile_dep = dependency('sndfile')
+
+# Where the real data lives (never committed, see ../shared/data/README.md).
+shared_data = get_option('shared_data')
+if shared_data == ''
+  shared_data = meson.project_source_root() / '..' / 'shared' / 'data'
+endif
+
+conf = configuration_data()
+conf.set_quoted('AV_VERSION', meson.project_version())
+configure_file(output : 'av_config.h', configuration : conf)
+config_inc = include_directories('.')
+
+subdir('lib')
+subdir('proto')
+subdir('server')
+subdir('tests')

@@ -1,0 +1,325 @@
+/* avatar library: build a motion library from BVH clips, and describe one.
+ *
+ *   avatar library build -o DIR [options] FILE.bvh|DIR ...
+ *   avatar library info [--json] LIB
+ *
+ * The library format and what is in it are described in lib/av_library.h.
+ */
+#include "cli.h"
+#include "av_library.h"
+
+#include <getopt.h>
+#include <jansson.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* ==== library build ==== */
+
+static void build_usage(FILE *out)
+{
+    fprintf(out,
+        "usage: avatar library build -o DIR [options] FILE.bvh|DIR ...\n"
+        "\n"
+        "Cuts BVH clips into gesture phases on the hands' mean speed, computes each\n"
+        "phase's six kinematic parameters (temporal extent, spatial extent, velocity,\n"
+        "acceleration, curvature, height; METHOD.md section 2) and writes a library\n"
+        "directory: DIR/library.avl, DIR/manifest.json and DIR/clips/*.bvh.\n"
+        "Directories are searched recursively for *.bvh.\n"
+        "\n"
+        "Options:\n"
+        "  -o, --output DIR            library directory to write (required)\n"
+        "  --name NAME                 library name (default: DIR's last component)\n"
+        "  --hands LEFT,RIGHT          hand joints (default: found by name, e.g. Hand_L,\n"
+        "                              LeftHand, L_Wrist); any number of effectors for a\n"
+        "                              non-humanoid, e.g. --hands T1,T2,...,T8\n"
+        "  --root JOINT                joint whose translation and yaw are removed\n"
+        "                              (default: the topmost joint that translates)\n"
+        "  --units auto|m|cm|in|SCALE  file units, or metres per unit (default: auto,\n"
+        "                              from the skeleton's size)\n"
+        "  --threshold M/S             phase boundary speed (default: a fraction of\n"
+        "                              each clip's median hand speed)\n"
+        "  --threshold-fraction F      that fraction (default 0.8)\n"
+        "  --min-phase S               shortest phase in seconds (default 0.1)\n"
+        "  --max-hold S                longest hold before it is split (default 2.0)\n"
+        "  -h, --help                  this text\n");
+}
+
+static int parse_units(const char *s, double *scale)
+{
+    if (strcmp(s, "auto") == 0)
+        *scale = 0;
+    else if (strcmp(s, "m") == 0)
+        *scale = 1;
+    else if (strcmp(s, "cm") == 0)
+        *scale = 0.01;
+    else if (strcmp(s, "in") == 0)
+        *scale = 0.0254;
+    else {
+        char *end;
+        *scale = strtod(s, &end);
+        if (end == s || *end || !(*scale > 0))
+            return -1;
+    }
+    return 0;
+}
+
+static char *last_component(const char *path)
+{
+    char *copy = strdup(path);
+    if (!copy)
+        return NULL;
+    size_t n = strlen(copy);
+    while (n > 1 && copy[n - 1] == '/')
+        copy[--n] = '\0';
+    const char *slash = strrchr(copy, '/');
+    char *name = strdup(slash ? slash + 1 : copy);
+    free(copy);
+    return name;
+}
+
+static int library_build(int argc, char **argv)
+{
+    static const struct option longopts[] = {
+        {"output", required_argument, 0, 'o'},
+        {"name", required_argument, 0, 'n'},
+        {"hands", required_argument, 0, 'H'},
+        {"root", required_argument, 0, 'r'},
+        {"units", required_argument, 0, 'u'},
+        {"threshold", required_argument, 0, 't'},
+        {"threshold-fraction", required_argument, 0, 'f'},
+        {"min-phase", required_argument, 0, 'm'},
+        {"max-hold", required_argument, 0, 'x'},
+        {"help", no_argument, 0, 'h'},
+        {0, 0, 0, 0}};
+    const char *cmd = "library build", *out = NULL;
+    av_library_options opt = {0};
+    opt.seg = (av_seg_options)AV_SEG_OPTIONS_DEFAULT;
+    opt.smooth_sigma_s = AV_KIN_SMOOTH_SIGMA;
+    int c;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "o:h", longopts, NULL)) != -1) {
+        switch (c) {
+        case 'o': out = optarg; break;
+        case 'n': opt.name = optarg; break;
+        case 'H': opt.traj.effectors = optarg; break;
+        case 'r': opt.traj.root = optarg; break;
+        case 'u':
+            if (parse_units(optarg, &opt.traj.unit_scale) != 0)
+                return cli_usage_error(cmd, "--units: '%s' is not auto, m, cm, in or a "
+                                       "positive number", optarg);
+            break;
+        case 't':
+            if (cli_parse_double(cmd, "--threshold", optarg, &opt.seg.threshold) != 0)
+                return CLI_USAGE;
+            break;
+        case 'f':
+            if (cli_parse_double(cmd, "--threshold-fraction", optarg,
+                                 &opt.seg.threshold_fraction) != 0)
+                return CLI_USAGE;
+            break;
+        case 'm':
+            if (cli_parse_double(cmd, "--min-phase", optarg, &opt.seg.min_s) != 0)
+                return CLI_USAGE;
+            break;
+        case 'x':
+            if (cli_parse_double(cmd, "--max-hold", optarg, &opt.seg.max_hold_s) != 0)
+                return CLI_USAGE;
+            break;
+        case 'h': build_usage(stdout); return CLI_OK;
+        default: return cli_usage_error(cmd, "unknown option");
+        }
+    }
+    if (!out)
+        return cli_usage_error(cmd, "-o DIR is required");
+    if (optind >= argc)
+        return cli_usage_error(cmd, "give at least one BVH file or directory");
+    if (!(opt.seg.min_s > 0) || !(opt.seg.max_hold_s > 0) ||
+        !(opt.seg.threshold_fraction > 0))
+        return cli_usage_error(cmd, "--min-phase, --max-hold and --threshold-fraction must "
+                               "be positive");
+    char *name = last_component(out);
+    if (!opt.name)
+        opt.name = name;
+    av_library lib;
+    av_error err;
+    int rc = av_library_build((const char *const *)argv + optind, argc - optind, &opt,
+                              cli_progress, "reading clips", &lib, &err);
+    if (rc == 0) {
+        rc = av_library_save(&lib, out, &err);
+        if (rc == 0)
+            fprintf(stderr, "%s: %d clips, %d segments, %.1f s of motion\n", out,
+                    lib.nclips, lib.nsegments, av_library_seconds(&lib));
+        av_library_free(&lib);
+    }
+    free(name);
+    if (rc != 0) {
+        fprintf(stderr, "avatar %s: %s\n", cmd, err.msg);
+        return CLI_FAIL;
+    }
+    return CLI_OK;
+}
+
+/* ==== library info ==== */
+
+static void info_usage(FILE *out)
+{
+    fprintf(out,
+        "usage: avatar library info [--json] LIB\n"
+        "\n"
+        "Describes a library (its directory or its library.avl): clips, segments,\n"
+        "frames, seconds, mean segment length, and the mean and standard deviation\n"
+        "of each normalised kinematic parameter (params_mean, params_std) and of the\n"
+        "raw log-scale ones (raw_mean, raw_std).\n"
+        "\n"
+        "Options:\n"
+        "  --json      print one JSON object on stdout\n"
+        "  -h, --help  this text\n");
+}
+
+static json_t *named_params(const double v[AV_NPARAMS])
+{
+    json_t *o = json_object();
+    for (int p = 0; p < AV_NPARAMS; p++)
+        json_object_set_new(o, av_param_names[p], json_real(v[p]));
+    return o;
+}
+
+static json_t *library_summary(const av_library *lib)
+{
+    double mean[AV_NPARAMS] = {0}, sd[AV_NPARAMS] = {0};
+    double rmean[AV_NPARAMS] = {0}, rsd[AV_NPARAMS] = {0};
+    double seg_seconds = 0;
+    int n = lib->nsegments, active = 0;
+    for (int i = 0; i < n; i++) {
+        const av_lib_segment *g = &lib->segments[i];
+        seg_seconds += (g->last - g->first + 1) * lib->clips[g->clip].frame_time;
+        active += g->active;
+        for (int p = 0; p < AV_NPARAMS; p++) {
+            mean[p] += g->param[p] / n;
+            rmean[p] += g->raw[p] / n;
+        }
+    }
+    for (int i = 0; i < n; i++)
+        for (int p = 0; p < AV_NPARAMS; p++) {
+            double d = lib->segments[i].param[p] - mean[p];
+            double r = lib->segments[i].raw[p] - rmean[p];
+            sd[p] += d * d / n;
+            rsd[p] += r * r / n;
+        }
+    for (int p = 0; p < AV_NPARAMS; p++) {
+        sd[p] = sqrt(sd[p]);
+        rsd[p] = sqrt(rsd[p]);
+    }
+    double seconds = av_library_seconds(lib);
+    json_t *o = json_object();
+    json_object_set_new(o, "name", json_string(lib->name));
+    json_object_set_new(o, "clips", json_integer(lib->nclips));
+    json_object_set_new(o, "segments", json_integer(n));
+    json_object_set_new(o, "frames", json_integer(av_library_frames(lib)));
+    json_object_set_new(o, "seconds", json_real(seconds));
+    json_object_set_new(o, "mean_segment_seconds", json_real(n ? seg_seconds / n : 0));
+    json_object_set_new(o, "segments_per_second", json_real(seconds > 0 ? n / seconds : 0));
+    json_object_set_new(o, "active_fraction", json_real(n ? (double)active / n : 0));
+    json_object_set_new(o, "h_rest_m", json_real(lib->norm.h_rest));
+    json_object_set_new(o, "params_mean", named_params(mean));
+    json_object_set_new(o, "params_std", named_params(sd));
+    json_object_set_new(o, "raw_mean", named_params(rmean));
+    json_object_set_new(o, "raw_std", named_params(rsd));
+    json_object_set_new(o, "normalisation", json_string(lib->norm_fitted ? "own corpus"
+                                                                         : "given"));
+    return o;
+}
+
+static void print_text_summary(json_t *o)
+{
+    printf("library %s: %lld clips, %lld segments, %lld frames, %.1f s\n",
+           json_string_value(json_object_get(o, "name")),
+           json_integer_value(json_object_get(o, "clips")),
+           json_integer_value(json_object_get(o, "segments")),
+           json_integer_value(json_object_get(o, "frames")),
+           json_real_value(json_object_get(o, "seconds")));
+    printf("mean segment %.3f s, %.2f segments/s, %.0f%% active phases\n",
+           json_real_value(json_object_get(o, "mean_segment_seconds")),
+           json_real_value(json_object_get(o, "segments_per_second")),
+           100 * json_real_value(json_object_get(o, "active_fraction")));
+    printf("%-16s %10s %10s %10s %10s\n", "parameter", "mean", "std", "raw mean", "raw std");
+    for (int p = 0; p < AV_NPARAMS; p++) {
+        const char *k = av_param_names[p];
+        printf("%-16s %10.3f %10.3f %10.3f %10.3f\n", k,
+               json_real_value(json_object_get(json_object_get(o, "params_mean"), k)),
+               json_real_value(json_object_get(json_object_get(o, "params_std"), k)),
+               json_real_value(json_object_get(json_object_get(o, "raw_mean"), k)),
+               json_real_value(json_object_get(json_object_get(o, "raw_std"), k)));
+    }
+}
+
+static int library_info(int argc, char **argv)
+{
+    static const struct option longopts[] = {
+        {"json", no_argument, 0, 'j'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+    const char *cmd = "library info";
+    int json = 0, c;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
+        if (c == 'j')
+            json = 1;
+        else if (c == 'h') {
+            info_usage(stdout);
+            return CLI_OK;
+        } else
+            return cli_usage_error(cmd, "unknown option");
+    }
+    if (optind + 1 != argc)
+        return cli_usage_error(cmd, "give exactly one library");
+    av_library lib;
+    av_error err;
+    if (av_library_load(&lib, argv[optind], &err) != 0) {
+        fprintf(stderr, "avatar %s: %s\n", cmd, err.msg);
+        return CLI_FAIL;
+    }
+    json_t *o = library_summary(&lib);
+    av_library_free(&lib);
+    if (json) {
+        json_dumpf(o, stdout, JSON_INDENT(2) | JSON_REAL_PRECISION(6));
+        putchar('\n');
+    } else {
+        print_text_summary(o);
+    }
+    json_decref(o);
+    return CLI_OK;
+}
+
+/* ==== Dispatch ==== */
+
+static void library_usage(FILE *out)
+{
+    fprintf(out,
+        "usage: avatar library SUBCOMMAND ...\n"
+        "\n"
+        "Subcommands:\n"
+        "  build   build a library from BVH clips\n"
+        "  info    describe a library\n"
+        "\n"
+        "'avatar library SUBCOMMAND --help' documents each.\n");
+}
+
+int cmd_library(int argc, char **argv)
+{
+    if (argc < 2) {
+        library_usage(stderr);
+        return CLI_USAGE;
+    }
+    if (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0) {
+        library_usage(stdout);
+        return CLI_OK;
+    }
+    if (strcmp(argv[1], "build") == 0)
+        return library_build(argc - 1, argv + 1);
+    if (strcmp(argv[1], "info") == 0)
+        return library_info(argc - 1, argv + 1);
+    fprintf(stderr, "avatar library: unknown subcommand '%s'\n", argv[1]);
+    library_usage(stderr);
+    return CLI_USAGE;
+}

@@ -1,0 +1,14 @@
+# server/: the daemon (avatard) and the command-line tool (avatar).
+avatar_cli_sources = files(
+  'avatar.c',
+  'cli.c',
+  'cmd_library.c',
+)
+
+avatar_exe = executable('avatar', avatar_cli_sources,
+  include_directories : config_inc,
+  dependencies : [libavatar_dep])
+
+avatard_exe = executable('avatard', 'avatard.c',
+  include_directories : config_inc,
+  dependencies : [libavatar_dep, libuv_dep, lws_dep, opus_dep, sndfile_dep, jansson_dep])

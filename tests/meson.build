@@ -1,0 +1,1 @@
+# tests/: suites 'unit', 'integration' (and later 'browser').

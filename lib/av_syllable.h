@@ -1,0 +1,18 @@
+/* av_syllable: the prosody features of one syllable (METHOD.md §3).
+ *
+ * The interface between the prosody front-end (which emits syllables as they
+ * complete) and the inference layer (which puts them on its time grid). Kept
+ * in its own header so both sides depend on this struct only.
+ */
+#ifndef AV_SYLLABLE_H
+#define AV_SYLLABLE_H
+
+typedef struct av_syllable {
+    double start, end;    /* seconds from the start of the stream */
+    double peak;          /* time of the intensity peak, seconds */
+    double f0_hz;         /* exp(mean log F0) over voiced hops; NAN when unvoiced */
+    double intensity_db;  /* mean intensity over the syllable, dB */
+    double length;        /* end - start, seconds */
+} av_syllable;
+
+#endif

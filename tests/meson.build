@@ -26,4 +26,17 @@ foreach name, extra_deps : unit_tests
   test(name, exe, suite : 'unit', env : test_env, timeout : 300)
 endforeach
 
+
+# Integration: the built binaries, run as a user would.
+integration_tests = {
+  'cli_library' : [jansson_dep, m_dep],
+}
+foreach name, extra_deps : integration_tests
+  exe = executable('test_' + name, 'integration' / 'test_' + name + '.c',
+    include_directories : [test_inc, config_inc],
+    dependencies : extra_deps)
+  test(name, exe, suite : 'integration', env : test_env, timeout : 300,
+    depends : [avatar_exe, avatard_exe])
+endforeach
+
 subdir('bench')

@@ -1,3 +1,7 @@
 # Benchmarks: run with `meson test -C build --benchmark --verbose`. They print
 # figures (ratios against baselines measured in the same run); they never fail
 # on speed.
+bench_library = executable('bench_library', 'bench_library.c',
+  include_directories : [test_inc, config_inc],
+  dependencies : [libavatar_dep])
+benchmark('library_build', bench_library, env : test_env, timeout : 600)

@@ -176,8 +176,14 @@ static int build_clip(const char *path, const av_library_options *opt, av_librar
     c->pose_dim = traj.pose_dim;
     c->pose = traj.pose;
     traj.pose = NULL;
+    c->neff = traj.neff;
+    memcpy(c->effector, traj.effector, sizeof c->effector);
+    c->joint_parent = malloc((size_t)(bvh.njoints ? bvh.njoints : 1) * sizeof *c->joint_parent);
+    for (int j = 0; c->joint_parent && j < bvh.njoints; j++)
+        c->joint_parent[j] = bvh.joints[j].parent;
     av_bvh_free(&bvh);
-    int rc = (c->name && c->file && c->source) ? 0 : av_error_set(err, "%s: out of memory", path);
+    int rc = (c->name && c->file && c->source && c->joint_parent)
+                 ? 0 : av_error_set(err, "%s: out of memory", path);
     if (rc == 0)
         rc = av_kin_compute(&traj, opt->smooth_sigma_s, &w->kin, err);
     av_traj_free(&traj);
@@ -318,6 +324,11 @@ static void write_binary(const av_library *lib, av_bfw *w)
         av_bfw_i32(w, c->first_segment);
         av_bfw_i32(w, c->nsegments);
         av_bfw_i32(w, c->pose_dim);
+        av_bfw_i32(w, c->neff);
+        for (int e = 0; e < c->neff; e++)
+            av_bfw_i32(w, c->effector[e]);
+        for (int j = 0; j < c->njoints; j++)
+            av_bfw_i32(w, c->joint_parent[j]);
     }
 
     av_bfw_section(w, SEC_SEGMENTS);
@@ -457,10 +468,28 @@ static int read_clips(av_bfcur *c, av_library *lib, const char *path, av_error *
         k->first_segment = av_bfc_i32(c);
         k->nsegments = av_bfc_i32(c);
         k->pose_dim = av_bfc_i32(c);
-        if (!c->bad && (k->nframes < 0 || k->pose_dim != 3 * k->njoints || k->njoints < 0 ||
-                        !(k->frame_time > 0) || k->nsegments < 0 || k->first_segment < 0))
+        k->neff = av_bfc_i32(c);
+        if (!c->bad && (k->nframes < 0 || k->pose_dim != 3 * k->njoints || k->njoints <= 0 ||
+                        k->njoints > (int)((c->end - c->p) / 4) || !(k->frame_time > 0) ||
+                        k->nsegments < 0 || k->first_segment < 0 || k->neff < 1 ||
+                        k->neff > AV_MAX_EFFECTORS))
             return av_error_set(err, "%s: corrupted library: clip %u has inconsistent "
                                 "sizes", path, i);
+        for (int e = 0; e < k->neff; e++) {
+            k->effector[e] = av_bfc_i32(c);
+            if (!c->bad && (k->effector[e] < 0 || k->effector[e] >= k->njoints))
+                return av_error_set(err, "%s: corrupted library: clip %u effector out of "
+                                    "range", path, i);
+        }
+        k->joint_parent = malloc((size_t)k->njoints * sizeof *k->joint_parent);
+        if (!k->joint_parent)
+            return av_error_set(err, "%s: out of memory", path);
+        for (int j = 0; j < k->njoints; j++) {
+            k->joint_parent[j] = av_bfc_i32(c);
+            if (!c->bad && (k->joint_parent[j] < -1 || k->joint_parent[j] >= j))
+                return av_error_set(err, "%s: corrupted library: clip %u joint tree is "
+                                    "inconsistent", path, i);
+        }
     }
     return c->bad ? av_error_set(err, "%s: corrupted library: clip table cut short", path) : 0;
 }
@@ -573,6 +602,7 @@ void av_library_free(av_library *lib)
         free(lib->clips[i].file);
         free(lib->clips[i].source);
         free(lib->clips[i].pose);
+        free(lib->clips[i].joint_parent);
     }
     free(lib->clips);
     free(lib->segments);

@@ -36,6 +36,9 @@ typedef struct av_clip {
     int first_segment, nsegments;
     int pose_dim;        /* 3 × njoints */
     float *pose;         /* nframes × pose_dim (m, body frame, relative to root) */
+    int *joint_parent;   /* njoints: parent joint index, -1 for the root */
+    int neff;            /* hand-like end effectors the parameters were measured on */
+    int effector[AV_MAX_EFFECTORS];
 } av_clip;
 
 typedef struct av_lib_segment {

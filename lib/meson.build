@@ -10,9 +10,16 @@ lib_sources = files(
   'av_kinematics.c',
   'av_segment.c',
   'av_library.c',
+  'av_hash.c',
+  'av_delta.c',
+  'av_successor.c',
+  'av_parallel.c',
+  'av_mdp.c',
+  'av_dpsynth.c',
 )
 
-lib_deps = [m_dep, jansson_dep]
+libcrypto_dep = dependency('libcrypto')
+lib_deps = [m_dep, jansson_dep, thread_dep, libcrypto_dep]
 
 libavatar = static_library('avatar', lib_sources,
   include_directories : config_inc,

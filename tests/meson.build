@@ -15,6 +15,7 @@ unit_tests = {
   'fk' : [],
   'segment' : [],
   'kinematics' : [],
+  'control' : [],
   'library' : [],
   'motion_realdata' : [],
 }

@@ -1,0 +1,42 @@
+/* av_delta: expected parameter distance from a segment to each hidden state.
+ *
+ * The control layer never sees kinematic parameters at run time: what a
+ * segment a costs under belief b is b · δ_a, where
+ *     δ_a(i) = ∫ ‖y − y_a‖ N(y; μ_i, Σ_i) dy
+ * (paper §7.1, METHOD.md §6). The integral has no closed form; it is computed
+ * once per (segment, state) with a fixed quasi-Monte-Carlo rule: a Halton
+ * point set mapped through the inverse normal CDF, with antithetic pairs,
+ * transformed by each state's Cholesky factor. With the default 512 points the
+ * error is well under 1 % (checked against a 10^6-sample reference in tests).
+ */
+#ifndef AV_DELTA_H
+#define AV_DELTA_H
+
+#include "av_error.h"
+
+/* The hidden states as the control layer sees them: K Gaussians over the
+ * `dim`-dimensional normalised kinematic parameters, and the normalised
+ * transition matrix T (row i: P(next = j | now = i)). */
+typedef struct av_states {
+    int K, dim;
+    const double *mu;   /* K × dim */
+    const double *cov;  /* K × dim × dim */
+    const double *T;    /* K × K, rows sum to 1 */
+} av_states;
+
+#define AV_DELTA_POINTS 512
+
+/* δ for n parameter vectors y (n × dim): out is n × K. Fails if a
+ * covariance is not positive definite. */
+int av_delta_compute(const av_states *st, const double *y, int n, int npoints, double *out,
+                     av_error *err);
+
+/* Plain Monte-Carlo estimate with `samples` pseudo-random draws (seeded), for
+ * checking the quadrature. */
+double av_delta_reference(const av_states *st, int state, const double *y, long samples,
+                          unsigned long seed);
+
+/* Cholesky factor L (lower, row-major) of a dim × dim matrix; -1 if not PD. */
+int av_cholesky(const double *A, int dim, double *L);
+
+#endif

@@ -16,6 +16,7 @@ lib_sources = files(
   'av_parallel.c',
   'av_mdp.c',
   'av_dpsynth.c',
+  'av_controller.c',
 )
 
 libcrypto_dep = dependency('libcrypto')

@@ -16,6 +16,7 @@ unit_tests = {
   'segment' : [],
   'kinematics' : [],
   'control' : [],
+  'controller' : [],
   'library' : [],
   'motion_realdata' : [],
 }

@@ -35,6 +35,8 @@ endif
 
 conf = configuration_data()
 conf.set_quoted('AV_VERSION', meson.project_version())
+conf.set_quoted('AV_SOURCE_ROOT', meson.project_source_root())
+conf.set_quoted('AV_BUILD_ROOT', meson.project_build_root())
 configure_file(output : 'av_config.h', configuration : conf)
 config_inc = include_directories('.')
 

@@ -9,6 +9,16 @@ avatar_exe = executable('avatar', avatar_cli_sources,
   include_directories : config_inc,
   dependencies : [libavatar_dep])
 
-avatard_exe = executable('avatard', 'avatard.c',
+avatard_sources = files(
+  'avatard.c',
+  'config.c',
+  'http.c',
+  'log.c',
+  'metrics.c',
+  'server.c',
+)
+
+avatard_exe = executable('avatard', avatard_sources,
   include_directories : config_inc,
-  dependencies : [libavatar_dep, libuv_dep, lws_dep, opus_dep, sndfile_dep, jansson_dep])
+  dependencies : [libavatar_dep, libuv_dep, lws_dep, opus_dep, sndfile_dep, jansson_dep,
+                  thread_dep])

@@ -1,0 +1,295 @@
+/* config: loading and validating avatard's configuration (see config.h). */
+#include "config.h"
+#include "av_config.h"
+#include "av_fileio.h"
+
+#include <jansson.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* ==== Defaults ==== */
+
+static char *dup_or_null(const char *s) { return s ? strdup(s) : NULL; }
+
+static void set_str(char **dst, const char *s)
+{
+    free(*dst);
+    *dst = dup_or_null(s);
+}
+
+void avd_config_default(avd_config *cfg)
+{
+    memset(cfg, 0, sizeof *cfg);
+    cfg->listen = strdup("127.0.0.1");
+    cfg->port = 8080;
+    cfg->web_root = strdup(AV_SOURCE_ROOT "/client-web");
+    cfg->look_ahead_ms = 150;
+    cfg->log_level = AVD_LOG_INFO;
+    cfg->max_connections = 4096;
+    cfg->max_speakers_per_room = 1024;
+    cfg->max_message_bytes = 64 * 1024;
+    cfg->send_queue_bytes = 1 << 20;
+    cfg->default_room.controller = strdup(AV_BUILD_ROOT "/default/controller.avc");
+    cfg->default_room.model = strdup(AV_SOURCE_ROOT "/configs/default/model.avm");
+    cfg->default_room.voice_relay = 1;
+    cfg->nrooms = 1;
+    avd_room_config *r = &cfg->rooms[0];
+    r->name = strdup("lobby");
+    r->controller = strdup(cfg->default_room.controller);
+    r->model = strdup(cfg->default_room.model);
+    r->voice_relay = 1;
+}
+
+static void room_free(avd_room_config *r)
+{
+    free(r->name);
+    free(r->controller);
+    free(r->model);
+    free(r->library);
+    memset(r, 0, sizeof *r);
+}
+
+void avd_config_free(avd_config *cfg)
+{
+    free(cfg->listen);
+    free(cfg->web_root);
+    free(cfg->auth_secret);
+    room_free(&cfg->default_room);
+    for (int i = 0; i < cfg->nrooms; i++)
+        room_free(&cfg->rooms[i]);
+    memset(cfg, 0, sizeof *cfg);
+}
+
+const avd_room_config *avd_config_room(const avd_config *cfg, const char *name)
+{
+    for (int i = 0; i < cfg->nrooms; i++)
+        if (strcmp(cfg->rooms[i].name, name) == 0)
+            return &cfg->rooms[i];
+    return NULL;
+}
+
+static const char *const LEVELS[] = {"error", "warn", "info", "debug"};
+
+const char *avd_log_level_name(avd_log_level l) { return LEVELS[l]; }
+
+int avd_log_level_parse(const char *s, avd_log_level *out)
+{
+    for (int i = 0; i < 4; i++)
+        if (strcmp(s, LEVELS[i]) == 0) {
+            *out = (avd_log_level)i;
+            return 0;
+        }
+    return -1;
+}
+
+/* ==== Typed getters ==== */
+
+typedef struct loader {
+    const char *path;
+    char *dir;       /* the file's directory, for relative paths */
+    av_error *err;
+} loader;
+
+static int get_int(loader *L, json_t *v, const char *key, int lo, int hi, int *out)
+{
+    if (!json_is_integer(v) || json_integer_value(v) < lo || json_integer_value(v) > hi)
+        return av_error_set(L->err, "%s: key '%s' must be an integer from %d to %d", L->path,
+                            key, lo, hi);
+    *out = (int)json_integer_value(v);
+    return 0;
+}
+
+static int get_bool(loader *L, json_t *v, const char *key, int *out)
+{
+    if (!json_is_boolean(v))
+        return av_error_set(L->err, "%s: key '%s' must be true or false", L->path, key);
+    *out = json_is_true(v);
+    return 0;
+}
+
+static int get_str(loader *L, json_t *v, const char *key, char **out)
+{
+    if (!json_is_string(v))
+        return av_error_set(L->err, "%s: key '%s' must be a string", L->path, key);
+    set_str(out, json_string_value(v));
+    return 0;
+}
+
+/* A path: relative ones are relative to the config file's directory. */
+static int get_path(loader *L, json_t *v, const char *key, char **out)
+{
+    if (!json_is_string(v) || !json_string_value(v)[0])
+        return av_error_set(L->err, "%s: key '%s' must be a non-empty path", L->path, key);
+    const char *s = json_string_value(v);
+    free(*out);
+    *out = s[0] == '/' ? strdup(s) : av_path_join(L->dir, s);
+    return 0;
+}
+
+/* ==== Sections ==== */
+
+static int load_room(loader *L, json_t *o, const char *ctx, avd_room_config *r)
+{
+    if (!json_is_object(o))
+        return av_error_set(L->err, "%s: '%s' must be an object", L->path, ctx);
+    const char *k;
+    json_t *v;
+    char key[256];
+    json_object_foreach(o, k, v) {
+        snprintf(key, sizeof key, "%s.%s", ctx, k);
+        int rc;
+        if (strcmp(k, "controller") == 0)
+            rc = get_path(L, v, key, &r->controller);
+        else if (strcmp(k, "model") == 0)
+            rc = get_path(L, v, key, &r->model);
+        else if (strcmp(k, "library") == 0)
+            rc = get_path(L, v, key, &r->library);
+        else if (strcmp(k, "voice_relay") == 0)
+            rc = get_bool(L, v, key, &r->voice_relay);
+        else
+            rc = av_error_set(L->err, "%s: unknown key '%s'", L->path, key);
+        if (rc)
+            return -1;
+    }
+    return 0;
+}
+
+static int load_rooms(loader *L, json_t *o, avd_config *cfg)
+{
+    if (!json_is_object(o))
+        return av_error_set(L->err, "%s: 'rooms' must be an object of room name -> room",
+                            L->path);
+    for (int i = 0; i < cfg->nrooms; i++)
+        room_free(&cfg->rooms[i]);
+    cfg->nrooms = 0;
+    const char *name;
+    json_t *v;
+    json_object_foreach(o, name, v) {
+        if (cfg->nrooms == AVD_MAX_ROOMS)
+            return av_error_set(L->err, "%s: more than %d rooms", L->path, AVD_MAX_ROOMS);
+        if (!name[0] || strlen(name) > 64)
+            return av_error_set(L->err, "%s: room names must be 1 to 64 characters", L->path);
+        avd_room_config *r = &cfg->rooms[cfg->nrooms++];
+        r->name = strdup(name);
+        r->voice_relay = 1;
+        char ctx[128];
+        snprintf(ctx, sizeof ctx, "rooms.%s", name);
+        if (load_room(L, v, ctx, r) != 0)
+            return -1;
+        if (!r->controller || !r->model)
+            return av_error_set(L->err, "%s: room '%s' needs 'controller' and 'model'", L->path,
+                                name);
+    }
+    return 0;
+}
+
+static int load_limits(loader *L, json_t *o, avd_config *cfg)
+{
+    if (!json_is_object(o))
+        return av_error_set(L->err, "%s: 'limits' must be an object", L->path);
+    const char *k;
+    json_t *v;
+    json_object_foreach(o, k, v) {
+        char key[128];
+        snprintf(key, sizeof key, "limits.%s", k);
+        int rc;
+        if (strcmp(k, "max_connections") == 0)
+            rc = get_int(L, v, key, 1, 1000000, &cfg->max_connections);
+        else if (strcmp(k, "max_speakers_per_room") == 0)
+            rc = get_int(L, v, key, 1, 100000, &cfg->max_speakers_per_room);
+        else if (strcmp(k, "max_message_bytes") == 0)
+            rc = get_int(L, v, key, 256, 16 << 20, &cfg->max_message_bytes);
+        else if (strcmp(k, "send_queue_bytes") == 0)
+            rc = get_int(L, v, key, 4096, 1 << 30, &cfg->send_queue_bytes);
+        else
+            rc = av_error_set(L->err, "%s: unknown key '%s'", L->path, key);
+        if (rc)
+            return -1;
+    }
+    return 0;
+}
+
+static int load_auth(loader *L, json_t *o, avd_config *cfg)
+{
+    if (!json_is_object(o))
+        return av_error_set(L->err, "%s: 'auth' must be an object", L->path);
+    const char *k;
+    json_t *v;
+    json_object_foreach(o, k, v) {
+        int rc;
+        if (strcmp(k, "enabled") == 0)
+            rc = get_bool(L, v, "auth.enabled", &cfg->auth_enabled);
+        else if (strcmp(k, "secret") == 0)
+            rc = get_str(L, v, "auth.secret", &cfg->auth_secret);
+        else
+            rc = av_error_set(L->err, "%s: unknown key 'auth.%s'", L->path, k);
+        if (rc)
+            return -1;
+    }
+    if (cfg->auth_enabled && (!cfg->auth_secret || strlen(cfg->auth_secret) < 16))
+        return av_error_set(L->err, "%s: auth is enabled but 'auth.secret' is missing or "
+                            "shorter than 16 characters", L->path);
+    return 0;
+}
+
+static int load_top(loader *L, const char *k, json_t *v, avd_config *cfg)
+{
+    if (strcmp(k, "listen") == 0)
+        return get_str(L, v, k, &cfg->listen);
+    if (strcmp(k, "port") == 0)
+        return get_int(L, v, k, 0, 65535, &cfg->port);
+    if (strcmp(k, "workers") == 0)
+        return get_int(L, v, k, 0, 256, &cfg->workers);
+    if (strcmp(k, "web_root") == 0)
+        return get_path(L, v, k, &cfg->web_root);
+    if (strcmp(k, "look_ahead_ms") == 0)
+        return get_int(L, v, k, 0, 2000, &cfg->look_ahead_ms);
+    if (strcmp(k, "log_level") == 0) {
+        if (!json_is_string(v) || avd_log_level_parse(json_string_value(v), &cfg->log_level))
+            return av_error_set(L->err, "%s: key 'log_level' must be error, warn, info or debug",
+                                L->path);
+        return 0;
+    }
+    if (strcmp(k, "create_rooms") == 0)
+        return get_bool(L, v, k, &cfg->create_rooms);
+    if (strcmp(k, "default_room") == 0)
+        return load_room(L, v, "default_room", &cfg->default_room);
+    if (strcmp(k, "rooms") == 0)
+        return load_rooms(L, v, cfg);
+    if (strcmp(k, "limits") == 0)
+        return load_limits(L, v, cfg);
+    if (strcmp(k, "auth") == 0)
+        return load_auth(L, v, cfg);
+    if (k[0] == '_')
+        return 0; /* "_comment" and friends */
+    return av_error_set(L->err, "%s: unknown key '%s'", L->path, k);
+}
+
+int avd_config_load_file(avd_config *cfg, const char *path, av_error *err)
+{
+    json_error_t jerr;
+    json_t *root = json_load_file(path, JSON_REJECT_DUPLICATES, &jerr);
+    if (!root)
+        return av_error_set(err, "%s:%d: %s", path, jerr.line, jerr.text);
+    if (!json_is_object(root)) {
+        json_decref(root);
+        return av_error_set(err, "%s: the config must be a JSON object", path);
+    }
+    char *copy = strdup(path), *slash = copy ? strrchr(copy, '/') : NULL;
+    if (slash)
+        *slash = '\0';
+    loader L = {.path = path, .dir = slash ? copy : strdup("."), .err = err};
+    if (!slash)
+        free(copy);
+    int rc = 0;
+    const char *k;
+    json_t *v;
+    json_object_foreach(root, k, v) {
+        if ((rc = load_top(&L, k, v, cfg)) != 0)
+            break;
+    }
+    free(L.dir);
+    json_decref(root);
+    return rc;
+}

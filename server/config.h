@@ -1,0 +1,55 @@
+/* config: avatard's configuration, from the embedded default, a JSON file and
+ * command-line flags, in that order of precedence (flags win).
+ *
+ * Every key is documented in configs/README.md; an unknown key, a value of the
+ * wrong type or out of range fails the start with a message naming the key.
+ * Relative paths in a config file are taken relative to the file's directory.
+ * Owned by the loop thread; read-only once the daemon runs.
+ */
+#ifndef AVD_CONFIG_H
+#define AVD_CONFIG_H
+
+#include "av_error.h"
+
+#define AVD_MAX_ROOMS 256
+
+typedef struct avd_room_config {
+    char *name;
+    char *controller;     /* controller file */
+    char *model;          /* model file the controller was built for */
+    char *library;        /* library directory (default: the controller's) */
+    int voice_relay;      /* relay speakers' Opus to listeners (default 1) */
+} avd_room_config;
+
+typedef enum avd_log_level { AVD_LOG_ERROR, AVD_LOG_WARN, AVD_LOG_INFO, AVD_LOG_DEBUG } avd_log_level;
+
+typedef struct avd_config {
+    char *listen;             /* address, default "127.0.0.1" */
+    int port;                 /* default 8080; 0 = any free port */
+    int workers;              /* controller threads, 0 = number of cores */
+    char *web_root;           /* static files served at / */
+    int auth_enabled;
+    char *auth_secret;
+    int look_ahead_ms;        /* decisions this far ahead of their start, default 150 */
+    avd_log_level log_level;
+    int max_connections;
+    int max_speakers_per_room;
+    int max_message_bytes;
+    int send_queue_bytes;     /* per client, before coalescing then disconnecting */
+    int create_rooms;         /* rooms not in the config are created on first join */
+    avd_room_config default_room; /* template for created rooms (name unused) */
+    int nrooms;
+    avd_room_config rooms[AVD_MAX_ROOMS];
+} avd_config;
+
+/* The embedded default: 127.0.0.1:8080, a "lobby" room on the default
+ * controller built by setup under the build directory. */
+void avd_config_default(avd_config *cfg);
+/* Overlays a JSON file onto cfg. */
+int avd_config_load_file(avd_config *cfg, const char *path, av_error *err);
+void avd_config_free(avd_config *cfg);
+const avd_room_config *avd_config_room(const avd_config *cfg, const char *name);
+const char *avd_log_level_name(avd_log_level l);
+int avd_log_level_parse(const char *s, avd_log_level *out);
+
+#endif

@@ -1,0 +1,117 @@
+/* metrics: Prometheus text rendering of the daemon's figures (see metrics.h). */
+#include "metrics.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+avd_metrics avd_stats;
+
+static const double BOUNDS[AVD_HIST_BUCKETS] = {
+    0.00001, 0.00002, 0.00005, 0.0001, 0.0002, 0.0005, 0.001,
+    0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.5};
+
+static void hist_init(avd_hist *h, const char *name, const char *help)
+{
+    h->name = name;
+    h->help = help;
+}
+
+void avd_metrics_init(void)
+{
+    memset(&avd_stats, 0, sizeof avd_stats);
+    hist_init(&avd_stats.decode, "avatar_stage_decode_seconds", "Opus decode per packet");
+    hist_init(&avd_stats.prosody, "avatar_stage_prosody_seconds", "prosody per packet");
+    hist_init(&avd_stats.inference, "avatar_stage_inference_seconds", "CRF filter per step");
+    hist_init(&avd_stats.decision, "avatar_stage_decision_seconds", "policy per decision");
+    hist_init(&avd_stats.packet_to_event, "avatar_packet_to_event_seconds",
+              "audio packet arrival to gesture event ready");
+}
+
+void avd_hist_record(avd_hist *h, double s)
+{
+    int b = 0;
+    while (b < AVD_HIST_BUCKETS && s > BOUNDS[b])
+        b++;
+    atomic_fetch_add_explicit(&h->bucket[b], 1, memory_order_relaxed);
+    atomic_fetch_add_explicit(&h->count, 1, memory_order_relaxed);
+    atomic_fetch_add_explicit(&h->sum_ns, (unsigned long long)(s * 1e9), memory_order_relaxed);
+}
+
+typedef struct out { char *s; size_t len, cap; } out;
+
+static void put(out *o, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static void put(out *o, const char *fmt, ...)
+{
+    for (;;) {
+        va_list ap;
+        va_start(ap, fmt);
+        int n = vsnprintf(o->s ? o->s + o->len : NULL, o->s ? o->cap - o->len : 0, fmt, ap);
+        va_end(ap);
+        if (n < 0)
+            return;
+        if (o->s && o->len + (size_t)n < o->cap) {
+            o->len += (size_t)n;
+            return;
+        }
+        size_t cap = o->cap ? o->cap * 2 : 8192;
+        while (cap <= o->len + (size_t)n)
+            cap *= 2;
+        char *s = realloc(o->s, cap);
+        if (!s)
+            return;
+        o->s = s;
+        o->cap = cap;
+    }
+}
+
+static void metric(out *o, const char *name, const char *type, const char *help,
+                   long long value)
+{
+    put(o, "# HELP %s %s\n# TYPE %s %s\n%s %lld\n", name, help, name, type, name, value);
+}
+
+static void hist(out *o, avd_hist *h)
+{
+    put(o, "# HELP %s %s\n# TYPE %s histogram\n", h->name, h->help, h->name);
+    unsigned long long cum = 0;
+    for (int b = 0; b <= AVD_HIST_BUCKETS; b++) {
+        cum += atomic_load(&h->bucket[b]);
+        if (b < AVD_HIST_BUCKETS)
+            put(o, "%s_bucket{le=\"%g\"} %llu\n", h->name, BOUNDS[b], cum);
+        else
+            put(o, "%s_bucket{le=\"+Inf\"} %llu\n", h->name, cum);
+    }
+    put(o, "%s_sum %.9f\n%s_count %llu\n", h->name, atomic_load(&h->sum_ns) * 1e-9, h->name,
+        (unsigned long long)atomic_load(&h->count));
+}
+
+char *avd_metrics_render(size_t *len)
+{
+    out o = {0};
+    avd_metrics *m = &avd_stats;
+    metric(&o, "avatar_connections", "gauge", "open WebSocket sessions", atomic_load(&m->connections));
+    metric(&o, "avatar_speakers", "gauge", "sessions speaking", atomic_load(&m->speakers));
+    metric(&o, "avatar_listeners", "gauge", "sessions listening", atomic_load(&m->listeners));
+    metric(&o, "avatar_rooms", "gauge", "rooms open", atomic_load(&m->rooms));
+    metric(&o, "avatar_connections_total", "counter", "sessions accepted", (long long)atomic_load(&m->connections_total));
+    metric(&o, "avatar_connections_refused_total", "counter", "sessions refused", (long long)atomic_load(&m->connections_refused));
+    metric(&o, "avatar_audio_frames_in_total", "counter", "audio frames received", (long long)atomic_load(&m->audio_frames_in));
+    metric(&o, "avatar_bad_frames_total", "counter", "malformed frames dropped", (long long)atomic_load(&m->bad_frames));
+    metric(&o, "avatar_events_out_total", "counter", "gesture events sent", (long long)atomic_load(&m->events_out));
+    metric(&o, "avatar_decisions_total", "counter", "controller decisions", (long long)atomic_load(&m->decisions));
+    metric(&o, "avatar_queue_drops_total", "counter", "messages dropped from full queues", (long long)atomic_load(&m->queue_drops));
+    metric(&o, "avatar_coalesced_total", "counter", "events replaced by a newer one for a slow client", (long long)atomic_load(&m->coalesced));
+    metric(&o, "avatar_slow_disconnects_total", "counter", "clients cut for staying over their send queue", (long long)atomic_load(&m->slow_disconnects));
+    metric(&o, "avatar_relayed_frames_total", "counter", "voice frames relayed to listeners", (long long)atomic_load(&m->relayed_frames));
+    metric(&o, "avatar_errors_sent_total", "counter", "error messages sent", (long long)atomic_load(&m->errors_sent));
+    hist(&o, &m->decode);
+    hist(&o, &m->prosody);
+    hist(&o, &m->inference);
+    hist(&o, &m->decision);
+    hist(&o, &m->packet_to_event);
+    if (len)
+        *len = o.len;
+    return o.s;
+}

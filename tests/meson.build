@@ -32,6 +32,7 @@ endforeach
 # Integration: the built binaries, run as a user would.
 integration_tests = {
   'cli_library' : [jansson_dep, m_dep],
+  'daemon_http' : [],
 }
 foreach name, extra_deps : integration_tests
   exe = executable('test_' + name, 'integration' / 'test_' + name + '.c',

@@ -1,0 +1,63 @@
+/* test_daemon_http: the real daemon on a loopback port: /healthz, /metrics,
+ * the web root, 404s, a clean SIGTERM exit within 2 s, and clear start-up
+ * errors (port in use, bad config key, missing config file). */
+#include "av_test.h"
+#include "daemon_harness.h"
+
+static int run_status(const char *args, char *out, size_t cap)
+{
+    const char *bin = getenv("AVATAR_BIN");
+    char cmd[8192];
+    snprintf(cmd, sizeof cmd, "%s/avatard %s 2>&1", bin ? bin : "build/server", args);
+    FILE *p = popen(cmd, "r");
+    size_t n = p ? fread(out, 1, cap - 1, p) : 0;
+    out[n] = '\0';
+    int st = p ? pclose(p) : -1;
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+int main(void)
+{
+    daemon_proc d;
+    const char *args[] = {NULL};
+    CHECK(daemon_start(&d, args) == 0, "daemon starts and prints its URL");
+    if (d.port <= 0)
+        return av_test_end();
+    static char buf[1 << 16];
+    CHECK(http_get(d.port, "/healthz", buf, sizeof buf) == 200 && strstr(buf, "\"ok\""),
+          "/healthz answers ok: %.200s", buf);
+    CHECK(http_get(d.port, "/metrics", buf, sizeof buf) == 200 &&
+              strstr(buf, "# TYPE avatar_connections gauge") &&
+              strstr(buf, "avatar_packet_to_event_seconds_bucket{le=\"+Inf\"}"),
+          "/metrics is Prometheus text with the latency histograms");
+    CHECK(http_get(d.port, "/", buf, sizeof buf) == 200 && strstr(buf, "text/html"),
+          "the web client is served at /");
+    CHECK(http_get(d.port, "/no/such/file", buf, sizeof buf) == 404, "unknown paths give 404");
+
+    /* A second daemon on the same port fails clearly. */
+    char cmdargs[4400], out[8192];
+    snprintf(cmdargs, sizeof cmdargs, "--port %d", d.port);
+    CHECK(run_status(cmdargs, out, sizeof out) == 1 && strstr(out, "cannot listen on"),
+          "port in use: exit 1 and a message, got: %s", out);
+
+    double secs;
+    int rc = daemon_stop(&d, &secs);
+    CHECK(rc == 0, "SIGTERM exits 0, got %d", rc);
+    CHECK(secs < 2.0, "SIGTERM exit took %.2f s, limit 2 s", secs);
+
+    const char *dir = av_test_tmpdir();
+    char cfg[4200];
+    snprintf(cfg, sizeof cfg, "%s/bad.json", dir);
+    av_test_write(cfg, "{\"port\": 0, \"limits\": {\"max_conections\": 10}}");
+    snprintf(cmdargs, sizeof cmdargs, "--config %s", cfg);
+    CHECK(run_status(cmdargs, out, sizeof out) == 1 && strstr(out, "unknown key 'limits.max_conections'"),
+          "bad config key named: %s", out);
+    av_test_write(cfg, "{\"port\": \"eighty\"}");
+    CHECK(run_status(cmdargs, out, sizeof out) == 1 && strstr(out, "'port' must be an integer"),
+          "bad config type named: %s", out);
+    CHECK(run_status("--config /nonexistent.json", out, sizeof out) == 1 &&
+              strstr(out, "/nonexistent.json"), "missing config named: %s", out);
+    CHECK(run_status("--bogus", out, sizeof out) == 2, "unknown flag: exit 2");
+    CHECK(run_status("--help", out, sizeof out) == 0 && strstr(out, "--config"), "--help");
+    return av_test_end();
+}

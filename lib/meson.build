@@ -17,6 +17,7 @@ lib_sources = files(
   'av_mdp.c',
   'av_dpsynth.c',
   'av_controller.c',
+  'av_motion_stats.c',
 )
 
 libcrypto_dep = dependency('libcrypto')

@@ -17,6 +17,7 @@ unit_tests = {
   'kinematics' : [],
   'control' : [],
   'controller' : [],
+  'motion_stats' : [],
   'library' : [],
   'motion_realdata' : [],
 }

@@ -1,0 +1,182 @@
+/* av_proto_msg: the JSON control messages of avatar.v1 (text frames).
+ *
+ * Every text frame is one JSON object whose "type" names the message
+ * (PROTOCOL.md, "Messages"). avp_msg_parse checks a received text the way
+ * the protocol says: required fields present, every field of its type and
+ * range, unknown fields ignored, an optional field given as null taken as
+ * absent; a failure carries AVP_ERR_BAD_MESSAGE (or AVP_ERR_UNKNOWN_TYPE) and
+ * a message naming the message type and the field's path, e.g.
+ * "welcome: field 'room.avatars[1].name' is missing".
+ *
+ * avp_msg_json and avp_msg_dump build the canonical JSON of a message from
+ * the struct (fields in a fixed order, optional fields only when set) and
+ * check it with the same validator, so what one side builds the other
+ * accepts. Times are integer microseconds on the server clock, below 2^53.
+ */
+#ifndef AV_PROTO_MSG_H
+#define AV_PROTO_MSG_H
+
+#include "av_proto.h"
+
+#include <jansson.h>
+
+#define AVP_CLIENT_MAX 128       /* bytes of hello's client string */
+#define AVP_TEXT_MAX 1024        /* URLs, hashes, error messages */
+#define AVP_STYLES_MAX 32        /* weights in one style message */
+#define AVP_LIST_MAX 1024        /* names in a welcome list */
+#define AVP_ROOM_AVATARS_MAX 65535
+#define AVP_DELAY_MAX 10000000   /* µs: look-ahead and playout delay, 10 s */
+
+typedef enum avp_msg_type {
+    /* client → server */
+    AVP_MSG_HELLO = 1,
+    AVP_MSG_STYLE,
+    AVP_MSG_GESTURE,
+    AVP_MSG_PING,
+    /* server → client */
+    AVP_MSG_WELCOME,
+    AVP_MSG_JOINED,
+    AVP_MSG_LEFT,
+    AVP_MSG_SPEAKING,
+    AVP_MSG_KEYWORD,
+    AVP_MSG_PONG,
+    AVP_MSG_ERROR,
+} avp_msg_type;
+
+/* "hello" for AVP_MSG_HELLO; NULL for anything else. */
+const char *avp_msg_type_name(avp_msg_type type);
+
+typedef struct avp_hello {
+    const char *room;        /* identifier */
+    avp_role role;
+    const char *avatar;      /* label; required unless role is listener */
+    const char *token;       /* NULL when the server runs without auth */
+    const char *client;      /* NULL, or "name/version" */
+    int telemetry;           /* 1: send me telemetry frames */
+} avp_hello;
+
+typedef struct avp_weight {
+    const char *name;        /* identifier: a tone */
+    double weight;           /* [0, 1] */
+} avp_weight;
+
+typedef struct avp_style {
+    size_t count;            /* 0: neutral */
+    const avp_weight *weights;
+} avp_style;
+
+typedef struct avp_gesture {
+    const char *name;        /* identifier: a gesture of the library */
+} avp_gesture;
+
+typedef struct avp_ping {
+    double client_time;      /* any unit; echoed in pong */
+} avp_ping;
+
+/* An avatar in a room; its current segment when has_state. */
+typedef struct avp_avatar {
+    uint32_t id;
+    const char *name;
+    int speaking;
+    int has_state;
+    uint32_t segment, frame;
+    uint64_t start_time;
+} avp_avatar;
+
+typedef struct avp_library_info {
+    const char *name;
+    const char *url;         /* the library directory; manifest at url + "manifest.json" */
+    const char *hash;        /* opaque; changes when any library file does */
+    double fps;
+    uint32_t segments;       /* valid segment ids are 0 .. segments - 1 */
+} avp_library_info;
+
+typedef struct avp_welcome {
+    const char *session;
+    uint64_t server_time;
+    uint32_t lookahead_us;
+    uint32_t playout_delay_us;
+    uint32_t max_message_bytes;
+    avp_role role;
+    int has_avatar_id;       /* set for speaker and both */
+    uint32_t avatar_id;
+    int relay;               /* voice relay on in this room */
+    const char *room;
+    size_t navatars;
+    const avp_avatar *avatars;
+    avp_library_info library;
+    size_t nstyles, ngestures, nkeywords;
+    const char *const *styles;    /* identifiers */
+    const char *const *gestures;  /* identifiers */
+    const char *const *keywords;  /* labels */
+} avp_welcome;
+
+typedef struct avp_joined {
+    avp_avatar avatar;
+} avp_joined;
+
+typedef struct avp_left {
+    uint32_t avatar;
+} avp_left;
+
+typedef struct avp_speaking {
+    uint32_t avatar;
+    int speaking;
+    uint64_t time;
+} avp_speaking;
+
+typedef struct avp_keyword {
+    uint32_t avatar;
+    const char *word;        /* label */
+    uint64_t time, end_time; /* the word's start and end */
+} avp_keyword;
+
+typedef struct avp_pong {
+    double client_time;
+    uint64_t server_time;
+} avp_pong;
+
+typedef struct avp_errmsg {
+    int code;                /* avp_code, or a later version's number */
+    const char *name;
+    const char *message;
+    int fatal;
+} avp_errmsg;
+
+typedef struct avp_msg {
+    avp_msg_type type;
+    union {
+        avp_hello hello;
+        avp_style style;
+        avp_gesture gesture;
+        avp_ping ping;
+        avp_welcome welcome;
+        avp_joined joined;
+        avp_left left;
+        avp_speaking speaking;
+        avp_keyword keyword;
+        avp_pong pong;
+        avp_errmsg error;
+    };
+    /* set by the parser: the strings and arrays above point into these */
+    json_t *json_;
+    void *mem_[4];
+} avp_msg;
+
+/* Parses a text frame meant for `dir` (a server passes AVP_TO_SERVER: a
+ * server message from a client is AVP_ERR_UNKNOWN_TYPE). On success call
+ * avp_msg_free. On failure *out needs no freeing. */
+int avp_msg_parse(const char *text, size_t len, avp_dir dir, avp_msg *out, avp_error *err);
+/* The same on a parsed JSON value (borrowed; *out keeps its own reference). */
+int avp_msg_from_json(json_t *root, avp_dir dir, avp_msg *out, avp_error *err);
+/* Frees what a parse allocated; never call it on a message you filled in. */
+void avp_msg_free(avp_msg *m);
+
+/* The canonical JSON of a message (new reference), or NULL with err. */
+json_t *avp_msg_json(const avp_msg *m, avp_error *err);
+/* The same as compact text (free() it). */
+char *avp_msg_dump(const avp_msg *m, avp_error *err);
+/* The error message for an avp_error, fatal as avp_code_fatal says. */
+char *avp_msg_dump_error(const avp_error *e);
+
+#endif

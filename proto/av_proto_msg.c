@@ -345,7 +345,7 @@ static int parse_welcome(const vp *p, json_t *o, avp_msg *m)
         get_time(p, o, "server_time", &w->server_time) < 0 ||
         get_uint(p, o, "lookahead_us", 1, 0, AVP_DELAY_MAX, &u[0]) < 0 ||
         get_uint(p, o, "playout_delay_us", 1, 0, AVP_DELAY_MAX, &u[1]) < 0 ||
-        get_uint(p, o, "max_message_bytes", 1, 64, UINT32_MAX, &u[2]) < 0 ||
+        get_uint(p, o, "max_message_bytes", 1, AVP_MESSAGE_MIN, UINT32_MAX, &u[2]) < 0 ||
         get_role(p, o, "role", &w->role) < 0)
         return -1;
     w->lookahead_us = (uint32_t)u[0];

@@ -26,6 +26,7 @@
 #define AVP_LIST_MAX 1024        /* names in a welcome list */
 #define AVP_ROOM_AVATARS_MAX 65535
 #define AVP_DELAY_MAX 10000000   /* µs: look-ahead and playout delay, 10 s */
+#define AVP_MESSAGE_MIN 4096     /* the least max_message_bytes: a hello, an audio frame fit */
 
 typedef enum avp_msg_type {
     /* client → server */

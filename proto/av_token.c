@@ -188,6 +188,8 @@ static int read_payload(const uint8_t *text, size_t n, avp_token *t, const char 
 avp_token_status avp_token_verify(const char *token, const void *secret, size_t secret_len,
                                   int64_t now, avp_token *out, avp_error *err)
 {
+    if (!token)
+        return malformed(err, "missing");
     size_t n = strnlen(token, AVP_TOKEN_MAX + 1);
     if (n > AVP_TOKEN_MAX)
         return malformed(err, "longer than 1024 bytes");

@@ -81,7 +81,7 @@ export const LIMITS = Object.freeze({
   OPUS_MAX: 4000, DURATION_MIN: 480, DURATION_MAX: 2880, DURATION_STEP: 120,
   EVENTS_MAX: 1024, STATES_MAX: 255, TIME_MAX: Number.MAX_SAFE_INTEGER,
   NAME_MAX: 64, TOKEN_MAX: 1024, CLIENT_MAX: 128, TEXT_MAX: 1024, STYLES_MAX: 32,
-  LIST_MAX: 1024, ROOM_AVATARS_MAX: 65535, DELAY_MAX: 10000000,
+  LIST_MAX: 1024, ROOM_AVATARS_MAX: 65535, DELAY_MAX: 10000000, MESSAGE_MIN: 4096,
 });
 const L = LIMITS;
 const TWO32 = 4294967296;
@@ -531,7 +531,7 @@ function welcome(r) {
     type: 'welcome', session: r.str('session', true, 'label'), server_time: r.time('server_time'),
     lookahead_us: r.uint('lookahead_us', true, 0, L.DELAY_MAX),
     playout_delay_us: r.uint('playout_delay_us', true, 0, L.DELAY_MAX),
-    max_message_bytes: r.uint('max_message_bytes', true, 64, 0xffffffff), role: r.role('role'),
+    max_message_bytes: r.uint('max_message_bytes', true, L.MESSAGE_MIN, 0xffffffff), role: r.role('role'),
   };
   const id = r.u32('avatar_id', false);
   if (id === undefined && speaks(w.role))

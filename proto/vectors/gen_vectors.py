@@ -300,7 +300,7 @@ def json_cases():
 
     msg_same('welcome_full', WELCOME)
     minimal = {'type': 'welcome', 'session': 's-1', 'server_time': 0, 'lookahead_us': 0,
-               'playout_delay_us': 0, 'max_message_bytes': 64, 'role': 'listener',
+               'playout_delay_us': 0, 'max_message_bytes': 4096, 'role': 'listener',
                'relay': False, 'room': {'name': 'lobby', 'avatars': []}, 'library': LIB}
     msg('welcome_listener_minimal', minimal,
         with_(minimal, styles=[], gestures=[], keywords=[]),
@@ -351,6 +351,8 @@ def json_cases():
             "'lookahead_us'")
     msg_bad('welcome_bad_style_entry', with_(WELCOME, styles=['happy', 5]), 'bad_message',
             "'styles[1]'")
+    msg_bad('welcome_max_message_under_4096', with_(WELCOME, max_message_bytes=4095),
+            'bad_message', "'max_message_bytes'")
     msg_bad('welcome_relay_missing', with_(WELCOME, relay=None), 'bad_message', "'relay'")
     msg_bad('keyword_ends_before_it_starts',
             {'type': 'keyword', 'avatar': 4, 'word': 'hi', 'time': 10, 'end_time': 9},

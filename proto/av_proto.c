@@ -131,12 +131,37 @@ int avp_ident_ok(const char *s)
     return n >= 1 && n <= AVP_NAME_MAX;
 }
 
+/* Length of the UTF-8 sequence at s (1..4), or 0 if it is not well formed
+ * (RFC 3629: no overlong forms, no surrogates, nothing above U+10FFFF). */
+static int utf8_seq(const unsigned char *s)
+{
+    unsigned c = s[0];
+    if (c < 0x80)
+        return 1;
+    int n = c >= 0xf0 ? 4 : c >= 0xe0 ? 3 : c >= 0xc2 ? 2 : 0;
+    if (n == 0 || c > 0xf4)
+        return 0;
+    for (int i = 1; i < n; i++)
+        if ((s[i] & 0xc0) != 0x80)
+            return 0;
+    if ((c == 0xe0 && s[1] < 0xa0) || (c == 0xed && s[1] > 0x9f) ||
+        (c == 0xf0 && s[1] < 0x90) || (c == 0xf4 && s[1] > 0x8f))
+        return 0;
+    return n;
+}
+
 int avp_label_ok(const char *s, size_t max)
 {
+    const unsigned char *u = (const unsigned char *)s;
     size_t n = 0;
-    for (; s[n]; n++)
-        if ((unsigned char)s[n] < 0x20 || s[n] == 0x7f)
+    while (u[n]) {
+        if (u[n] < 0x20 || u[n] == 0x7f)
             return 0;
+        int k = utf8_seq(u + n);
+        if (!k)
+            return 0;
+        n += (size_t)k;
+    }
     return n >= 1 && n <= max;
 }
 

@@ -97,8 +97,8 @@ static inline int avp_role_allows(avp_role granted, avp_role wanted)
 
 /* Identifier: 1..AVP_NAME_MAX bytes of [A-Za-z0-9_.-] (rooms, gestures, styles). */
 int avp_ident_ok(const char *s);
-/* Label: 1..max bytes of UTF-8 without control characters (avatar names,
- * keywords, client names). Assumes valid UTF-8 (jansson guarantees it). */
+/* Label: 1..max bytes of well-formed UTF-8 without control characters
+ * (avatar names, keywords, client names). */
 int avp_label_ok(const char *s, size_t max);
 
 /* ==== Binary frames (PROTOCOL.md, "Binary frames") ==== */

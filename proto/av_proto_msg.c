@@ -441,7 +441,8 @@ static void set_int(json_t *o, const char *key, uint64_t v)
 
 static void set_real(json_t *o, const char *key, double v)
 {
-    json_object_set_new(o, key, json_real(v));
+    json_t *r = json_real(v); /* NULL for NaN and infinities: null, which fails validation */
+    json_object_set_new(o, key, r ? r : json_null());
 }
 
 static void set_bool(json_t *o, const char *key, int v)

@@ -226,7 +226,7 @@ int avp_token_check(const avp_token *t, const char *room, const char *avatar, av
     if (strcmp(t->room, room) != 0)
         return avp_error_set(err, AVP_ERR_WRONG_ROOM, "token: for room \"%s\", not \"%s\"",
                              t->room, room);
-    if (!avp_role_allows(t->role, role))
+    if (!avp_role_name(role) || !avp_role_allows(t->role, role))
         return avp_error_set(err, AVP_ERR_WRONG_ROLE, "token: grants %s, not %s",
                              avp_role_name(t->role), avp_role_name(role) ? avp_role_name(role) : "?");
     if ((role & AVP_ROLE_SPEAKER) && (!avatar || strcmp(t->avatar, avatar) != 0))

@@ -615,6 +615,33 @@ static void test_token_properties(void)
     avp_token bad = {.room = "a room", .avatar = "x", .role = AVP_ROLE_LISTENER, .expires = 1};
     CHECK(avp_token_mint(&bad, secret, sizeof secret, tok, sizeof tok, &err) == -1,
           "a bad room name is refused");
+    avp_token latin1 = {.room = "lobby", .avatar = "Zo\xeb", .role = AVP_ROLE_SPEAKER, .expires = 1};
+    CHECK(avp_token_mint(&latin1, secret, sizeof secret, tok, sizeof tok, &err) == -1,
+          "an avatar name that is not UTF-8 is refused");
+    CHECK(avp_token_check(&t, "lobby", "alice", (avp_role)0, &err) == -1 &&
+          err.code == AVP_ERR_WRONG_ROLE, "role 0 is no role");
+}
+
+/* Labels are well-formed UTF-8 without control characters. */
+static void test_labels(void)
+{
+    CHECK(avp_label_ok("Zo\xc3\xab \xf0\x9f\x8e\xa4", 64), "UTF-8 with a 4-byte sequence");
+    const char *bad[] = {"", "a\tb", "x\x7f", "\xc3", "\xc0\xaf", "\xed\xa0\x80",
+                         "\xf4\x90\x80\x80", "\xe2\x82", "\xff"};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++)
+        CHECK(!avp_label_ok(bad[i], 64), "label %zu is refused", i);
+    CHECK(avp_label_ok("\xe2\x82\xac", 3) && !avp_label_ok("\xe2\x82\xac", 2),
+          "the limit counts bytes");
+    CHECK(avp_ident_ok("r.1_x-Y") && !avp_ident_ok("a b") && !avp_ident_ok(""), "identifiers");
+
+    avp_msg m = {.type = AVP_MSG_PING};
+    m.ping.client_time = NAN;
+    avp_error err;
+    char *s = avp_msg_dump(&m, &err);
+    CHECK(!s, "a NaN client_time is not built");
+    if (!s)
+        CHECK_ERR(err.msg, "'client_time'");
+    free(s);
 }
 
 int main(void)
@@ -626,5 +653,6 @@ int main(void)
     test_builders();
     test_codes();
     test_token_properties();
+    test_labels();
     return av_test_end();
 }

@@ -1,0 +1,107 @@
+/* resources: loading and sharing rooms' model/controller/library (see resources.h). */
+#include "resources.h"
+#include "av_fileio.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define MAX_LOADED 64
+static avd_resources *loaded[MAX_LOADED];
+
+/* The controller records its library as given at build time; a relative path
+ * is taken relative to the controller file's directory. */
+static char *library_dir_of(const avd_room_config *rc, const av_controller *ctl)
+{
+    if (rc->library)
+        return strdup(rc->library);
+    if (ctl->library_path[0] == '/')
+        return strdup(ctl->library_path);
+    char *dir = strdup(rc->controller);
+    char *slash = dir ? strrchr(dir, '/') : NULL;
+    if (!slash) {
+        free(dir);
+        return strdup(ctl->library_path);
+    }
+    *slash = '\0';
+    char *p = av_path_join(dir, ctl->library_path);
+    free(dir);
+    return p;
+}
+
+static int load(avd_resources *r, const avd_room_config *rc, av_error *err)
+{
+    if (av_controller_load(&r->ctl, rc->controller, err) != 0)
+        return -1;
+    if (av_controller_check_model(&r->ctl, rc->model, err) != 0)
+        return -1;
+    if (av_model_load(&r->model, rc->model, err) != 0)
+        return -1;
+    r->library_dir = library_dir_of(rc, &r->ctl);
+    if (!r->library_dir)
+        return av_error_set(err, "out of memory");
+    if (av_controller_check_library(&r->ctl, r->library_dir, err) != 0)
+        return -1;
+    if (av_library_load(&r->lib, r->library_dir, err) != 0)
+        return -1;
+    if (r->lib.nsegments != r->ctl.N || r->model.K != r->ctl.K)
+        return av_error_set(err, "%s: the controller does not match its library or model "
+                            "(segments %d vs %d, states %d vs %d)", rc->controller,
+                            r->ctl.N, r->lib.nsegments, r->ctl.K, r->model.K);
+    char *avl = av_path_join(r->library_dir, AV_LIBRARY_FILE);
+    int rc2 = avl ? av_sha256_file(avl, r->library_hash, err) : -1;
+    free(avl);
+    r->fps = r->lib.nclips ? 1.0 / r->lib.clips[0].frame_time : 30;
+    return rc2;
+}
+
+static void unload(avd_resources *r)
+{
+    av_model_free(&r->model);
+    av_controller_free(&r->ctl);
+    av_library_free(&r->lib);
+    free(r->controller_path);
+    free(r->library_dir);
+    free(r);
+}
+
+avd_resources *avd_resources_get(const avd_room_config *rc, av_error *err)
+{
+    for (int i = 0; i < MAX_LOADED; i++)
+        if (loaded[i] && strcmp(loaded[i]->controller_path, rc->controller) == 0) {
+            loaded[i]->refs++;
+            return loaded[i];
+        }
+    int slot = -1;
+    for (int i = 0; i < MAX_LOADED && slot < 0; i++)
+        if (!loaded[i])
+            slot = i;
+    if (slot < 0) {
+        av_error_set(err, "more than %d distinct controllers", MAX_LOADED);
+        return NULL;
+    }
+    avd_resources *r = calloc(1, sizeof *r);
+    if (!r || !(r->controller_path = strdup(rc->controller))) {
+        free(r);
+        av_error_set(err, "out of memory");
+        return NULL;
+    }
+    if (load(r, rc, err) != 0) {
+        av_error_prefix(err, "room '%s'", rc->name ? rc->name : "(default)");
+        unload(r);
+        return NULL;
+    }
+    r->refs = 1;
+    loaded[slot] = r;
+    return r;
+}
+
+void avd_resources_put(avd_resources *r)
+{
+    if (!r || --r->refs > 0)
+        return;
+    for (int i = 0; i < MAX_LOADED; i++)
+        if (loaded[i] == r)
+            loaded[i] = NULL;
+    unload(r);
+}

@@ -1,0 +1,385 @@
+/* worker: controller threads and their queues (see worker.h). */
+#include "worker.h"
+#include "av_gesture.h"
+#include "clock.h"
+#include "metrics.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+#define TICK_NS 10000000ull          /* 10 ms */
+#define TELEMETRY_US 200000ull       /* 5 per second per speaker */
+
+struct avd_speaker {
+    uint32_t key;
+    int worker;
+    int index;                       /* in its worker's array */
+    av_gesture *g;
+    uint64_t t0_us;
+    uint64_t last_arrival_us;
+    uint32_t last_seq;
+    int speaking;
+    uint64_t last_telemetry_us;
+};
+
+typedef enum { CMD_AUDIO, CMD_REMOVE } cmd_kind;
+
+typedef struct cmd {
+    struct cmd *next;
+    cmd_kind kind;
+    avd_speaker *s;
+    uint64_t stamp_us, arrival_us;
+    uint32_t seq;
+    int end_of_talk;
+    size_t len;
+    uint8_t data[];
+} cmd;
+
+typedef struct worker {
+    struct avd_workers *pool;
+    int id;
+    uv_thread_t thread;
+    uv_mutex_t mutex;
+    uv_cond_t cond;
+    cmd *head, *tail;
+    int stop;
+    avd_speaker **speakers;          /* owned by the thread */
+    int nspeakers, cap;
+    /* speakers added but not yet picked up by the thread */
+    avd_speaker **incoming;
+    int nincoming, capin;
+} worker;
+
+struct avd_workers {
+    int n;
+    worker *w;
+    uv_async_t async;                /* loop thread */
+    uv_mutex_t rmutex;
+    avd_result *rhead, *rtail;
+    avd_results_fn fn;
+    void *ud;
+    uint32_t rr;                     /* round-robin assignment */
+};
+
+/* ==== Results, worker → loop ==== */
+
+static void post(struct avd_workers *p, avd_result *r)
+{
+    r->next = NULL;
+    uv_mutex_lock(&p->rmutex);
+    if (p->rtail)
+        p->rtail->next = r;
+    else
+        p->rhead = r;
+    p->rtail = r;
+    uv_mutex_unlock(&p->rmutex);
+    uv_async_send(&p->async);
+}
+
+static void on_async(uv_async_t *a)
+{
+    struct avd_workers *p = a->data;
+    uv_mutex_lock(&p->rmutex);
+    avd_result *list = p->rhead;
+    p->rhead = p->rtail = NULL;
+    uv_mutex_unlock(&p->rmutex);
+    if (list)
+        p->fn(p->ud, list);
+}
+
+void avd_results_free(avd_result *list)
+{
+    while (list) {
+        avd_result *n = list->next;
+        free(list);
+        list = n;
+    }
+}
+
+/* ==== The worker thread ==== */
+
+static double stream_s(const avd_speaker *s, uint64_t us)
+{
+    return us > s->t0_us ? (double)(us - s->t0_us) * 1e-6 : 0;
+}
+
+static void handle_audio(worker *w, cmd *c)
+{
+    avd_speaker *s = c->s;
+    double t0 = avd_mono_s();
+    av_error err;
+    if (av_gesture_feed_opus(s->g, c->data, (int)c->len, stream_s(s, c->stamp_us), &err) != 0) {
+        atomic_fetch_add(&avd_stats.bad_frames, 1);
+        avd_result *r = calloc(1, sizeof *r);
+        if (r) {
+            r->kind = AVD_R_AUDIO_ERROR;
+            r->key = s->key;
+            snprintf(r->message, sizeof r->message, "audio packet %u: %s", c->seq, err.msg);
+            post(w->pool, r);
+        }
+    } else {
+        avd_hist_record(&avd_stats.prosody, avd_mono_s() - t0);
+    }
+    s->last_arrival_us = c->arrival_us;
+    s->last_seq = c->seq;
+    s->speaking = !c->end_of_talk;
+    if (c->end_of_talk)
+        av_gesture_end_of_talk(s->g);
+}
+
+static void drop_speaker(worker *w, avd_speaker *s)
+{
+    int i = s->index;
+    if (i >= 0 && i < w->nspeakers && w->speakers[i] == s) {
+        w->speakers[i] = w->speakers[--w->nspeakers];
+        w->speakers[i]->index = i;
+    }
+    av_gesture_free(s->g);
+    free(s);
+}
+
+static void tick_speaker(worker *w, avd_speaker *s, uint64_t now)
+{
+    av_gesture_event ev[8];
+    double t0 = avd_mono_s();
+    int n = av_gesture_advance(s->g, stream_s(s, now), ev, 8);
+    if (n > 0)
+        avd_hist_record(&avd_stats.decision, (avd_mono_s() - t0) / n);
+    for (int i = 0; i < n; i++) {
+        avd_result *r = calloc(1, sizeof *r);
+        if (!r)
+            break;
+        r->kind = AVD_R_EVENT;
+        r->key = s->key;
+        r->segment = (uint32_t)ev[i].segment;
+        r->frame = (uint32_t)ev[i].frame;
+        r->start_us = s->t0_us + (uint64_t)(ev[i].start_s * 1e6);
+        r->speaking = ev[i].speaking;
+        r->audio_seq = s->last_seq;
+        r->last_arrival_us = s->last_arrival_us;
+        atomic_fetch_add(&avd_stats.decisions, 1);
+        post(w->pool, r);
+    }
+    if (now - s->last_telemetry_us >= TELEMETRY_US) {
+        s->last_telemetry_us = now;
+        avd_result *r = calloc(1, sizeof *r);
+        if (!r)
+            return;
+        r->kind = AVD_R_TELEMETRY;
+        r->key = s->key;
+        r->time_us = now;
+        double f0, db;
+        av_gesture_last_hop(s->g, &f0, &db);
+        r->pitch = (float)f0;
+        r->intensity = (float)db;
+        int K;
+        const double *b = av_gesture_belief(s->g, &K);
+        r->nstates = K < AVD_MAX_STATES ? K : AVD_MAX_STATES;
+        for (int k = 0; k < r->nstates; k++)
+            r->belief[k] = (float)b[k];
+        r->speaking = s->speaking;
+        post(w->pool, r);
+    }
+}
+
+static int push_speaker(worker *w, avd_speaker *s)
+{
+    if (w->nspeakers == w->cap) {
+        int cap = w->cap ? w->cap * 2 : 64;
+        avd_speaker **a = realloc(w->speakers, (size_t)cap * sizeof *a);
+        if (!a)
+            return -1;
+        w->speakers = a;
+        w->cap = cap;
+    }
+    s->index = w->nspeakers;
+    w->speakers[w->nspeakers++] = s;
+    return 0;
+}
+
+static void worker_main(void *arg)
+{
+    worker *w = arg;
+    uv_mutex_lock(&w->mutex);
+    while (!w->stop) {
+        if (!w->head && !w->nincoming)
+            uv_cond_timedwait(&w->cond, &w->mutex, TICK_NS);
+        cmd *list = w->head;
+        w->head = w->tail = NULL;
+        avd_speaker *in[256];
+        int nin = 0;
+        while (w->nincoming && nin < 256)
+            in[nin++] = w->incoming[--w->nincoming];
+        uv_mutex_unlock(&w->mutex);
+        for (int i = 0; i < nin; i++)
+            if (push_speaker(w, in[i]) != 0)
+                drop_speaker(w, in[i]);
+        while (list) {
+            cmd *c = list;
+            list = c->next;
+            if (c->kind == CMD_AUDIO)
+                handle_audio(w, c);
+            else
+                drop_speaker(w, c->s);
+            free(c);
+        }
+        uint64_t now = avd_now_us();
+        for (int i = 0; i < w->nspeakers; i++)
+            tick_speaker(w, w->speakers[i], now);
+        uv_mutex_lock(&w->mutex);
+    }
+    uv_mutex_unlock(&w->mutex);
+}
+
+/* ==== Loop-thread side ==== */
+
+static void enqueue(worker *w, cmd *c)
+{
+    c->next = NULL;
+    uv_mutex_lock(&w->mutex);
+    if (w->tail)
+        w->tail->next = c;
+    else
+        w->head = c;
+    w->tail = c;
+    uv_cond_signal(&w->cond);
+    uv_mutex_unlock(&w->mutex);
+}
+
+avd_workers *avd_workers_start(int n, uv_loop_t *loop, avd_results_fn fn, void *ud)
+{
+    if (n <= 0) {
+        uv_cpu_info_t *ci;
+        int count;
+        n = uv_cpu_info(&ci, &count) == 0 ? count : 1;
+        if (n > 0)
+            uv_free_cpu_info(ci, count);
+        if (n <= 0)
+            n = 1;
+    }
+    struct avd_workers *p = calloc(1, sizeof *p);
+    if (!p)
+        return NULL;
+    p->n = n;
+    p->fn = fn;
+    p->ud = ud;
+    p->w = calloc((size_t)n, sizeof *p->w);
+    uv_mutex_init(&p->rmutex);
+    uv_async_init(loop, &p->async, on_async);
+    p->async.data = p;
+    for (int i = 0; i < n; i++) {
+        worker *w = &p->w[i];
+        w->pool = p;
+        w->id = i;
+        uv_mutex_init(&w->mutex);
+        uv_cond_init(&w->cond);
+        uv_thread_create(&w->thread, worker_main, w);
+    }
+    return p;
+}
+
+static void async_closed(uv_handle_t *h)
+{
+    struct avd_workers *p = h->data;
+    avd_results_free(p->rhead);
+    uv_mutex_destroy(&p->rmutex);
+    free(p->w);
+    free(p);
+}
+
+void avd_workers_stop(avd_workers *p)
+{
+    for (int i = 0; i < p->n; i++) {
+        worker *w = &p->w[i];
+        uv_mutex_lock(&w->mutex);
+        w->stop = 1;
+        uv_cond_signal(&w->cond);
+        uv_mutex_unlock(&w->mutex);
+        uv_thread_join(&w->thread);
+        while (w->head) {
+            cmd *c = w->head;
+            w->head = c->next;
+            if (c->kind == CMD_REMOVE)
+                drop_speaker(w, c->s);
+            free(c);
+        }
+        for (int k = 0; k < w->nincoming; k++)
+            drop_speaker(w, w->incoming[k]);
+        while (w->nspeakers)
+            drop_speaker(w, w->speakers[w->nspeakers - 1]);
+        free(w->speakers);
+        free(w->incoming);
+        uv_mutex_destroy(&w->mutex);
+        uv_cond_destroy(&w->cond);
+    }
+    uv_close((uv_handle_t *)&p->async, async_closed);
+}
+
+avd_speaker *avd_workers_add(avd_workers *p, uint32_t key, const avd_resources *res,
+                             uint64_t t0_us, double look_ahead_s, av_error *err)
+{
+    av_gesture_options opt = AV_GESTURE_OPTIONS_DEFAULT;
+    opt.look_ahead_s = look_ahead_s;
+    avd_speaker *s = calloc(1, sizeof *s);
+    if (!s) {
+        av_error_set(err, "out of memory");
+        return NULL;
+    }
+    s->g = av_gesture_new(&res->model, &res->ctl, &res->lib, &opt, err);
+    if (!s->g) {
+        free(s);
+        return NULL;
+    }
+    s->key = key;
+    s->t0_us = t0_us;
+    s->index = -1;
+    s->worker = (int)(p->rr++ % (uint32_t)p->n);
+    worker *w = &p->w[s->worker];
+    uv_mutex_lock(&w->mutex);
+    if (w->nincoming == w->capin) {
+        int cap = w->capin ? w->capin * 2 : 16;
+        avd_speaker **a = realloc(w->incoming, (size_t)cap * sizeof *a);
+        if (!a) {
+            uv_mutex_unlock(&w->mutex);
+            av_gesture_free(s->g);
+            free(s);
+            av_error_set(err, "out of memory");
+            return NULL;
+        }
+        w->incoming = a;
+        w->capin = cap;
+    }
+    w->incoming[w->nincoming++] = s;
+    uv_cond_signal(&w->cond);
+    uv_mutex_unlock(&w->mutex);
+    return s;
+}
+
+void avd_workers_remove(avd_workers *p, avd_speaker *s)
+{
+    cmd *c = calloc(1, sizeof *c);
+    if (!c)
+        return; /* leaks one speaker rather than racing with its worker */
+    c->kind = CMD_REMOVE;
+    c->s = s;
+    enqueue(&p->w[s->worker], c);
+}
+
+void avd_workers_audio(avd_workers *p, avd_speaker *s, const uint8_t *opus, size_t len,
+                       uint64_t stamp_us, uint64_t arrival_us, uint32_t seq, int end_of_talk)
+{
+    cmd *c = malloc(sizeof *c + len);
+    if (!c) {
+        atomic_fetch_add(&avd_stats.queue_drops, 1);
+        return;
+    }
+    c->kind = CMD_AUDIO;
+    c->s = s;
+    c->stamp_us = stamp_us;
+    c->arrival_us = arrival_us;
+    c->seq = seq;
+    c->end_of_talk = end_of_talk;
+    c->len = len;
+    memcpy(c->data, opus, len);
+    enqueue(&p->w[s->worker], c);
+}

@@ -1,0 +1,62 @@
+/* worker: the threads that run speakers' gesture controllers.
+ *
+ * Per-speaker work (Opus decode → prosody → CRF step → policy) never runs on
+ * the network thread. Each worker thread owns a disjoint set of speakers
+ * (their av_gesture state lives only there); the loop thread talks to it
+ * through a command queue (add/remove a speaker, an audio packet, end of
+ * talk) and gets results back through one shared result queue and a
+ * uv_async_t, so results are handled on the loop thread. Workers also tick
+ * every 10 ms, so an avatar keeps moving when no audio arrives.
+ */
+#ifndef AVD_WORKER_H
+#define AVD_WORKER_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include <uv.h>
+
+#include "resources.h"
+
+typedef enum avd_result_kind { AVD_R_EVENT, AVD_R_TELEMETRY, AVD_R_AUDIO_ERROR } avd_result_kind;
+
+#define AVD_MAX_STATES 64
+
+/* A result for the loop thread, about speaker `key`. */
+typedef struct avd_result {
+    struct avd_result *next;
+    avd_result_kind kind;
+    uint32_t key;
+    /* AVD_R_EVENT */
+    uint32_t segment, frame;
+    uint64_t start_us;
+    int speaking;
+    uint32_t audio_seq;
+    uint64_t last_arrival_us;   /* arrival of the last packet the decision saw (0: none) */
+    /* AVD_R_TELEMETRY */
+    uint64_t time_us;
+    float pitch, intensity;
+    int nstates;
+    float belief[AVD_MAX_STATES];
+    /* AVD_R_AUDIO_ERROR */
+    char message[160];
+} avd_result;
+
+typedef void (*avd_results_fn)(void *ud, avd_result *list);
+
+typedef struct avd_workers avd_workers;
+typedef struct avd_speaker avd_speaker; /* owned by a worker once added */
+
+avd_workers *avd_workers_start(int n, uv_loop_t *loop, avd_results_fn fn, void *ud);
+/* Stops and joins the threads; frees every speaker still added. */
+void avd_workers_stop(avd_workers *w);
+
+/* Returns a handle for the commands below; NULL if av_gesture cannot start. */
+avd_speaker *avd_workers_add(avd_workers *w, uint32_t key, const avd_resources *res,
+                             uint64_t t0_us, double look_ahead_s, av_error *err);
+void avd_workers_remove(avd_workers *w, avd_speaker *s);
+/* One packet, stamped on the server clock (its first sample), arrived at arrival_us. */
+void avd_workers_audio(avd_workers *w, avd_speaker *s, const uint8_t *opus, size_t len,
+                       uint64_t stamp_us, uint64_t arrival_us, uint32_t seq, int end_of_talk);
+void avd_results_free(avd_result *list);
+
+#endif

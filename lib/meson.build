@@ -10,6 +10,15 @@ lib_sources = files(
   'av_kinematics.c',
   'av_segment.c',
   'av_library.c',
+  'av_linalg.c',
+  'av_kmeans.c',
+  'av_chain.c',
+  'av_hmm.c',
+  'av_gmm.c',
+  'av_lbfgs.c',
+  'av_crf.c',
+  'av_remap.c',
+  'av_timegrid.c',
 )
 
 lib_deps = [m_dep, jansson_dep]

@@ -17,6 +17,10 @@ unit_tests = {
   'kinematics' : [],
   'library' : [],
   'motion_realdata' : [],
+  'hmm' : [],
+  'gmm' : [],
+  'lbfgs' : [],
+  'crf' : [],
 }
 
 foreach name, extra_deps : unit_tests

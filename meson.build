@@ -26,6 +26,7 @@ opus_dep    = dependency('opus')
 lws_dep     = dependency('libwebsockets')
 jansson_dep = dependency('jansson')
 sndfile_dep = dependency('sndfile')
+crypto_dep  = dependency('libcrypto')  # SHA-256 of training files (model provenance)
 
 # Where the real data lives (never committed, see ../shared/data/README.md).
 shared_data = get_option('shared_data')

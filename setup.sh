@@ -11,7 +11,7 @@ set -euo pipefail
 cd "$(dirname "$0")"
 
 APT_PACKAGES=(gcc libc6-dev pkg-config meson ninja-build
-              libuv1-dev libopus-dev libwebsockets-dev libjansson-dev libsndfile1-dev)
+              libuv1-dev libopus-dev libwebsockets-dev libjansson-dev libsndfile1-dev libssl-dev)
 
 install_deps() {
     local missing=() p

@@ -19,9 +19,12 @@ lib_sources = files(
   'av_crf.c',
   'av_remap.c',
   'av_timegrid.c',
+  'av_sha256.c',
+  'av_model.c',
+  'av_train.c',
 )
 
-lib_deps = [m_dep, jansson_dep]
+lib_deps = [m_dep, jansson_dep, crypto_dep]
 
 libavatar = static_library('avatar', lib_sources,
   include_directories : config_inc,

@@ -21,6 +21,8 @@ unit_tests = {
   'gmm' : [],
   'lbfgs' : [],
   'crf' : [],
+  'timegrid' : [],
+  'model' : [],
 }
 
 foreach name, extra_deps : unit_tests

@@ -1,0 +1,97 @@
+/* av_model: a trained inference layer, in memory and on disk.
+ *
+ * What the daemon loads to turn a voice into a belief over gesture states,
+ * and what the control layer plans with (METHOD.md §5): the kinematic HMM
+ * (its K Gaussians are the belief basis), the prosody GMM (φ), the remapped
+ * CRF and its normalised transition matrix T, the W/B/h_rest normalisation
+ * of the training corpus (a motion library must be normalised with it), the
+ * time grid's Δ and silence mapping, and for evaluation the CRFs for windows
+ * 0..5 (0 = prosody-blind) and the remapped-HMM baseline. Provenance: every
+ * training file with its role, size and SHA-256, and the training options.
+ *
+ * File: av_binfile container, kind "MODL", version AV_MODEL_VERSION, written
+ * atomically. Loading checks sizes against the header's K, C, W, that every
+ * number is finite, that probabilities sum to one and covariances are
+ * positive definite, and fails with a message naming the file and the
+ * section otherwise (wrong version, truncation and corruption are caught by
+ * the container first).
+ */
+#ifndef AV_MODEL_H
+#define AV_MODEL_H
+
+#include <stdint.h>
+#include "av_crf.h"
+#include "av_gmm.h"
+#include "av_hmm.h"
+#include "av_kinematics.h"
+#include "av_remap.h"
+#include "av_sha256.h"
+#include "av_timegrid.h"
+
+#define AV_MODEL_VERSION 1
+#define AV_MODEL_MAX_STATES 512
+#define AV_MODEL_MAX_CLUSTERS 512
+#define AV_MODEL_MAX_WINDOW 32
+
+typedef struct av_model_source {
+    char *role;                 /* "motion" or "audio" */
+    char *path;                 /* as given when training */
+    char sha256[AV_SHA256_HEX];
+    uint64_t bytes;
+} av_model_source;
+
+/* How the model was trained: provenance, not needed for inference. */
+typedef struct av_model_info {
+    double holdout;             /* fraction of each pair held out, at its end */
+    int train_steps;
+    double train_seconds;       /* wall clock of av_train_model */
+    double hmm_loglik;          /* per step */
+    double gmm_loglik;          /* per step */
+    double crf_expected_ll;     /* per step, E_HMM[log P_CRF(Q|X)] */
+    int hmm_restarts, hmm_iterations, crf_iterations;
+    double hmm_ridge, hmm_trans_prior, gmm_ridge, crf_rho, remap_pseudo;
+    uint64_t seed;
+} av_model_info;
+
+typedef struct av_model {
+    int K, C, W;
+    av_grid_options grid;       /* dt and the resolved silence intensity */
+    av_norm norm;
+    av_hmm hmm;
+    av_gmm gmm;
+    av_crf crf;                 /* the online CRF, window W */
+    double *T;                  /* K × K, row-softmax of crf.lambda */
+    int nvariants;              /* evaluation CRFs for windows 0..nvariants-1 */
+    av_crf *variants;
+    av_remap remap;             /* remapped HMM, windows 1..remap.W (0: absent) */
+    int nsources;
+    av_model_source *sources;
+    av_model_info info;
+} av_model;
+
+/* Records a training file: hashes it now. */
+int av_model_add_source(av_model *m, const char *role, const char *path, av_error *err);
+
+/* Computes T and checks that the parts agree on K, C, W (after training
+ * fills the parts, and on load). */
+int av_model_finish(av_model *m, av_error *err);
+
+int av_model_save(const av_model *m, const char *path, av_error *err);
+int av_model_load(av_model *m, const char *path, av_error *err);
+void av_model_free(av_model *m);
+
+/* What the control layer needs: the belief basis and its dynamics. */
+typedef struct av_model_states {
+    int K, D;                   /* D = AV_NPARAMS */
+    const double *mean;         /* K × D: μ_i */
+    const double *cov;          /* K × D × D: Σ_i */
+    const double *T;            /* K × K: P(q_t = j | q_{t-1} = i) */
+} av_model_states;
+
+av_model_states av_model_state_space(const av_model *m);
+
+/* The CRF for window W: the online one, or an evaluation variant; NULL if
+ * the model has neither. */
+const av_crf *av_model_crf_for_window(const av_model *m, int W);
+
+#endif

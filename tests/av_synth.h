@@ -27,8 +27,8 @@ typedef struct synth_corpus {
 typedef struct synth_model {
     int K;
     double stay;               /* self-transition probability */
-    double ymean[16][6], ysd;
-    double xmean[16][3], xsd[3], voiced[16];
+    double ymean[32][6], ysd;
+    double xmean[32][3], xsd[3], voiced[32];
 } synth_model;
 
 static inline void synth_model_init(synth_model *m, int K, uint64_t seed, double xsep)
@@ -99,9 +99,9 @@ static inline void synth_free(synth_corpus *c)
     free(c->x);
 }
 
-/* Best one-to-one map learnt → planted (K <= 10 each, exhaustive search
- * with pruning) for the confusion matrix conf[learnt][planted]; returns
- * the matched count. */
+/* Best one-to-one map learnt → planted for the confusion matrix
+ * conf[learnt][planted] (K <= 32; exhaustive search with pruning, quick for
+ * the small K of the tests); returns the matched count. */
 static inline double synth_match_rec(const double *conf, int K, int i, int *used, int *map,
                                      int *best_map, double acc, double *best)
 {
@@ -137,7 +137,7 @@ static inline double synth_match_rec(const double *conf, int K, int i, int *used
 static inline double synth_accuracy(const double *p, const int *q, int n, int K, int *map)
 {
     double *conf = calloc((size_t)K * K, sizeof *conf);
-    int used[16] = {0}, cur[16], best_map[16];
+    int used[32] = {0}, cur[32], best_map[32];
     for (int t = 0; t < n; t++) {
         int a = 0;
         for (int i = 1; i < K; i++)

@@ -5,3 +5,7 @@ bench_library = executable('bench_library', 'bench_library.c',
   include_directories : [test_inc, config_inc],
   dependencies : [libavatar_dep])
 benchmark('library_build', bench_library, env : test_env, timeout : 600)
+bench_inference = executable('bench_inference', 'bench_inference.c',
+  include_directories : [test_inc, config_inc],
+  dependencies : [libavatar_dep])
+benchmark('inference', bench_inference, env : test_env, timeout : 600)

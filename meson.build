@@ -26,7 +26,6 @@ opus_dep    = dependency('opus')
 lws_dep     = dependency('libwebsockets')
 jansson_dep = dependency('jansson')
 sndfile_dep = dependency('sndfile')
-crypto_dep  = dependency('libcrypto')  # SHA-256 of training files (model provenance)
 
 # Where the real data lives (never committed, see ../shared/data/README.md).
 shared_data = get_option('shared_data')
@@ -36,6 +35,8 @@ endif
 
 conf = configuration_data()
 conf.set_quoted('AV_VERSION', meson.project_version())
+conf.set_quoted('AV_SOURCE_ROOT', meson.project_source_root())
+conf.set_quoted('AV_BUILD_ROOT', meson.project_build_root())
 configure_file(output : 'av_config.h', configuration : conf)
 config_inc = include_directories('.')
 

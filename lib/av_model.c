@@ -2,9 +2,11 @@
 #include "av_model.h"
 #include "av_binfile.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #define KIND_MODEL AV_FOURCC('M', 'O', 'D', 'L')
 #define SEC_META AV_FOURCC('M', 'E', 'T', 'A')
@@ -21,8 +23,12 @@
 int av_model_add_source(av_model *m, const char *role, const char *path, av_error *err)
 {
     av_model_source s = {0};
-    if (av_sha256_file(path, s.sha256, &s.bytes, err) != 0)
+    struct stat st;
+    if (stat(path, &st) != 0)
+        return av_error_set(err, "%s: cannot read: %s", path, strerror(errno));
+    if (av_sha256_file(path, s.sha256, err) != 0)
         return -1;
+    s.bytes = (uint64_t)st.st_size;
     av_model_source *v = realloc(m->sources, (size_t)(m->nsources + 1) * sizeof *v);
     s.role = strdup(role);
     s.path = strdup(path);
@@ -45,9 +51,9 @@ const av_crf *av_model_crf_for_window(const av_model *m, int W)
     return W == m->W && m->crf.theta ? &m->crf : NULL;
 }
 
-av_model_states av_model_state_space(const av_model *m)
+av_states av_model_state_space(const av_model *m)
 {
-    av_model_states s = {m->K, m->hmm.D, m->hmm.mean, m->hmm.cov, m->T};
+    av_states s = {m->K, m->hmm.D, m->hmm.mean, m->hmm.cov, m->T};
     return s;
 }
 
@@ -381,12 +387,12 @@ static int read_sources(reader *rd, av_model *m)
         s->path = av_bfc_str(&rd->c);
         char *hex = av_bfc_str(&rd->c);
         s->bytes = get_u64(&rd->c);
-        if (!rd->c.bad && (!hex || strlen(hex) != AV_SHA256_HEX - 1)) {
+        if (!rd->c.bad && (!hex || strlen(hex) != AV_HASH_HEX - 1)) {
             free(hex);
             return corrupt(rd, "SRCS", "a hash is not 64 hex digits");
         }
         if (hex)
-            memcpy(s->sha256, hex, AV_SHA256_HEX);
+            memcpy(s->sha256, hex, AV_HASH_HEX);
         free(hex);
     }
     return section_end(rd, "SRCS");

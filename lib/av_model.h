@@ -25,7 +25,8 @@
 #include "av_hmm.h"
 #include "av_kinematics.h"
 #include "av_remap.h"
-#include "av_sha256.h"
+#include "av_delta.h"
+#include "av_hash.h"
 #include "av_timegrid.h"
 
 #define AV_MODEL_VERSION 1
@@ -36,7 +37,7 @@
 typedef struct av_model_source {
     char *role;                 /* "motion" or "audio" */
     char *path;                 /* as given when training */
-    char sha256[AV_SHA256_HEX];
+    char sha256[AV_HASH_HEX];
     uint64_t bytes;
 } av_model_source;
 
@@ -80,15 +81,9 @@ int av_model_save(const av_model *m, const char *path, av_error *err);
 int av_model_load(av_model *m, const char *path, av_error *err);
 void av_model_free(av_model *m);
 
-/* What the control layer needs: the belief basis and its dynamics. */
-typedef struct av_model_states {
-    int K, D;                   /* D = AV_NPARAMS */
-    const double *mean;         /* K × D: μ_i */
-    const double *cov;          /* K × D × D: Σ_i */
-    const double *T;            /* K × K: P(q_t = j | q_{t-1} = i) */
-} av_model_states;
-
-av_model_states av_model_state_space(const av_model *m);
+/* What the control layer needs (av_delta.h): K, the kinematic Gaussians
+ * (μ_i, Σ_i) of the belief basis, and T. Points into m. */
+av_states av_model_state_space(const av_model *m);
 
 /* The CRF for window W: the online one, or an evaluation variant; NULL if
  * the model has neither. */

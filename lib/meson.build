@@ -10,6 +10,13 @@ lib_sources = files(
   'av_kinematics.c',
   'av_segment.c',
   'av_library.c',
+  'av_hash.c',
+  'av_delta.c',
+  'av_successor.c',
+  'av_parallel.c',
+  'av_mdp.c',
+  'av_dpsynth.c',
+  'av_controller.c',
   'av_linalg.c',
   'av_kmeans.c',
   'av_chain.c',
@@ -19,12 +26,12 @@ lib_sources = files(
   'av_crf.c',
   'av_remap.c',
   'av_timegrid.c',
-  'av_sha256.c',
   'av_model.c',
   'av_train.c',
 )
 
-lib_deps = [m_dep, jansson_dep, crypto_dep]
+libcrypto_dep = dependency('libcrypto')
+lib_deps = [m_dep, jansson_dep, thread_dep, libcrypto_dep]
 
 libavatar = static_library('avatar', lib_sources,
   include_directories : config_inc,

@@ -139,8 +139,8 @@ int main(void)
     check_equal(&m, &l);
 
     /* The control layer's view. */
-    av_model_states st = av_model_state_space(&l);
-    CHECK(st.K == K && st.D == AV_NPARAMS && st.mean == l.hmm.mean && st.T == l.T,
+    av_states st = av_model_state_space(&l);
+    CHECK(st.K == K && st.dim == AV_NPARAMS && st.mu == l.hmm.mean && st.T == l.T,
           "state space view");
     for (int i = 0; i < K; i++) {
         double s = 0;

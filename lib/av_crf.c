@@ -132,9 +132,7 @@ struct av_crf_problem {
     av_chain ch;
 };
 
-/* Σ_t γ_t(i) φ_{t-o}(k) into acc[(i·W + o)·C + k]: the expected observation
- * feature counts under a state distribution γ. */
-static void add_obs_counts(const double *gamma, const double *phi, int n, int K, int C, int W,
+void av_crf_add_obs_counts(const double *gamma, const double *phi, int n, int K, int C, int W,
                            double *acc)
 {
     for (int t = 0; t < n; t++)
@@ -193,7 +191,8 @@ int av_crf_problem_new(av_crf_problem **out, int K, int C, int W, const av_crf_s
     for (int s = 0; s < nseq; s++) {
         for (int i = 0; i < K * K; i++)
             p->emp[i] += seqs[s].xi_sum[i];
-        add_obs_counts(seqs[s].gamma, seqs[s].phi, seqs[s].n, K, C, W, p->emp + (size_t)K * K);
+        av_crf_add_obs_counts(seqs[s].gamma, seqs[s].phi, seqs[s].n, K, C, W,
+                              p->emp + (size_t)K * K);
     }
     *out = p;
     return 0;
@@ -211,7 +210,7 @@ double av_crf_problem_eval(av_crf_problem *p, const double *theta, double *grad)
         scores_raw(mu, K, p->C, p->W, q->phi, q->n, p->score);
         /* log Z and the CRF's own marginals: pairwise into grad's λ part. */
         f += av_chain_posteriors(&p->ch, q->n, p->score, p->E, NULL, p->gamma, grad, NULL);
-        add_obs_counts(p->gamma, q->phi, q->n, K, p->C, p->W, grad + (size_t)K * K);
+        av_crf_add_obs_counts(p->gamma, q->phi, q->n, K, p->C, p->W, grad + (size_t)K * K);
     }
     double inv = 1.0 / p->N;
     f *= inv;

@@ -73,6 +73,11 @@ int av_crf_problem_new(av_crf_problem **p, int K, int C, int W, const av_crf_seq
 double av_crf_problem_eval(av_crf_problem *p, const double *theta, double *grad);
 void av_crf_problem_free(av_crf_problem *p);
 
+/* Σ_t γ_t(i) φ_{t-o}(k) added into acc[(i·W + o)·C + k]: the expected
+ * observation feature counts under a state distribution γ (n × K). */
+void av_crf_add_obs_counts(const double *gamma, const double *phi, int n, int K, int C, int W,
+                           double *acc);
+
 /* ==== Offline inference ==== */
 
 /* Observation scores s_t(i) = Σ_{k,o} μ_{i,k,o} φ_{t-o}(k): n × K. */

@@ -44,19 +44,8 @@ int av_remap_fit(av_remap *r, int K, int C, int W, const av_crf_seq *seqs, int n
         }
         r->prior[k] = cluster_weights[k];
     }
-    for (int s = 0; s < nseq; s++) {
-        const av_crf_seq *q = &seqs[s];
-        for (int t = 0; t < q->n; t++)
-            for (int i = 0; i < K; i++) {
-                double g = q->gamma[(size_t)t * K + i];
-                for (int o = 0; o < W && o <= t; o++) {
-                    double *w = r->w + ((size_t)i * W + o) * C;
-                    const double *p = q->phi + (size_t)(t - o) * C;
-                    for (int k = 0; k < C; k++)
-                        w[k] += g * p[k];
-                }
-            }
-    }
+    for (int s = 0; s < nseq; s++)
+        av_crf_add_obs_counts(seqs[s].gamma, seqs[s].phi, seqs[s].n, K, C, W, r->w);
     for (int row = 0; row < K * W; row++) {
         double *w = r->w + (size_t)row * C, s = 0;
         for (int k = 0; k < C; k++)

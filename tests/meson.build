@@ -25,6 +25,7 @@ unit_tests = {
   'crf' : [],
   'timegrid' : [],
   'model' : [],
+  'inference_realdata' : [],
 }
 
 foreach name, extra_deps : unit_tests

@@ -57,9 +57,13 @@ static void add_sources(av_model *m, const char *dir)
     av_error err;
     CHECK(av_model_add_source(m, "motion", a, &err) == 0, "%s", err.msg);
     CHECK(av_model_add_source(m, "audio", b, &err) == 0, "%s", err.msg);
-    CHECK(strcmp(m->sources[0].sha256, "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad") == 0,
+    static const char abc[] =
+        "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad";
+    static const char empty[] =
+        "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855";
+    CHECK(strcmp(m->sources[0].sha256, abc) == 0,
           "SHA-256 of 'abc': %s", m->sources[0].sha256);
-    CHECK(strcmp(m->sources[1].sha256, "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855") == 0,
+    CHECK(strcmp(m->sources[1].sha256, empty) == 0,
           "SHA-256 of the empty file: %s", m->sources[1].sha256);
     CHECK(m->sources[0].bytes == 3, "size recorded");
     CHECK(av_model_add_source(m, "audio", "/nonexistent/x.wav", &err) != 0, "missing source");

@@ -28,6 +28,7 @@ lib_sources = files(
   'av_timegrid.c',
   'av_model.c',
   'av_train.c',
+  'av_motion_stats.c',
 )
 
 libcrypto_dep = dependency('libcrypto')

@@ -97,8 +97,13 @@ double av_chain_posteriors(av_chain *ch, int n, const double *logpsi, const doub
 {
     int K = ch->K;
     double logz = av_chain_forward(ch, n, logpsi, M, init);
-    if (!isfinite(logz))
+    if (!isfinite(logz)) {
+        /* No path has positive weight: there are no posteriors. Leave gamma
+         * defined (the filtered beliefs) and the pair sums untouched. */
+        if (gamma)
+            memcpy(gamma, ch->alpha, (size_t)n * K * sizeof *gamma);
         return logz;
+    }
     /* β_n = 1; β_t(i) = Σ_j M_ij ψ_{t+1}(j) β_{t+1}(j) / c_{t+1}. Along the
      * way, v_{t+1}(j) = ψ_{t+1}(j) β_{t+1}(j) / c_{t+1} gives the pairwise
      * posterior ξ_{t+1}(i, j) = α_t(i) M_ij v_{t+1}(j). */

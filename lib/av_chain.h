@@ -38,7 +38,8 @@ double av_chain_forward(av_chain *ch, int n, const double *logpsi, const double 
  *   gamma (n × K)       P(q_t = i | all)
  *   pair_sum (K × K)    += Σ_{t>1} P(q_{t-1} = i, q_t = j | all)   (accumulates)
  *   xi ((n-1) × K × K)  P(q_{t-1} = i, q_t = j | all), row t-1 for step t
- * Returns log Z. */
+ * Returns log Z; when it is -inf (no path possible) gamma gets the filtered
+ * beliefs and nothing else is written. */
 double av_chain_posteriors(av_chain *ch, int n, const double *logpsi, const double *M,
                            const double *init, double *gamma, double *pair_sum, double *xi);
 

@@ -42,7 +42,8 @@ typedef void (*av_train_progress_fn)(void *ud, const char *stage, int done, int 
 
 /* Fills m's K, C, W, hmm, gmm, crf, variants, remap, T and info (training
  * statistics and options). The caller sets m->grid, m->norm, the sources and
- * info.holdout, before or after. m must not hold trained parts already. */
+ * info.holdout, before or after. m must not hold trained parts already; on
+ * failure it may hold some, and av_model_free() releases them. */
 int av_train_model(av_model *m, const av_train_seq *seqs, int nseq,
                    const av_train_options *opt, av_train_progress_fn progress, void *ud,
                    av_error *err);

@@ -17,6 +17,17 @@ lib_sources = files(
   'av_mdp.c',
   'av_dpsynth.c',
   'av_controller.c',
+  'av_linalg.c',
+  'av_kmeans.c',
+  'av_chain.c',
+  'av_hmm.c',
+  'av_gmm.c',
+  'av_lbfgs.c',
+  'av_crf.c',
+  'av_remap.c',
+  'av_timegrid.c',
+  'av_model.c',
+  'av_train.c',
   'av_motion_stats.c',
 )
 

@@ -21,6 +21,13 @@ unit_tests = {
   'motion_stats' : [],
   'library' : [],
   'motion_realdata' : [],
+  'hmm' : [],
+  'gmm' : [],
+  'lbfgs' : [],
+  'crf' : [],
+  'timegrid' : [],
+  'model' : [],
+  'inference_realdata' : [],
   'proto' : [avproto_dep, opus_dep],
 }
 

@@ -17,6 +17,7 @@ static const struct command {
     const char *summary;
 } COMMANDS[] = {
     {"library", cmd_library, "build and inspect motion libraries (BVH clips -> segments)"},
+    {"controller", cmd_controller, "build and inspect gesture controllers (library x model)"},
 };
 
 #define NCOMMANDS (int)(sizeof COMMANDS / sizeof COMMANDS[0])

@@ -7,6 +7,7 @@
  */
 #include "cli.h"
 #include "av_library.h"
+#include "av_model.h"
 
 #include <getopt.h>
 #include <jansson.h>
@@ -43,6 +44,10 @@ static void build_usage(FILE *out)
         "  --threshold-fraction F      that fraction (default 0.8)\n"
         "  --min-phase S               shortest phase in seconds (default 0.1)\n"
         "  --max-hold S                longest hold before it is split (default 2.0)\n"
+        "  --normalise-from MODEL|LIB  normalise with the W, B (and rest height) of a\n"
+        "                              model's training corpus, or of another library,\n"
+        "                              instead of this library's own: needed to build a\n"
+        "                              controller for MODEL (METHOD.md section 2)\n"
         "  -h, --help                  this text\n");
 }
 
@@ -79,6 +84,27 @@ static char *last_component(const char *path)
     return name;
 }
 
+/* W, B from a model file, or else from a library. */
+static int load_norm(const char *path, av_norm *norm)
+{
+    av_model m;
+    av_error e1, e2;
+    if (av_model_load(&m, path, &e1) == 0) {
+        *norm = m.norm;
+        av_model_free(&m);
+        return 0;
+    }
+    av_library lib;
+    if (av_library_load(&lib, path, &e2) == 0) {
+        *norm = lib.norm;
+        av_library_free(&lib);
+        return 0;
+    }
+    fprintf(stderr, "avatar library build: --normalise-from: %s is neither a model (%s) nor a "
+            "library (%s)\n", path, e1.msg, e2.msg);
+    return -1;
+}
+
 static int library_build(int argc, char **argv)
 {
     static const struct option longopts[] = {
@@ -91,9 +117,10 @@ static int library_build(int argc, char **argv)
         {"threshold-fraction", required_argument, 0, 'f'},
         {"min-phase", required_argument, 0, 'm'},
         {"max-hold", required_argument, 0, 'x'},
+        {"normalise-from", required_argument, 0, 'N'},
         {"help", no_argument, 0, 'h'},
         {0, 0, 0, 0}};
-    const char *cmd = "library build", *out = NULL;
+    const char *cmd = "library build", *out = NULL, *norm_from = NULL;
     av_library_options opt = {0};
     opt.seg = (av_seg_options)AV_SEG_OPTIONS_DEFAULT;
     opt.smooth_sigma_s = AV_KIN_SMOOTH_SIGMA;
@@ -127,9 +154,16 @@ static int library_build(int argc, char **argv)
             if (cli_parse_double(cmd, "--max-hold", optarg, &opt.seg.max_hold_s) != 0)
                 return CLI_USAGE;
             break;
+        case 'N': norm_from = optarg; break;
         case 'h': build_usage(stdout); return CLI_OK;
         default: return cli_usage_error(cmd, "unknown option");
         }
+    }
+    av_norm norm;
+    if (norm_from) {
+        if (load_norm(norm_from, &norm) != 0)
+            return CLI_FAIL;
+        opt.norm = &norm;
     }
     if (!out)
         return cli_usage_error(cmd, "-o DIR is required");

@@ -1,0 +1,254 @@
+/* avatar controller: build a gesture controller for a library under a model,
+ * and describe one.
+ *
+ *   avatar controller build -o CTRL --model MODEL --library LIB [options]
+ *   avatar controller info [--json] CTRL
+ *
+ * The controller file and what it holds are described in lib/av_controller.h,
+ * the value iteration in lib/av_mdp.h.
+ */
+#include "cli.h"
+#include "av_controller.h"
+#include "av_fileio.h"
+#include "av_model.h"
+
+#include <getopt.h>
+#include <jansson.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+/* ==== controller build ==== */
+
+static void build_usage(FILE *out)
+{
+    fprintf(out,
+        "usage: avatar controller build -o CTRL --model MODEL --library LIB [options]\n"
+        "\n"
+        "Computes the expected parameter distance of every segment of LIB to every\n"
+        "hidden state of MODEL (the delta vectors), runs value iteration of the MDP\n"
+        "over (segment, end point, state) and culls dominated choices (METHOD.md\n"
+        "section 6). LIB must have been normalised with MODEL's W, B\n"
+        "(`avatar library build --normalise-from MODEL`).\n"
+        "\n"
+        "Options:\n"
+        "  -o, --output CTRL            controller file to write (required)\n"
+        "  --model MODEL                model file (required)\n"
+        "  --library LIB                library directory (required)\n"
+        "  --eta X                      discount per inference step (default 0.9)\n"
+        "  --tolerance X                stop when values change less (default 1e-4)\n"
+        "  --threads N                  threads (default: all cores)\n"
+        "  --interrupt-penalty X        added to every interruption (default 2.0)\n"
+        "  --w-pose X, --w-length X, --w-signature X   transition cost weights\n"
+        "                               (defaults 10 per m, 0.5, 0.5)\n"
+        "  --json                       print seconds, sweeps, segments, pruned_fraction\n"
+        "  -h, --help                   this text\n");
+}
+
+typedef struct progress_ctx { int tty; } progress_ctx;
+
+static void on_sweep(void *ud, int sweep, double residual)
+{
+    progress_ctx *p = ud;
+    if (p->tty) {
+        fprintf(stderr, "\r\033[Kvalue iteration: sweep %d, max change %.3g", sweep, residual);
+        fflush(stderr);
+    }
+}
+
+/* The library path as the controller should record it: relative to the
+ * controller file's directory when both are relative (so the pair moves). */
+static char *recorded_library_path(const char *library, const char *out)
+{
+    if (library[0] == '/' || out[0] == '/')
+        return realpath(library, NULL);
+    char *cdir = strdup(out), *slash = strrchr(cdir, '/');
+    char *rc = NULL;
+    if (!slash) {
+        rc = strdup(library);
+    } else {
+        *slash = '\0';
+        char *a = realpath(cdir, NULL), *b = realpath(library, NULL);
+        if (a && b) {
+            size_t n = strlen(a);
+            if (strncmp(a, b, n) == 0 && b[n] == '/')
+                rc = strdup(b + n + 1);
+            else
+                rc = strdup(b);
+        }
+        free(a);
+        free(b);
+    }
+    free(cdir);
+    return rc;
+}
+
+static int controller_build(int argc, char **argv)
+{
+    static const struct option longopts[] = {
+        {"output", required_argument, 0, 'o'}, {"model", required_argument, 0, 'm'},
+        {"library", required_argument, 0, 'l'}, {"eta", required_argument, 0, 'e'},
+        {"tolerance", required_argument, 0, 't'}, {"threads", required_argument, 0, 'T'},
+        {"interrupt-penalty", required_argument, 0, 'i'},
+        {"w-pose", required_argument, 0, 'p'}, {"w-length", required_argument, 0, 'L'},
+        {"w-signature", required_argument, 0, 's'}, {"json", no_argument, 0, 'j'},
+        {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+    const char *cmd = "controller build", *out = NULL, *model_path = NULL, *lib_path = NULL;
+    av_mdp_params mdp = AV_MDP_DEFAULTS;
+    av_succ_params succ = AV_SUCC_DEFAULTS;
+    int json = 0, c;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "o:h", longopts, NULL)) != -1) {
+        double *d = NULL;
+        const char *name = NULL;
+        switch (c) {
+        case 'o': out = optarg; break;
+        case 'm': model_path = optarg; break;
+        case 'l': lib_path = optarg; break;
+        case 'e': d = &mdp.eta; name = "--eta"; break;
+        case 't': d = &mdp.tolerance; name = "--tolerance"; break;
+        case 'T':
+            if (cli_parse_int(cmd, "--threads", optarg, &mdp.threads) != 0)
+                return CLI_USAGE;
+            break;
+        case 'i': d = &succ.interrupt_penalty; name = "--interrupt-penalty"; break;
+        case 'p': d = &succ.w_pose; name = "--w-pose"; break;
+        case 'L': d = &succ.w_length; name = "--w-length"; break;
+        case 's': d = &succ.w_signature; name = "--w-signature"; break;
+        case 'j': json = 1; break;
+        case 'h': build_usage(stdout); return CLI_OK;
+        default: return cli_usage_error(cmd, "unknown option");
+        }
+        if (d && cli_parse_double(cmd, name, optarg, d) != 0)
+            return CLI_USAGE;
+    }
+    if (!out || !model_path || !lib_path)
+        return cli_usage_error(cmd, "-o CTRL, --model MODEL and --library LIB are required");
+    if (optind != argc)
+        return cli_usage_error(cmd, "unexpected argument '%s'", argv[optind]);
+    av_error err;
+    av_model model;
+    av_library lib;
+    char model_hash[AV_HASH_HEX], lib_hash[AV_HASH_HEX];
+    char *avl = NULL;
+    struct stat st;
+    avl = (stat(lib_path, &st) == 0 && S_ISDIR(st.st_mode)) ? av_path_join(lib_path, AV_LIBRARY_FILE)
+                                                            : strdup(lib_path);
+    if (av_model_load(&model, model_path, &err) != 0) {
+        fprintf(stderr, "avatar %s: %s\n", cmd, err.msg);
+        free(avl);
+        return CLI_FAIL;
+    }
+    int rc = av_library_load(&lib, lib_path, &err);
+    if (rc == 0)
+        rc = av_sha256_file(model_path, model_hash, &err);
+    if (rc == 0)
+        rc = av_sha256_file(avl, lib_hash, &err);
+    free(avl);
+    char *recorded = recorded_library_path(lib_path, out);
+    av_controller ctl;
+    progress_ctx pc = {isatty(STDERR_FILENO)};
+    if (rc == 0) {
+        av_states ms = av_model_state_space(&model);
+        rc = av_controller_build(&ctl, &lib, recorded ? recorded : lib_path, lib_hash,
+                                 &model.norm, &ms, model_hash, &succ, &mdp, on_sweep, &pc, &err);
+        if (pc.tty)
+            fputc('\n', stderr);
+    }
+    if (rc == 0) {
+        rc = av_controller_save(&ctl, out, &err);
+        const av_policy *p = &ctl.policy;
+        double pruned = 1.0 - (double)p->entries_after / (double)p->entries_before;
+        if (rc == 0 && json) {
+            json_t *o = json_pack("{s:f, s:i, s:i, s:i, s:f, s:i, s:i}", "seconds", p->seconds,
+                                  "sweeps", p->sweeps, "segments", ctl.N, "states", ctl.K,
+                                  "pruned_fraction", pruned, "entries_before",
+                                  (json_int_t)p->entries_before, "entries_after",
+                                  (json_int_t)p->entries_after);
+            json_dumpf(o, stdout, JSON_INDENT(2));
+            putchar('\n');
+            json_decref(o);
+        } else if (rc == 0) {
+            fprintf(stderr, "%s: %d segments x %d states, %d sweeps in %.2f s, %.2f%% of the "
+                    "choices culled\n", out, ctl.N, ctl.K, p->sweeps, p->seconds, 100 * pruned);
+        }
+        av_controller_free(&ctl);
+    }
+    free(recorded);
+    av_library_free(&lib);
+    av_model_free(&model);
+    if (rc != 0) {
+        fprintf(stderr, "avatar %s: %s\n", cmd, err.msg);
+        return CLI_FAIL;
+    }
+    return CLI_OK;
+}
+
+/* ==== controller info ==== */
+
+static int controller_info(int argc, char **argv)
+{
+    static const struct option longopts[] = {
+        {"json", no_argument, 0, 'j'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+    const char *cmd = "controller info";
+    int json = 0, c;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
+        if (c == 'j')
+            json = 1;
+        else if (c == 'h') {
+            printf("usage: avatar controller info [--json] CTRL\n\nDescribes a controller: "
+                   "its library and model (by hash), size, sweeps and culling.\n");
+            return CLI_OK;
+        } else
+            return cli_usage_error(cmd, "unknown option");
+    }
+    if (optind + 1 != argc)
+        return cli_usage_error(cmd, "give exactly one controller file");
+    av_controller ctl;
+    av_error err;
+    if (av_controller_load(&ctl, argv[optind], &err) != 0) {
+        fprintf(stderr, "avatar %s: %s\n", cmd, err.msg);
+        return CLI_FAIL;
+    }
+    const av_policy *p = &ctl.policy;
+    json_t *o = json_pack("{s:s, s:s, s:s, s:s, s:i, s:i, s:i, s:f, s:f, s:f, s:f}",
+                          "library", ctl.library_path, "library_name", ctl.library_name,
+                          "library_sha256", ctl.library_hash, "model_sha256", ctl.model_hash,
+                          "segments", ctl.N, "states", ctl.K, "sweeps", p->sweeps,
+                          "build_seconds", p->seconds,
+                          "pruned_fraction", 1.0 - (double)p->entries_after / (double)p->entries_before,
+                          "eta", ctl.mdp.eta, "step_s", ctl.mdp.step_s);
+    if (json) {
+        json_dumpf(o, stdout, JSON_INDENT(2));
+        putchar('\n');
+    } else {
+        printf("controller for library '%s' (%s), %d segments x %d states, %d sweeps in "
+               "%.2f s, %.2f%% culled\n", ctl.library_name, ctl.library_path, ctl.N, ctl.K,
+               p->sweeps, p->seconds,
+               100 * json_real_value(json_object_get(o, "pruned_fraction")));
+    }
+    json_decref(o);
+    av_controller_free(&ctl);
+    return CLI_OK;
+}
+
+int cmd_controller(int argc, char **argv)
+{
+    if (argc < 2 || strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0) {
+        fprintf(argc < 2 ? stderr : stdout,
+                "usage: avatar controller SUBCOMMAND ...\n\nSubcommands:\n"
+                "  build   build a controller for a library under a model\n"
+                "  info    describe a controller\n\n"
+                "'avatar controller SUBCOMMAND --help' documents each.\n");
+        return argc < 2 ? CLI_USAGE : CLI_OK;
+    }
+    if (strcmp(argv[1], "build") == 0)
+        return controller_build(argc - 1, argv + 1);
+    if (strcmp(argv[1], "info") == 0)
+        return controller_info(argc - 1, argv + 1);
+    fprintf(stderr, "avatar controller: unknown subcommand '%s'\n", argv[1]);
+    return CLI_USAGE;
+}

@@ -372,15 +372,18 @@ static json_t *manifest_json(const av_library *lib)
                               "segments", c->nsegments));
     }
     json_object_set_new(root, "clips", clips);
-    /* One row per segment: [clip, first frame, last frame, active]. */
+    /* One row per segment: [clip, first frame, last frame, active, the three
+     * interruption frames] (frames of the clip). */
     json_t *segs = json_array();
     for (int i = 0; i < lib->nsegments; i++) {
         const av_lib_segment *g = &lib->segments[i];
-        json_array_append_new(segs, json_pack("[i, i, i, b]", g->clip, g->first, g->last,
-                                              g->active));
+        json_array_append_new(segs, json_pack("[i, i, i, b, i, i, i]", g->clip, g->first,
+                                              g->last, g->active, g->interrupt[0],
+                                              g->interrupt[1], g->interrupt[2]));
     }
     json_object_set_new(root, "segment_columns",
-                        json_pack("[s, s, s, s]", "clip", "first", "last", "active"));
+                        json_pack("[s, s, s, s, s, s, s]", "clip", "first", "last", "active",
+                                  "interrupt1", "interrupt2", "interrupt3"));
     json_object_set_new(root, "segments", segs);
     return root;
 }

@@ -9,3 +9,8 @@ bench_inference = executable('bench_inference', 'bench_inference.c',
   include_directories : [test_inc, config_inc],
   dependencies : [libavatar_dep])
 benchmark('inference', bench_inference, env : test_env, timeout : 600)
+
+bench_controller = executable('bench_controller', 'bench_controller.c',
+  include_directories : [test_inc, config_inc],
+  dependencies : [libavatar_dep])
+benchmark('controller_build', bench_controller, env : test_env, timeout : 1200)

@@ -10,9 +10,15 @@ lib_sources = files(
   'av_kinematics.c',
   'av_segment.c',
   'av_library.c',
+  'av_resample.c',
+  'av_audio_file.c',
+  'av_pitch.c',
+  'av_prosody.c',
+  'av_textgrid.c',
+  'av_opus.c',
 )
 
-lib_deps = [m_dep, jansson_dep]
+lib_deps = [m_dep, jansson_dep, opus_dep, sndfile_dep]
 
 libavatar = static_library('avatar', lib_sources,
   include_directories : config_inc,

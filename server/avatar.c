@@ -17,6 +17,7 @@ static const struct command {
     const char *summary;
 } COMMANDS[] = {
     {"library", cmd_library, "build and inspect motion libraries (BVH clips -> segments)"},
+    {"prosody", cmd_prosody, "syllables, pitch and intensity of a recording"},
 };
 
 #define NCOMMANDS (int)(sizeof COMMANDS / sizeof COMMANDS[0])

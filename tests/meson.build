@@ -17,6 +17,7 @@ unit_tests = {
   'kinematics' : [],
   'library' : [],
   'motion_realdata' : [],
+  'pitch' : [],
 }
 
 foreach name, extra_deps : unit_tests

@@ -29,10 +29,16 @@ lib_sources = files(
   'av_model.c',
   'av_train.c',
   'av_motion_stats.c',
+  'av_resample.c',
+  'av_audio_file.c',
+  'av_pitch.c',
+  'av_prosody.c',
+  'av_textgrid.c',
+  'av_opus.c',
 )
 
 libcrypto_dep = dependency('libcrypto')
-lib_deps = [m_dep, jansson_dep, thread_dep, libcrypto_dep]
+lib_deps = [m_dep, jansson_dep, thread_dep, libcrypto_dep, opus_dep, sndfile_dep]
 
 libavatar = static_library('avatar', lib_sources,
   include_directories : config_inc,

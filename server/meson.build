@@ -4,6 +4,7 @@ avatar_cli_sources = files(
   'cli.c',
   'cmd_library.c',
   'cmd_controller.c',
+  'cmd_prosody.c',
 )
 
 avatar_exe = executable('avatar', avatar_cli_sources,

@@ -29,6 +29,7 @@ unit_tests = {
   'model' : [],
   'inference_realdata' : [],
   'proto' : [avproto_dep, opus_dep],
+  'pitch' : [],
 }
 
 foreach name, extra_deps : unit_tests

@@ -14,3 +14,8 @@ bench_controller = executable('bench_controller', 'bench_controller.c',
   include_directories : [test_inc, config_inc],
   dependencies : [libavatar_dep])
 benchmark('controller_build', bench_controller, env : test_env, timeout : 1200)
+
+bench_prosody = executable('bench_prosody', 'bench_prosody.c',
+  include_directories : [test_inc, config_inc],
+  dependencies : [libavatar_dep, opus_dep])
+benchmark('prosody', bench_prosody, env : test_env, timeout : 600)

@@ -37,7 +37,7 @@ typedef struct av_gesture_options {
 /* A decision: from start_s on, play `segment` from clip frame `frame`. */
 typedef struct av_gesture_event {
     int segment;
-    int frame;           /* clip frame the play starts at (the segment's first) */
+    int frame;           /* frame within the segment it starts at (0 = its first) */
     double start_s;      /* stream time it starts playing */
     double decided_s;    /* stream time the decision was made */
     int speaking;        /* audio was arriving when it was decided */

@@ -17,10 +17,14 @@ avatard_sources = files(
   'http.c',
   'log.c',
   'metrics.c',
+  'resources.c',
+  'room.c',
   'server.c',
+  'session.c',
+  'worker.c',
 )
 
 avatard_exe = executable('avatard', avatard_sources,
   include_directories : config_inc,
-  dependencies : [libavatar_dep, libuv_dep, lws_dep, opus_dep, sndfile_dep, jansson_dep,
-                  thread_dep])
+  dependencies : [libavatar_dep, avproto_dep, libuv_dep, lws_dep, opus_dep, sndfile_dep,
+                  jansson_dep, thread_dep])

@@ -49,7 +49,9 @@ static int load(avd_resources *r, const avd_room_config *rc, av_error *err)
                             "(segments %d vs %d, states %d vs %d)", rc->controller,
                             r->ctl.N, r->lib.nsegments, r->ctl.K, r->model.K);
     char *avl = av_path_join(r->library_dir, AV_LIBRARY_FILE);
-    int rc2 = avl ? av_sha256_file(avl, r->library_hash, err) : -1;
+    char hex[AV_HASH_HEX];
+    int rc2 = avl ? av_sha256_file(avl, hex, err) : -1;
+    snprintf(r->library_hash, sizeof r->library_hash, "sha256:%s", hex);
     free(avl);
     r->fps = r->lib.nclips ? 1.0 / r->lib.clips[0].frame_time : 30;
     return rc2;

@@ -15,7 +15,7 @@
 typedef struct avd_resources {
     char *controller_path;
     char *library_dir;
-    char library_hash[AV_HASH_HEX];  /* of library.avl: announced to clients */
+    char library_hash[AV_HASH_HEX + 8]; /* "sha256:" + hex of library.avl, for clients */
     av_model model;
     av_controller ctl;
     av_library lib;

@@ -1,44 +1,255 @@
-/* server: loop, lws context, signals and shutdown (see server.h). */
+/* server: loop, lws context, rooms, workers, signals and shutdown (see server.h). */
 #include "server.h"
+#include "clock.h"
 #include "http.h"
 #include "log.h"
 #include "metrics.h"
+#include "session.h"
+
+#include "av_proto_msg.h"
 
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#define SPEAKING_TIMEOUT_US 500000ull
+#define SHUTDOWN_GRACE_MS 300
+
 /* ==== Protocols ==== */
 
 static struct lws_protocols protocols[] = {
     {"http", lws_callback_http_dummy, 0, 0, 0, NULL, 0},
     {AVD_HTTP_PROTOCOL, avd_http_callback, sizeof(avd_http_session), 0, 0, NULL, 0},
+    {AVP_SUBPROTOCOL, avd_session_callback, sizeof(avd_session), AVD_PROTOCOL_RX_CHUNK, 0,
+     NULL, 0},
     {NULL, NULL, 0, 0, 0, NULL, 0}};
+
+/* ==== Rooms ==== */
+
+static avd_room *add_room(avd_server *srv, const char *name, avd_resources *res, int relay)
+{
+    if (srv->nrooms == srv->caprooms) {
+        int cap = srv->caprooms ? srv->caprooms * 2 : 16;
+        avd_room **r = realloc(srv->rooms, (size_t)cap * sizeof *r);
+        if (!r)
+            return NULL;
+        srv->rooms = r;
+        srv->caprooms = cap;
+    }
+    avd_room *r = avd_room_new(name, res, relay);
+    if (r)
+        srv->rooms[srv->nrooms++] = r;
+    return r;
+}
+
+avd_room *avd_server_room(avd_server *srv, const char *name)
+{
+    for (int i = 0; i < srv->nrooms; i++)
+        if (strcmp(srv->rooms[i]->name, name) == 0)
+            return srv->rooms[i];
+    if (!srv->cfg->create_rooms || !srv->default_res)
+        return NULL;
+    srv->default_res->refs++;
+    avd_room *r = add_room(srv, name, srv->default_res, srv->cfg->default_room.voice_relay);
+    if (!r) {
+        avd_resources_put(srv->default_res);
+        return NULL;
+    }
+    free(r->library_url);
+    r->library_url = strdup("/library/_default/");
+    avd_info("room '%s' created on first join", name);
+    return r;
+}
+
+static int load_rooms(avd_server *srv, av_error *err)
+{
+    const avd_config *cfg = srv->cfg;
+    for (int i = 0; i < cfg->nrooms; i++) {
+        avd_resources *res = avd_resources_get(&cfg->rooms[i], err);
+        if (!res)
+            return -1;
+        if (!add_room(srv, cfg->rooms[i].name, res, cfg->rooms[i].voice_relay)) {
+            avd_resources_put(res);
+            return av_error_set(err, "out of memory");
+        }
+    }
+    if (cfg->create_rooms) {
+        srv->default_res = avd_resources_get(&cfg->default_room, err);
+        if (!srv->default_res)
+            return -1;
+    }
+    return 0;
+}
+
+/* ==== Sessions and speaker keys ==== */
+
+uint32_t avd_server_register(avd_server *srv, avd_session *s)
+{
+    uint32_t key = ++srv->next_key;
+    if (!key)
+        key = ++srv->next_key;
+    s->key = key;
+    avd_session **b = &srv->by_key[key % AVD_KEY_BUCKETS];
+    s->map_next = *b;
+    *b = s;
+    return key;
+}
+
+void avd_server_unregister(avd_server *srv, avd_session *s)
+{
+    for (avd_session **p = &srv->by_key[s->key % AVD_KEY_BUCKETS]; *p; p = &(*p)->map_next)
+        if (*p == s) {
+            *p = s->map_next;
+            break;
+        }
+    s->key = 0;
+}
+
+static avd_session *by_key(avd_server *srv, uint32_t key)
+{
+    for (avd_session *s = srv->by_key[key % AVD_KEY_BUCKETS]; s; s = s->map_next)
+        if (s->key == key)
+            return s;
+    return NULL;
+}
+
+void avd_server_session_opened(avd_server *srv, avd_session *s)
+{
+    snprintf(s->id, sizeof s->id, "s%llu", ++srv->session_serial);
+    if (srv->nsessions == srv->capsessions) {
+        int cap = srv->capsessions ? srv->capsessions * 2 : 256;
+        avd_session **a = realloc(srv->sessions, (size_t)cap * sizeof *a);
+        if (!a) {
+            s->all_index = -1;
+            return;
+        }
+        srv->sessions = a;
+        srv->capsessions = cap;
+    }
+    s->all_index = srv->nsessions;
+    srv->sessions[srv->nsessions++] = s;
+    atomic_fetch_add(&avd_stats.connections, 1);
+    atomic_fetch_add(&avd_stats.connections_total, 1);
+}
+
+void avd_server_session_closed(avd_server *srv, avd_session *s)
+{
+    int i = s->all_index;
+    if (i >= 0 && i < srv->nsessions && srv->sessions[i] == s) {
+        srv->sessions[i] = srv->sessions[--srv->nsessions];
+        srv->sessions[i]->all_index = i;
+        atomic_fetch_sub(&avd_stats.connections, 1);
+    }
+}
+
+/* ==== Worker results → clients ==== */
+
+static void send_telemetry(avd_session *s, const avd_result *r)
+{
+    avp_telemetry t = {.flags = (uint8_t)((r->pitch > 0 ? AVP_TELEMETRY_VOICED : 0) |
+                                          (r->speaking ? AVP_TELEMETRY_SPEAKING : 0)),
+                       .nstates = (uint16_t)r->nstates, .avatar = s->avatar->id,
+                       .time = r->time_us, .pitch = r->pitch, .intensity = r->intensity};
+    memcpy(t.belief, r->belief, (size_t)r->nstates * sizeof(float));
+    size_t size = avp_telemetry_size((size_t)r->nstates);
+    uint8_t buf[AVP_TELEMETRY_HEADER + 4 * AVP_STATES_MAX];
+    avp_error e;
+    if (avp_telemetry_encode(&t, buf, sizeof buf, &e) != size)
+        return;
+    for (avd_session *m = s->room->members; m; m = m->next)
+        if (m->telemetry && avd_session_listens(m))
+            avd_session_send(m, buf, size, 1, 0);
+}
+
+static void on_results(void *ud, avd_result *list)
+{
+    avd_server *srv = ud;
+    uint64_t now = avd_now_us();
+    for (avd_result *r = list; r; r = r->next) {
+        avd_session *s = by_key(srv, r->key);
+        if (!s || !s->avatar || !s->room)
+            continue;
+        if (r->kind == AVD_R_EVENT) {
+            avp_event ev = {.avatar = s->avatar->id, .segment = r->segment, .frame = r->frame,
+                            .audio_seq = r->audio_seq, .start_time = r->start_us,
+                            .flags = (uint16_t)((r->speaking ? AVP_EVENT_SPEAKING : 0) |
+                                                (r->last_arrival_us ? AVP_EVENT_HAS_AUDIO_SEQ : 0))};
+            avd_room_event(s->room, s->avatar, &ev);
+            if (r->last_arrival_us && now >= r->last_arrival_us)
+                avd_hist_record(&avd_stats.packet_to_event, (now - r->last_arrival_us) * 1e-6);
+        } else if (r->kind == AVD_R_TELEMETRY) {
+            send_telemetry(s, r);
+        } else {
+            avd_session_error(s, AVP_ERR_BAD_AUDIO, "%s", r->message);
+        }
+    }
+    avd_results_free(list);
+    for (int i = 0; i < srv->nrooms; i++)
+        if (srv->rooms[i]->npending)
+            avd_room_flush(srv->rooms[i]);
+}
+
+/* Speakers who stopped sending without an end-of-talk flag stop speaking. */
+static void on_housekeeping(uv_timer_t *t)
+{
+    avd_server *srv = t->data;
+    uint64_t now = avd_now_us();
+    for (int i = 0; i < srv->nrooms; i++) {
+        avd_room *r = srv->rooms[i];
+        for (int k = 0; k < r->navatars; k++) {
+            avd_avatar *a = r->avatars[k];
+            if (!a->speaking || now - a->last_audio_us < SPEAKING_TIMEOUT_US)
+                continue;
+            a->speaking = 0;
+            avp_msg m = {.type = AVP_MSG_SPEAKING};
+            m.speaking = (avp_speaking){.avatar = a->id, .speaking = 0, .time = now};
+            avp_error e;
+            char *text = avp_msg_dump(&m, &e);
+            if (text)
+                avd_room_broadcast_text(r, text, NULL);
+            free(text);
+        }
+    }
+}
 
 /* ==== Shutdown ==== */
 
 static void close_cb(uv_handle_t *h) { (void)h; }
+
+static void finish_shutdown(uv_timer_t *t)
+{
+    avd_server *srv = t->data;
+    uv_close((uv_handle_t *)&srv->shutdown_timer, close_cb);
+    avd_workers_stop(srv->workers);
+    srv->workers = NULL;
+    /* First of the two destroys a foreign-loop context needs: inside the loop. */
+    lws_context_destroy(srv->lws);
+}
 
 static void begin_shutdown(avd_server *srv, const char *why)
 {
     if (srv->stopping)
         return;
     srv->stopping = 1;
-    avd_info("%s: shutting down", why);
+    avd_info("%s: closing %d sessions and shutting down", why, srv->nsessions);
     uv_signal_stop(&srv->sigint);
     uv_signal_stop(&srv->sigterm);
     uv_close((uv_handle_t *)&srv->sigint, close_cb);
     uv_close((uv_handle_t *)&srv->sigterm, close_cb);
-    /* First of the two destroys a foreign-loop context needs: inside the loop.
-     * It closes every connection (WebSocket sessions get a close frame). */
-    lws_context_destroy(srv->lws);
+    uv_timer_stop(&srv->housekeeping);
+    uv_close((uv_handle_t *)&srv->housekeeping, close_cb);
+    for (int i = 0; i < srv->nsessions; i++)
+        avd_session_close(srv->sessions[i], AVP_CLOSE_BASE + AVP_ERR_SHUTTING_DOWN,
+                          "shutting_down");
+    uv_timer_init(&srv->loop, &srv->shutdown_timer);
+    srv->shutdown_timer.data = srv;
+    uv_timer_start(&srv->shutdown_timer, finish_shutdown, srv->nsessions ? SHUTDOWN_GRACE_MS : 0, 0);
 }
 
 static void on_signal(uv_signal_t *h, int signum)
 {
-    avd_server *srv = h->data;
-    begin_shutdown(srv, signum == SIGINT ? "SIGINT" : "SIGTERM");
+    begin_shutdown(h->data, signum == SIGINT ? "SIGINT" : "SIGTERM");
 }
 
 /* ==== Start ==== */
@@ -54,13 +265,42 @@ static void lws_log_to_ours(int level, const char *line)
             "lws: %s", buf);
 }
 
+static void free_rooms(avd_server *srv)
+{
+    for (int i = 0; i < srv->nrooms; i++)
+        avd_room_free(srv->rooms[i]);
+    free(srv->rooms);
+    srv->rooms = NULL;
+    srv->nrooms = 0;
+    avd_resources_put(srv->default_res);
+    srv->default_res = NULL;
+}
+
+static struct lws_http_mount *make_mounts(avd_server *srv)
+{
+    const char *names[AVD_MAX_ROOMS + 1], *dirs[AVD_MAX_ROOMS + 1];
+    int n = 0;
+    for (int i = 0; i < srv->nrooms && n < AVD_MAX_ROOMS; i++, n++) {
+        names[n] = srv->rooms[i]->name;
+        dirs[n] = srv->rooms[i]->res->library_dir;
+    }
+    if (srv->default_res) {
+        names[n] = "_default";
+        dirs[n++] = srv->default_res->library_dir;
+    }
+    return avd_http_mounts(srv->cfg->web_root, n, names, dirs);
+}
+
 int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
 {
     memset(srv, 0, sizeof *srv);
     srv->cfg = cfg;
     avd_metrics_init();
-    lws_set_log_level(cfg->log_level >= AVD_LOG_DEBUG ? LLL_ERR | LLL_WARN | LLL_NOTICE
-                                                      : 0,
+    if (load_rooms(srv, err) != 0) {
+        free_rooms(srv);
+        return -1;
+    }
+    lws_set_log_level(cfg->log_level >= AVD_LOG_DEBUG ? LLL_ERR | LLL_WARN | LLL_NOTICE : 0,
                       lws_log_to_ours);
     uv_loop_init(&srv->loop);
     void *loops[1] = {&srv->loop};
@@ -71,18 +311,17 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
     info.foreign_loops = loops;
     info.protocols = protocols;
     info.count_threads = 1;
+    info.user = srv;
+    info.fd_limit_per_thread = (unsigned int)cfg->max_connections + 64;
     srv->lws = lws_create_context(&info);
     if (!srv->lws) {
         uv_loop_close(&srv->loop);
+        free_rooms(srv);
         return av_error_set(err, "cannot create the libwebsockets context");
     }
-    const char *names[AVD_MAX_ROOMS], *libs[AVD_MAX_ROOMS];
-    int nlib = 0; /* rooms' libraries are mounted by the rooms module */
-    srv->mounts = avd_http_mounts(cfg->web_root, nlib, names, libs);
+    srv->mounts = make_mounts(srv);
     memset(&info, 0, sizeof info);
-    info.port = cfg->port ? cfg->port : CONTEXT_PORT_NO_LISTEN_SERVER;
-    if (cfg->port == 0)
-        info.port = 0; /* any free port (tests) */
+    info.port = cfg->port;
     info.iface = cfg->listen;
     info.protocols = protocols;
     info.mounts = srv->mounts;
@@ -95,15 +334,20 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
         lws_context_destroy(srv->lws);
         avd_http_mounts_free(srv->mounts);
         uv_loop_close(&srv->loop);
+        free_rooms(srv);
         return av_error_set(err, "cannot listen on %s:%d (address in use, or not an address "
                             "of this machine)", cfg->listen, cfg->port);
     }
     srv->port = lws_get_vhost_listen_port(srv->vhost);
+    srv->workers = avd_workers_start(cfg->workers, &srv->loop, on_results, srv);
     uv_signal_init(&srv->loop, &srv->sigint);
     uv_signal_init(&srv->loop, &srv->sigterm);
     srv->sigint.data = srv->sigterm.data = srv;
     uv_signal_start(&srv->sigint, on_signal, SIGINT);
     uv_signal_start(&srv->sigterm, on_signal, SIGTERM);
+    uv_timer_init(&srv->loop, &srv->housekeeping);
+    srv->housekeeping.data = srv;
+    uv_timer_start(&srv->housekeeping, on_housekeeping, 250, 250);
     signal(SIGPIPE, SIG_IGN);
     return 0;
 }
@@ -114,9 +358,12 @@ int avd_server_run(avd_server *srv)
     /* The second destroy, after the loop has returned. */
     lws_context_destroy(srv->lws);
     avd_http_mounts_free(srv->mounts);
+    uv_run(&srv->loop, UV_RUN_DEFAULT);
     int rc = uv_loop_close(&srv->loop);
     if (rc != 0)
         avd_warn("the event loop closed with handles still open (%s)", uv_strerror(rc));
+    free_rooms(srv);
+    free(srv->sessions);
     avd_info("stopped");
     return 0;
 }

@@ -1,7 +1,7 @@
 /* server: the daemon's lifetime — one libuv loop on the main thread with
- * libwebsockets on it as a foreign loop, the signal handlers, start-up checks
- * and the orderly shutdown (stop accepting, close every session with a close
- * frame, exit).
+ * libwebsockets on it as a foreign loop, the rooms, the worker threads, the
+ * signal handlers, start-up checks and the orderly shutdown (stop accepting,
+ * close every session with a close frame, exit).
  *
  * avd_server is owned by the loop thread; worker threads never touch it.
  */
@@ -12,22 +12,45 @@
 #include <uv.h>
 
 #include "config.h"
+#include "room.h"
+#include "worker.h"
+
+#define AVD_KEY_BUCKETS 4096
 
 typedef struct avd_server {
     const avd_config *cfg;
     uv_loop_t loop;
     uv_signal_t sigint, sigterm;
+    uv_timer_t housekeeping;      /* speaking timeouts */
     uv_timer_t shutdown_timer;
     struct lws_context *lws;
     struct lws_vhost *vhost;
     struct lws_http_mount *mounts;
-    int port;                 /* the bound port */
+    int port;                     /* the bound port */
     int stopping;
+    avd_workers *workers;
+    avd_room **rooms;
+    int nrooms, caprooms;
+    avd_resources *default_res;   /* for rooms created on join */
+    /* speaker key → session, for routing worker results */
+    avd_session *by_key[AVD_KEY_BUCKETS];
+    uint32_t next_key;
+    /* every open session, for shutdown */
+    avd_session **sessions;
+    int nsessions, capsessions;
+    unsigned long long session_serial;
 } avd_server;
 
-/* Binds and prepares everything; on failure prints nothing and fills err. */
+/* Loads the rooms, binds and prepares everything; on failure fills err. */
 int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err);
 /* Runs until SIGINT/SIGTERM; returns the exit code. */
 int avd_server_run(avd_server *srv);
+
+/* For sessions (loop thread). */
+avd_room *avd_server_room(avd_server *srv, const char *name);
+uint32_t avd_server_register(avd_server *srv, avd_session *s);
+void avd_server_unregister(avd_server *srv, avd_session *s);
+void avd_server_session_opened(avd_server *srv, avd_session *s);
+void avd_server_session_closed(avd_server *srv, avd_session *s);
 
 #endif

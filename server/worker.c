@@ -114,7 +114,7 @@ static void handle_audio(worker *w, cmd *c)
         if (r) {
             r->kind = AVD_R_AUDIO_ERROR;
             r->key = s->key;
-            snprintf(r->message, sizeof r->message, "audio packet %u: %s", c->seq, err.msg);
+            snprintf(r->message, sizeof r->message, "audio packet %u: %.120s", c->seq, err.msg);
             post(w->pool, r);
         }
     } else {

@@ -38,7 +38,7 @@ typedef struct avd_result {
     int nstates;
     float belief[AVD_MAX_STATES];
     /* AVD_R_AUDIO_ERROR */
-    char message[160];
+    char message[200];
 } avd_result;
 
 typedef void (*avd_results_fn)(void *ud, avd_result *list);

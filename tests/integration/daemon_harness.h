@@ -28,7 +28,7 @@ typedef struct daemon_proc {
     int err_fd; /* its stderr */
 } daemon_proc;
 
-static double harness_now(void)
+static inline double harness_now(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -36,7 +36,7 @@ static double harness_now(void)
 }
 
 /* Reads from fd until `needle` appears or timeout; returns the buffer. */
-static int read_until(int fd, char *buf, size_t cap, const char *needle, double timeout)
+static inline int read_until(int fd, char *buf, size_t cap, const char *needle, double timeout)
 {
     size_t n = 0;
     double end = harness_now() + timeout;
@@ -58,7 +58,7 @@ static int read_until(int fd, char *buf, size_t cap, const char *needle, double 
 }
 
 /* argv: extra arguments after the binary (NULL-terminated). */
-static int daemon_start(daemon_proc *d, const char *const *extra)
+static inline int daemon_start(daemon_proc *d, const char *const *extra)
 {
     const char *bin = getenv("AVATAR_BIN");
     char path[4096];
@@ -93,7 +93,7 @@ static int daemon_start(daemon_proc *d, const char *const *extra)
 }
 
 /* SIGTERM and wait; returns the exit status, and the seconds it took. */
-static int daemon_stop(daemon_proc *d, double *seconds)
+static inline int daemon_stop(daemon_proc *d, double *seconds)
 {
     double t0 = harness_now();
     kill(d->pid, SIGTERM);
@@ -116,7 +116,7 @@ static int daemon_stop(daemon_proc *d, double *seconds)
 }
 
 /* GET path over a fresh TCP connection; the whole response into buf. */
-static int http_get(int port, const char *path, char *buf, size_t cap)
+static inline int http_get(int port, const char *path, char *buf, size_t cap)
 {
     int fd = socket(AF_INET, SOCK_STREAM, 0);
     struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
@@ -142,6 +142,12 @@ static int http_get(int port, const char *path, char *buf, size_t cap)
         if (r <= 0)
             break;
         got += (size_t)r;
+        buf[got] = '\0';
+        /* Done once the body is complete (servers may keep the connection). */
+        const char *end = strstr(buf, "\r\n\r\n");
+        const char *cl = strcasestr(buf, "\r\ncontent-length:");
+        if (end && cl && cl < end && got >= (size_t)(end + 4 - buf) + strtoul(cl + 17, NULL, 10))
+            break;
     }
     buf[got] = '\0';
     close(fd);

@@ -18,8 +18,13 @@ static int run_status(const char *args, char *out, size_t cap)
 
 int main(void)
 {
+    /* No rooms: this test is about HTTP and the process, not controllers. */
+    const char *tmp = av_test_tmpdir();
+    char norooms[4200];
+    snprintf(norooms, sizeof norooms, "%s/norooms.json", tmp);
+    av_test_write(norooms, "{\"rooms\": {}}");
     daemon_proc d;
-    const char *args[] = {NULL};
+    const char *args[] = {"--config", norooms, NULL};
     CHECK(daemon_start(&d, args) == 0, "daemon starts and prints its URL");
     if (d.port <= 0)
         return av_test_end();
@@ -36,7 +41,7 @@ int main(void)
 
     /* A second daemon on the same port fails clearly. */
     char cmdargs[4400], out[8192];
-    snprintf(cmdargs, sizeof cmdargs, "--port %d", d.port);
+    snprintf(cmdargs, sizeof cmdargs, "--config %s --port %d", norooms, d.port);
     CHECK(run_status(cmdargs, out, sizeof out) == 1 && strstr(out, "cannot listen on"),
           "port in use: exit 1 and a message, got: %s", out);
 
@@ -45,7 +50,7 @@ int main(void)
     CHECK(rc == 0, "SIGTERM exits 0, got %d", rc);
     CHECK(secs < 2.0, "SIGTERM exit took %.2f s, limit 2 s", secs);
 
-    const char *dir = av_test_tmpdir();
+    const char *dir = tmp;
     char cfg[4200];
     snprintf(cfg, sizeof cfg, "%s/bad.json", dir);
     av_test_write(cfg, "{\"port\": 0, \"limits\": {\"max_conections\": 10}}");
@@ -55,6 +60,10 @@ int main(void)
     av_test_write(cfg, "{\"port\": \"eighty\"}");
     CHECK(run_status(cmdargs, out, sizeof out) == 1 && strstr(out, "'port' must be an integer"),
           "bad config type named: %s", out);
+    av_test_write(cfg, "{\"rooms\": {\"lobby\": {\"controller\": \"/nonexistent/c.avc\", "
+                       "\"model\": \"/nonexistent/m.avm\"}}}");
+    CHECK(run_status(cmdargs, out, sizeof out) == 1 && strstr(out, "/nonexistent/c.avc") &&
+              strstr(out, "room 'lobby'"), "missing controller file named: %s", out);
     CHECK(run_status("--config /nonexistent.json", out, sizeof out) == 1 &&
               strstr(out, "/nonexistent.json"), "missing config named: %s", out);
     CHECK(run_status("--bogus", out, sizeof out) == 2, "unknown flag: exit 2");

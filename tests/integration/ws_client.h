@@ -47,16 +47,17 @@ typedef struct wsc_client {
 typedef struct wsc_world {
     struct lws_context *ctx;
     int port;
+    lws_sorted_usec_list_t tick; /* wakes lws_service() so waits stay bounded */
 } wsc_world;
 
-static double wsc_now(void)
+static inline double wsc_now(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
-static void wsc_keep(wsc_client *c, int binary, const unsigned char *p, size_t n)
+static inline void wsc_keep(wsc_client *c, int binary, const unsigned char *p, size_t n)
 {
     if (c->nmsgs == c->capmsgs) {
         if (c->capmsgs >= WSC_MAX_MSGS)
@@ -72,7 +73,7 @@ static void wsc_keep(wsc_client *c, int binary, const unsigned char *p, size_t n
     m->data[n] = '\0';
 }
 
-static int wsc_callback(struct lws *wsi, enum lws_callback_reasons reason, void *user, void *in,
+static inline int wsc_callback(struct lws *wsi, enum lws_callback_reasons reason, void *user, void *in,
                         size_t len)
 {
     wsc_client *c = user;
@@ -100,6 +101,7 @@ static int wsc_callback(struct lws *wsi, enum lws_callback_reasons reason, void 
             wsc_keep(c, lws_frame_is_binary(wsi), c->rx, c->rx_len);
         break;
     case LWS_CALLBACK_WS_PEER_INITIATED_CLOSE:
+        if (getenv("WSC_DEBUG")) fprintf(stderr, "peer close len %zu\n", len);
         if (len >= 2) {
             const unsigned char *p = in;
             c->close_code = p[0] << 8 | p[1];
@@ -122,6 +124,7 @@ static int wsc_callback(struct lws *wsi, enum lws_callback_reasons reason, void 
         }
         break;
     case LWS_CALLBACK_CLIENT_CLOSED:
+        if (getenv("WSC_DEBUG")) fprintf(stderr, "client closed\n");
         c->closed = 1;
         c->wsi = NULL;
         break;
@@ -134,24 +137,26 @@ static int wsc_callback(struct lws *wsi, enum lws_callback_reasons reason, void 
 static struct lws_protocols wsc_protocols[] = {
     {"avatar.v1", wsc_callback, 0, 1 << 16, 0, NULL, 0}, {NULL, NULL, 0, 0, 0, NULL, 0}};
 
-static int wsc_world_init(wsc_world *w, int port)
+static inline int wsc_world_init(wsc_world *w, int port)
 {
     struct lws_context_creation_info info;
     memset(&info, 0, sizeof info);
     info.port = CONTEXT_PORT_NO_LISTEN;
     info.protocols = wsc_protocols;
     lws_set_log_level(0, NULL);
+    memset(w, 0, sizeof *w);
     w->ctx = lws_create_context(&info);
     w->port = port;
     return w->ctx ? 0 : -1;
 }
 
-static void wsc_world_free(wsc_world *w)
+static inline void wsc_world_free(wsc_world *w)
 {
+    lws_sul_cancel(&w->tick);
     lws_context_destroy(w->ctx);
 }
 
-static int wsc_connect(wsc_world *w, wsc_client *c, const char *protocol)
+static inline int wsc_connect(wsc_world *w, wsc_client *c, const char *protocol)
 {
     memset(c, 0, sizeof *c);
     struct lws_client_connect_info ci;
@@ -169,7 +174,7 @@ static int wsc_connect(wsc_world *w, wsc_client *c, const char *protocol)
     return lws_client_connect_via_info(&ci) ? 0 : -1;
 }
 
-static void wsc_send(wsc_client *c, const void *data, size_t len, int binary)
+static inline void wsc_send(wsc_client *c, const void *data, size_t len, int binary)
 {
     wsc_out *o = malloc(sizeof *o + LWS_PRE + len);
     o->next = NULL;
@@ -185,28 +190,32 @@ static void wsc_send(wsc_client *c, const void *data, size_t len, int binary)
         lws_callback_on_writable(c->wsi);
 }
 
-static void wsc_send_text(wsc_client *c, const char *text) { wsc_send(c, text, strlen(text), 0); }
+static inline void wsc_send_text(wsc_client *c, const char *text) { wsc_send(c, text, strlen(text), 0); }
+
+static void wsc_tick(lws_sorted_usec_list_t *sul) { (void)sul; }
 
 /* Services the world until cond(ud) is true or `seconds` pass; returns 1 if
- * the condition held. */
-static int wsc_wait(wsc_world *w, double seconds, int (*cond)(void *), void *ud)
+ * the condition held. lws_service() waits for the next event or timer, so a
+ * 10 ms timer is armed each time round. */
+static inline int wsc_wait(wsc_world *w, double seconds, int (*cond)(void *), void *ud)
 {
     double end = wsc_now() + seconds;
     while (wsc_now() < end) {
         if (cond && cond(ud))
             return 1;
-        lws_service(w->ctx, 10);
+        lws_sul_schedule(w->ctx, 0, &w->tick, wsc_tick, 10 * LWS_US_PER_MS);
+        lws_service(w->ctx, 0);
     }
     return cond ? cond(ud) : 1;
 }
 
-static void wsc_close(wsc_client *c)
+static inline void wsc_close(wsc_client *c)
 {
     if (c->wsi)
         lws_set_timeout(c->wsi, PENDING_TIMEOUT_CLOSE_SEND, LWS_TO_KILL_ASYNC);
 }
 
-static void wsc_client_free(wsc_client *c)
+static inline void wsc_client_free(wsc_client *c)
 {
     for (int i = 0; i < c->nmsgs; i++)
         free(c->msgs[i].data);
@@ -220,7 +229,7 @@ static void wsc_client_free(wsc_client *c)
 }
 
 /* The first text message containing `needle`, from index `from`; -1 if none. */
-static int wsc_find(const wsc_client *c, int from, const char *needle)
+static inline int wsc_find(const wsc_client *c, int from, const char *needle)
 {
     for (int i = from; i < c->nmsgs; i++)
         if (!c->msgs[i].binary && strstr((const char *)c->msgs[i].data, needle))

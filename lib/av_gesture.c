@@ -1,0 +1,293 @@
+/* av_gesture: one speaker's online gesture controller (see av_gesture.h). */
+#include "av_gesture.h"
+#include "av_prosody.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define E AV_MAX_ENDPOINTS
+#define MAX_PENDING 64          /* syllables known but not yet on the grid */
+#define MAX_PREDICT_STEPS 120   /* α · T^m, m capped (8 s at Δ = 1/15) */
+#define SPURT_GAP_S 0.1         /* audio this much after the last ends: a new spurt */
+
+struct av_gesture {
+    const av_model *model;
+    const av_controller *ctl;
+    const av_library *lib;
+    av_gesture_options opt;
+    int K, C;
+    double dt;
+    /* prosody of the current talk spurt */
+    av_prosody *pro;
+    double audio_end_s;          /* stream time where the audio fed so far ends */
+    double last_f0, last_db;
+    av_syllable pending[MAX_PENDING];
+    int npending;
+    double prev_end_s;           /* end of the last syllable put on the grid */
+    double known_s;              /* features are final before this time */
+    /* inference */
+    av_crf_filter filter;
+    long next_step;              /* the next grid step to push */
+    double *phi, *alpha, *pred, *tmp;
+    /* control */
+    int seg, k;                  /* current piece: segment, the end point it stops at */
+    double piece_end_s;          /* when the current piece ends; < 0: nothing played yet */
+};
+
+/* ==== Prosody → syllables ==== */
+
+static void on_syllable(void *user, const av_syllable *syl)
+{
+    av_gesture *g = user;
+    if (g->npending == MAX_PENDING) { /* far behind: the oldest is stale anyway */
+        memmove(g->pending, g->pending + 1, (MAX_PENDING - 1) * sizeof *g->pending);
+        g->npending--;
+    }
+    g->pending[g->npending++] = *syl;
+    if (syl->end > g->known_s)
+        g->known_s = syl->end;
+}
+
+static void on_hop(void *user, long long hop, double db, double f0)
+{
+    (void)hop;
+    av_gesture *g = user;
+    g->last_db = db;
+    g->last_f0 = f0;
+}
+
+static void end_spurt(av_gesture *g)
+{
+    if (!g->pro)
+        return;
+    av_prosody_flush(g->pro);
+    av_prosody_free(g->pro);
+    g->pro = NULL;
+    if (g->audio_end_s > g->known_s)
+        g->known_s = g->audio_end_s;
+}
+
+static int start_spurt(av_gesture *g, double t, int opus, av_error *err)
+{
+    end_spurt(g);
+    av_prosody_options po = AV_PROSODY_OPTIONS_DEFAULT;
+    po.rate = g->opt.rate;
+    po.f0 = opus && g->opt.pitch_from_opus ? AV_F0_OPUS : AV_F0_PCM;
+    po.time_offset_s = -t; /* syllable times on the stream clock */
+    g->pro = av_prosody_new(&po, on_syllable, g, err);
+    if (!g->pro)
+        return -1;
+    av_prosody_set_hop_fn(g->pro, on_hop, g);
+    g->audio_end_s = t;
+    return 0;
+}
+
+/* A packet continues the spurt unless it starts well after its end. */
+static int place_audio(av_gesture *g, double t, int opus, av_error *err)
+{
+    if (!g->pro || t > g->audio_end_s + SPURT_GAP_S)
+        return start_spurt(g, t > g->known_s ? t : g->known_s, opus, err);
+    return 0;
+}
+
+int av_gesture_feed_opus(av_gesture *g, const unsigned char *pkt, int len, double t,
+                         av_error *err)
+{
+    if (place_audio(g, t, 1, err) != 0)
+        return -1;
+    long long before = av_prosody_hops(g->pro);
+    if (av_prosody_feed_opus(g->pro, pkt, len, err) != 0)
+        return -1;
+    g->audio_end_s += (av_prosody_hops(g->pro) - before) * AV_PROSODY_HOP_S;
+    return 0;
+}
+
+int av_gesture_feed_pcm(av_gesture *g, const float *pcm, size_t n, double t, av_error *err)
+{
+    if (place_audio(g, t, 0, err) != 0)
+        return -1;
+    if (av_prosody_feed_pcm(g->pro, pcm, n, err) != 0)
+        return -1;
+    g->audio_end_s += (double)n / g->opt.rate;
+    return 0;
+}
+
+void av_gesture_end_of_talk(av_gesture *g) { end_spurt(g); }
+
+/* ==== Syllables → grid → belief ==== */
+
+/* Features of the step centred at tc, from the pending syllables. */
+static void step_features(av_gesture *g, double tc, double *x)
+{
+    while (g->npending && g->pending[0].end <= tc) {
+        g->prev_end_s = g->pending[0].end;
+        memmove(g->pending, g->pending + 1, (size_t)(g->npending - 1) * sizeof *g->pending);
+        g->npending--;
+    }
+    if (g->npending && g->pending[0].start <= tc) {
+        av_grid_syllable_x(&g->pending[0], x);
+        return;
+    }
+    /* Silence: the whole gap if the next syllable is known, else so far. */
+    double gap_end = g->npending ? g->pending[0].start : tc;
+    av_grid_silence_x(gap_end - g->prev_end_s, g->model->grid.silence_db, &g->model->grid, x);
+}
+
+static void push_known_steps(av_gesture *g)
+{
+    double x[AV_NX];
+    while ((g->next_step + 0.5) * g->dt < g->known_s) {
+        step_features(g, (g->next_step + 0.5) * g->dt, x);
+        av_gmm_posterior(&g->model->gmm, x, g->phi);
+        const double *a = av_crf_filter_push(&g->filter, g->phi);
+        memcpy(g->alpha, a, (size_t)g->K * sizeof *g->alpha);
+        g->next_step++;
+    }
+}
+
+/* The belief at stream time t: the latest one, carried forward by T. */
+static const double *predict(av_gesture *g, double t)
+{
+    long m = (long)floor(t / g->dt) - (g->next_step - 1);
+    if (m > MAX_PREDICT_STEPS)
+        m = MAX_PREDICT_STEPS;
+    memcpy(g->pred, g->alpha, (size_t)g->K * sizeof *g->pred);
+    const double *T = g->model->T;
+    for (long s = 0; s < m; s++) {
+        for (int j = 0; j < g->K; j++) {
+            double v = 0;
+            for (int i = 0; i < g->K; i++)
+                v += g->pred[i] * T[i * g->K + j];
+            g->tmp[j] = v;
+        }
+        memcpy(g->pred, g->tmp, (size_t)g->K * sizeof *g->pred);
+    }
+    return g->pred;
+}
+
+/* ==== Decisions ==== */
+
+static double piece_seconds(const av_gesture *g, int seg, int k)
+{
+    const av_lib_segment *s = &g->lib->segments[seg];
+    const int *ef = g->ctl->policy.end_frame + seg * E;
+    int from = k == 0 ? s->first : ef[k - 1] + 1;
+    return (ef[k] - from + 1) * g->lib->clips[s->clip].frame_time;
+}
+
+int av_gesture_advance(av_gesture *g, double now, av_gesture_event *out, int max)
+{
+    if (g->pro && now > g->audio_end_s + g->opt.silence_grace_s)
+        end_spurt(g); /* the speaker stopped without saying so */
+    if (!g->pro && now - g->opt.silence_grace_s > g->known_s)
+        g->known_s = now - g->opt.silence_grace_s;
+    push_known_steps(g);
+    int speaking = g->pro != NULL;
+    int n = 0;
+    if (g->piece_end_s < 0) { /* the first choice of the stream */
+        double start = (now > 0 ? now : 0) + g->opt.look_ahead_s;
+        av_decision d = av_policy_start(&g->ctl->policy, predict(g, start));
+        g->seg = d.segment;
+        g->k = 0;
+        g->piece_end_s = start + piece_seconds(g, g->seg, 0);
+        if (max > 0)
+            out[n++] = (av_gesture_event){g->seg, 0, start, now,
+                                          speaking};
+    }
+    while (n < max && g->piece_end_s - g->opt.look_ahead_s <= now) {
+        double start = g->piece_end_s;
+        av_decision d = av_policy_decide(&g->ctl->policy, g->seg, g->k, predict(g, start));
+        if (d.segment < 0) /* cannot happen with a valid controller; stay put */
+            d = (av_decision){g->seg, 0, 0, 0};
+        if (d.continues) {
+            g->k = d.end_point;
+        } else {
+            g->seg = d.segment;
+            g->k = 0;
+            out[n++] = (av_gesture_event){g->seg, 0, start, now,
+                                          speaking};
+        }
+        g->piece_end_s = start + piece_seconds(g, g->seg, g->k);
+    }
+    return n;
+}
+
+/* ==== Life ==== */
+
+av_gesture *av_gesture_new(const av_model *model, const av_controller *ctl,
+                           const av_library *lib, const av_gesture_options *opt,
+                           av_error *err)
+{
+    av_gesture_options def = AV_GESTURE_OPTIONS_DEFAULT;
+    if (ctl->N != lib->nsegments || ctl->K != model->K) {
+        av_error_set(err, "controller (%d segments, %d states) does not fit the library (%d) "
+                     "or the model (%d)", ctl->N, ctl->K, lib->nsegments, model->K);
+        return NULL;
+    }
+    av_gesture *g = calloc(1, sizeof *g);
+    if (!g) {
+        av_error_set(err, "out of memory");
+        return NULL;
+    }
+    g->model = model;
+    g->ctl = ctl;
+    g->lib = lib;
+    g->opt = opt ? *opt : def;
+    g->K = model->K;
+    g->C = model->C;
+    g->dt = model->grid.dt;
+    g->piece_end_s = -1;
+    g->phi = malloc((size_t)g->C * sizeof *g->phi);
+    g->alpha = malloc((size_t)g->K * sizeof *g->alpha);
+    g->pred = malloc((size_t)g->K * sizeof *g->pred);
+    g->tmp = malloc((size_t)g->K * sizeof *g->tmp);
+    if (!g->phi || !g->alpha || !g->pred || !g->tmp) {
+        av_error_set(err, "out of memory");
+        av_gesture_free(g);
+        return NULL;
+    }
+    if (av_crf_filter_init(&g->filter, &model->crf, err) != 0) {
+        av_gesture_free(g);
+        return NULL;
+    }
+    for (int i = 0; i < g->K; i++)
+        g->alpha[i] = 1.0 / g->K;
+    return g;
+}
+
+void av_gesture_free(av_gesture *g)
+{
+    if (!g)
+        return;
+    if (g->pro)
+        av_prosody_free(g->pro);
+    av_crf_filter_free(&g->filter);
+    free(g->phi);
+    free(g->alpha);
+    free(g->pred);
+    free(g->tmp);
+    free(g);
+}
+
+const double *av_gesture_belief(const av_gesture *g, int *K)
+{
+    if (K)
+        *K = g->K;
+    return g->alpha;
+}
+
+void av_gesture_last_hop(const av_gesture *g, double *f0_hz, double *intensity_db)
+{
+    *f0_hz = g->last_f0;
+    *intensity_db = g->last_db;
+}
+
+size_t av_gesture_state_bytes(const av_gesture *g)
+{
+    size_t n = sizeof *g + (size_t)(g->C + 4 * g->K) * sizeof(double);
+    n += (size_t)g->K * g->K * sizeof(double) + (size_t)(g->filter.W * g->C + 3 * g->K) * sizeof(double);
+    if (g->pro)
+        n += av_prosody_state_bytes(g->pro);
+    return n;
+}

@@ -1,0 +1,199 @@
+/* room: members, avatars and broadcast (see room.h). */
+#include "room.h"
+#include "metrics.h"
+#include "session.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+avd_room *avd_room_new(const char *name, avd_resources *res, int voice_relay)
+{
+    avd_room *r = calloc(1, sizeof *r);
+    if (!r)
+        return NULL;
+    r->name = strdup(name);
+    size_t n = strlen(name) + 16;
+    r->library_url = malloc(n);
+    if (!r->name || !r->library_url) {
+        free(r->name);
+        free(r->library_url);
+        free(r);
+        return NULL;
+    }
+    snprintf(r->library_url, n, "/library/%s/", name);
+    r->res = res;
+    r->voice_relay = voice_relay;
+    atomic_fetch_add(&avd_stats.rooms, 1);
+    return r;
+}
+
+void avd_room_free(avd_room *r)
+{
+    if (!r)
+        return;
+    for (int i = 0; i < r->navatars; i++)
+        free(r->avatars[i]);
+    free(r->avatars);
+    free(r->pending);
+    free(r->name);
+    free(r->library_url);
+    avd_resources_put(r->res);
+    atomic_fetch_sub(&avd_stats.rooms, 1);
+    free(r);
+}
+
+/* ==== Members and avatars ==== */
+
+void avd_room_join(avd_room *r, avd_session *s)
+{
+    s->room = r;
+    s->prev = NULL;
+    s->next = r->members;
+    if (r->members)
+        r->members->prev = s;
+    r->members = s;
+    r->nmembers++;
+}
+
+void avd_room_leave(avd_room *r, avd_session *s)
+{
+    if (s->prev)
+        s->prev->next = s->next;
+    else if (r->members == s)
+        r->members = s->next;
+    if (s->next)
+        s->next->prev = s->prev;
+    s->prev = s->next = NULL;
+    s->room = NULL;
+    r->nmembers--;
+}
+
+avd_avatar *avd_room_find_avatar(avd_room *r, const char *name)
+{
+    for (int i = 0; i < r->navatars; i++)
+        if (strcmp(r->avatars[i]->name, name) == 0)
+            return r->avatars[i];
+    return NULL;
+}
+
+avd_avatar *avd_room_add_avatar(avd_room *r, const char *name, avd_session *owner)
+{
+    if (r->navatars == r->cap) {
+        int cap = r->cap ? r->cap * 2 : 16;
+        avd_avatar **a = realloc(r->avatars, (size_t)cap * sizeof *a);
+        if (!a)
+            return NULL;
+        r->avatars = a;
+        r->cap = cap;
+    }
+    avd_avatar *a = calloc(1, sizeof *a);
+    if (!a)
+        return NULL;
+    static uint32_t next_id = 1; /* unique in the daemon run (PROTOCOL.md) */
+    a->id = next_id++;
+    snprintf(a->name, sizeof a->name, "%s", name);
+    a->owner = owner;
+    r->avatars[r->navatars++] = a;
+    return a;
+}
+
+void avd_room_remove_avatar(avd_room *r, avd_avatar *a)
+{
+    for (int i = 0; i < r->navatars; i++)
+        if (r->avatars[i] == a) {
+            r->avatars[i] = r->avatars[--r->navatars];
+            break;
+        }
+    /* Drop its undelivered events: its id will never be reused. */
+    int k = 0;
+    for (int i = 0; i < r->npending; i++)
+        if (r->pending[i].avatar != a->id)
+            r->pending[k++] = r->pending[i];
+    r->npending = k;
+    free(a);
+}
+
+/* ==== Events ==== */
+
+void avd_room_event(avd_room *r, avd_avatar *a, const avp_event *ev)
+{
+    a->has_state = 1;
+    a->segment = ev->segment;
+    a->frame = ev->frame;
+    a->start_us = ev->start_time;
+    if (r->npending == r->cappending) {
+        int cap = r->cappending ? r->cappending * 2 : 64;
+        avp_event *p = realloc(r->pending, (size_t)cap * sizeof *p);
+        if (!p) {
+            atomic_fetch_add(&avd_stats.queue_drops, 1);
+            return;
+        }
+        r->pending = p;
+        r->cappending = cap;
+    }
+    r->pending[r->npending++] = *ev;
+}
+
+static uint8_t *encode_events(const avp_event *ev, int n, size_t *len)
+{
+    size_t size = avp_events_size((size_t)n);
+    uint8_t *buf = malloc(size ? size : 1);
+    avp_error err;
+    if (!buf || avp_events_encode(ev, (size_t)n, buf, size, &err) != size) {
+        free(buf);
+        return NULL;
+    }
+    *len = size;
+    return buf;
+}
+
+void avd_room_flush(avd_room *r)
+{
+    for (int off = 0; off < r->npending; off += AVP_EVENTS_MAX) {
+        int n = r->npending - off < AVP_EVENTS_MAX ? r->npending - off : AVP_EVENTS_MAX;
+        size_t len;
+        uint8_t *buf = encode_events(r->pending + off, n, &len);
+        if (!buf)
+            continue;
+        int listeners = 0;
+        for (avd_session *s = r->members; s; s = s->next)
+            listeners += avd_session_listens(s);
+        avd_room_broadcast(r, buf, len, 1, 1, NULL);
+        atomic_fetch_add(&avd_stats.events_out, (unsigned long long)n * (unsigned long long)listeners);
+        free(buf);
+    }
+    r->npending = 0;
+}
+
+uint8_t *avd_room_snapshot(const avd_room *r, size_t *len)
+{
+    avp_event *ev = calloc((size_t)(r->navatars ? r->navatars : 1), sizeof *ev);
+    int n = 0;
+    for (int i = 0; ev && i < r->navatars && n < AVP_EVENTS_MAX; i++) {
+        const avd_avatar *a = r->avatars[i];
+        if (!a->has_state)
+            continue;
+        ev[n++] = (avp_event){.avatar = a->id, .segment = a->segment, .frame = a->frame,
+                              .start_time = a->start_us,
+                              .flags = a->speaking ? AVP_EVENT_SPEAKING : 0};
+    }
+    uint8_t *buf = ev ? encode_events(ev, n, len) : NULL;
+    free(ev);
+    return buf;
+}
+
+/* ==== Broadcast ==== */
+
+void avd_room_broadcast(avd_room *r, const void *data, size_t len, int binary, int is_events,
+                        const avd_session *except)
+{
+    for (avd_session *s = r->members; s; s = s->next)
+        if (s != except && avd_session_listens(s))
+            avd_session_send(s, data, len, binary, is_events);
+}
+
+void avd_room_broadcast_text(avd_room *r, const char *text, const avd_session *except)
+{
+    avd_room_broadcast(r, text, strlen(text), 0, 0, except);
+}

@@ -1,0 +1,65 @@
+/* room: a room's members and avatars, and broadcasting to them.
+ *
+ * A room has one controller (its resources), the sessions in it (listeners
+ * and speakers, in one list), and one avatar per speaker with its current
+ * segment, so a late joiner's `welcome` carries the whole room. Everything
+ * here runs on the loop thread and is owned by it.
+ */
+#ifndef AVD_ROOM_H
+#define AVD_ROOM_H
+
+#include <stdint.h>
+
+#include "av_proto.h"
+#include "resources.h"
+
+typedef struct avd_session avd_session;
+
+typedef struct avd_avatar {
+    uint32_t id;
+    char name[AVP_NAME_MAX + 1];
+    int speaking;
+    uint64_t last_audio_us;
+    int has_state;
+    uint32_t segment, frame;
+    uint64_t start_us;
+    avd_session *owner;
+} avd_avatar;
+
+typedef struct avd_room {
+    char *name;
+    char *library_url;        /* "/library/NAME/" */
+    avd_resources *res;
+    int voice_relay;
+    avd_session *members;     /* doubly linked through avd_session.prev/next */
+    int nmembers;
+    avd_avatar **avatars;
+    int navatars, cap;
+    /* events decided since the last flush, sent as one frame */
+    avp_event *pending;
+    int npending, cappending;
+} avd_room;
+
+avd_room *avd_room_new(const char *name, avd_resources *res, int voice_relay);
+void avd_room_free(avd_room *r);
+
+void avd_room_join(avd_room *r, avd_session *s);
+void avd_room_leave(avd_room *r, avd_session *s);
+avd_avatar *avd_room_add_avatar(avd_room *r, const char *name, avd_session *owner);
+void avd_room_remove_avatar(avd_room *r, avd_avatar *a);
+avd_avatar *avd_room_find_avatar(avd_room *r, const char *name);
+
+/* Queues an event for the room's next flush and records it as the avatar's state. */
+void avd_room_event(avd_room *r, avd_avatar *a, const avp_event *ev);
+/* Sends the queued events as one frame to every listening member. */
+void avd_room_flush(avd_room *r);
+/* The latest event of every avatar, as one encoded events frame (malloc'd). */
+uint8_t *avd_room_snapshot(const avd_room *r, size_t *len);
+
+/* Sends bytes to every listening member but `except`. */
+void avd_room_broadcast(avd_room *r, const void *data, size_t len, int binary, int is_events,
+                        const avd_session *except);
+/* Same for a JSON text message. */
+void avd_room_broadcast_text(avd_room *r, const char *text, const avd_session *except);
+
+#endif

@@ -1,0 +1,569 @@
+/* session: the avatar.v1 protocol on one WebSocket (see session.h). */
+#include "session.h"
+#include "clock.h"
+#include "log.h"
+#include "metrics.h"
+#include "server.h"
+
+#include "av_proto_msg.h"
+#include "av_token.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define SLOW_GRACE_US 1000000ull   /* over the send limit this long: cut */
+#define SPURT_GAP_US 200000ull     /* a later packet starts a new talk spurt */
+
+/* ==== Sending ==== */
+
+int avd_session_listens(const avd_session *s)
+{
+    return s->hello_done && (s->role & AVP_ROLE_LISTENER) && !s->close_code;
+}
+
+/* Replaces every queued events frame by one snapshot of the room. */
+static void coalesce(avd_session *s)
+{
+    avd_out **pp = &s->q_head, *last = NULL;
+    int dropped = 0;
+    while (*pp) {
+        avd_out *o = *pp;
+        if (o->is_events) {
+            *pp = o->next;
+            s->q_bytes -= o->len;
+            free(o);
+            dropped++;
+        } else {
+            last = o;
+            pp = &o->next;
+        }
+    }
+    s->q_tail = last;
+    if (!dropped || !s->room)
+        return;
+    atomic_fetch_add(&avd_stats.coalesced, (unsigned long long)dropped);
+    size_t len;
+    uint8_t *snap = avd_room_snapshot(s->room, &len);
+    if (!snap)
+        return;
+    avd_out *o = malloc(sizeof *o + LWS_PRE + len);
+    if (o) {
+        o->next = NULL;
+        o->binary = 1;
+        o->is_events = 0; /* never coalesced again: it is the latest state */
+        o->len = len;
+        memcpy(o->buf + LWS_PRE, snap, len);
+        if (s->q_tail)
+            s->q_tail->next = o;
+        else
+            s->q_head = o;
+        s->q_tail = o;
+        s->q_bytes += len;
+    }
+    free(snap);
+}
+
+static void check_backlog(avd_session *s)
+{
+    size_t limit = (size_t)s->srv->cfg->send_queue_bytes;
+    if (s->q_bytes <= limit) {
+        s->over_since_us = 0;
+        return;
+    }
+    coalesce(s);
+    if (s->q_bytes <= limit) {
+        s->over_since_us = 0;
+        return;
+    }
+    uint64_t now = avd_now_us();
+    if (!s->over_since_us) {
+        s->over_since_us = now;
+    } else if (now - s->over_since_us > SLOW_GRACE_US && !s->close_code) {
+        atomic_fetch_add(&avd_stats.slow_disconnects, 1);
+        avd_info("session %s: send queue over %zu bytes for a second, disconnecting", s->id,
+                 limit);
+        /* Drop what it could not take; say why as the close reason. */
+        while (s->q_head) {
+            avd_out *o = s->q_head;
+            s->q_head = o->next;
+            free(o);
+        }
+        s->q_tail = NULL;
+        s->q_bytes = 0;
+        avd_session_close(s, AVP_CLOSE_BASE + AVP_ERR_SLOW_CONSUMER, "slow_consumer");
+    }
+}
+
+void avd_session_send(avd_session *s, const void *data, size_t len, int binary, int is_events)
+{
+    if (s->close_code || !s->wsi)
+        return;
+    avd_out *o = malloc(sizeof *o + LWS_PRE + len);
+    if (!o) {
+        atomic_fetch_add(&avd_stats.queue_drops, 1);
+        return;
+    }
+    o->next = NULL;
+    o->binary = binary;
+    o->is_events = is_events;
+    o->len = len;
+    memcpy(o->buf + LWS_PRE, data, len);
+    if (s->q_tail)
+        s->q_tail->next = o;
+    else
+        s->q_head = o;
+    s->q_tail = o;
+    s->q_bytes += len;
+    check_backlog(s);
+    lws_callback_on_writable(s->wsi);
+}
+
+static void send_text(avd_session *s, char *text)
+{
+    if (text)
+        avd_session_send(s, text, strlen(text), 0, 0);
+    free(text);
+}
+
+void avd_session_close(avd_session *s, int code, const char *reason)
+{
+    if (s->close_code)
+        return;
+    s->close_code = code;
+    snprintf(s->close_reason, sizeof s->close_reason, "%s", reason);
+    if (s->wsi)
+        lws_callback_on_writable(s->wsi);
+}
+
+void avd_session_error(avd_session *s, avp_code code, const char *fmt, ...)
+{
+    avp_error e = {.code = code};
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(e.msg, sizeof e.msg, fmt, ap);
+    va_end(ap);
+    atomic_fetch_add(&avd_stats.errors_sent, 1);
+    avd_debug("session %s: error %s: %s", s->id, avp_code_name(code), e.msg);
+    send_text(s, avp_msg_dump_error(&e));
+    if (avp_code_fatal(code))
+        avd_session_close(s, AVP_CLOSE_BASE + (int)code, avp_code_name(code));
+}
+
+/* Sends the close frame ourselves: with the libuv event lib, lws 4.1 drops
+ * the frame lws_close_reason() prepares when the callback returns -1
+ * (warmcat/libwebsockets#3569). The client's reply completes the close;
+ * if it never comes, the timeout does. */
+static int send_close(avd_session *s)
+{
+    unsigned char buf[LWS_PRE + 2 + sizeof s->close_reason];
+    size_t n = strlen(s->close_reason);
+    buf[LWS_PRE] = (unsigned char)(s->close_code >> 8);
+    buf[LWS_PRE + 1] = (unsigned char)s->close_code;
+    memcpy(buf + LWS_PRE + 2, s->close_reason, n);
+    if (lws_write(s->wsi, buf + LWS_PRE, n + 2, (enum lws_write_protocol)4 /* CLOSE */) < (int)(n + 2))
+        return -1;
+    lws_set_timeout(s->wsi, PENDING_TIMEOUT_CLOSE_ACK, 2);
+    return 0;
+}
+
+static int write_one(avd_session *s)
+{
+    avd_out *o = s->q_head;
+    if (!o) {
+        if (s->close_code)
+            return send_close(s);
+        return 0;
+    }
+    int n = lws_write(s->wsi, o->buf + LWS_PRE, o->len, o->binary ? LWS_WRITE_BINARY : LWS_WRITE_TEXT);
+    if (n < (int)o->len)
+        return -1;
+    s->q_head = o->next;
+    if (!s->q_head)
+        s->q_tail = NULL;
+    s->q_bytes -= o->len;
+    free(o);
+    if (s->q_head || s->close_code)
+        lws_callback_on_writable(s->wsi);
+    return 0;
+}
+
+/* ==== hello ==== */
+
+static int check_token(avd_session *s, const avp_hello *h)
+{
+    const avd_config *cfg = s->srv->cfg;
+    if (!cfg->auth_enabled)
+        return 0;
+    if (!h->token) {
+        avd_session_error(s, AVP_ERR_BAD_TOKEN, "this server requires a token in hello");
+        return -1;
+    }
+    avp_token tok;
+    avp_error e;
+    avp_token_status st = avp_token_verify(h->token, cfg->auth_secret, strlen(cfg->auth_secret),
+                                           (int64_t)(avd_now_us() / 1000000u), &tok, &e);
+    if (st == AVP_TOKEN_EXPIRED) {
+        avd_session_error(s, AVP_ERR_TOKEN_EXPIRED, "the token has expired");
+        return -1;
+    }
+    if (st != AVP_TOKEN_OK) {
+        avd_session_error(s, AVP_ERR_BAD_TOKEN, "the token is not valid: %s", e.msg);
+        return -1;
+    }
+    if (avp_token_check(&tok, h->room, h->avatar, h->role, &e) != 0) {
+        avd_session_error(s, e.code, "%s", e.msg);
+        return -1;
+    }
+    return 0;
+}
+
+static void send_welcome(avd_session *s)
+{
+    avd_room *r = s->room;
+    const avd_config *cfg = s->srv->cfg;
+    avp_avatar *av = calloc((size_t)(r->navatars ? r->navatars : 1), sizeof *av);
+    if (!av)
+        return;
+    for (int i = 0; i < r->navatars; i++) {
+        const avd_avatar *a = r->avatars[i];
+        av[i] = (avp_avatar){.id = a->id, .name = a->name, .speaking = a->speaking,
+                             .has_state = a->has_state, .segment = a->segment,
+                             .frame = a->frame, .start_time = a->start_us};
+    }
+    avp_msg m = {.type = AVP_MSG_WELCOME};
+    avp_welcome *w = &m.welcome;
+    w->session = s->id;
+    w->server_time = avd_now_us();
+    w->lookahead_us = (uint32_t)cfg->look_ahead_ms * 1000u;
+    w->playout_delay_us = w->lookahead_us;
+    w->max_message_bytes = (uint32_t)cfg->max_message_bytes;
+    w->role = s->role;
+    w->has_avatar_id = s->avatar != NULL;
+    w->avatar_id = s->avatar ? s->avatar->id : 0;
+    w->relay = r->voice_relay;
+    w->room = r->name;
+    w->navatars = (size_t)r->navatars;
+    w->avatars = av;
+    w->library.name = r->res->lib.name;
+    w->library.url = r->library_url;
+    w->library.hash = r->res->library_hash;
+    w->library.fps = r->res->fps;
+    w->library.segments = (uint32_t)r->res->lib.nsegments;
+    avp_error e;
+    char *text = avp_msg_dump(&m, &e);
+    if (!text)
+        avd_error("welcome for session %s: %s", s->id, e.msg);
+    send_text(s, text);
+    free(av);
+}
+
+static void announce_joined(avd_session *s)
+{
+    avp_msg m = {.type = AVP_MSG_JOINED};
+    m.joined.avatar = (avp_avatar){.id = s->avatar->id, .name = s->avatar->name};
+    avp_error e;
+    char *text = avp_msg_dump(&m, &e);
+    if (text)
+        avd_room_broadcast_text(s->room, text, s);
+    free(text);
+}
+
+static int become_speaker(avd_session *s, const avp_hello *h)
+{
+    avd_room *r = s->room;
+    const avd_config *cfg = s->srv->cfg;
+    if (avd_room_find_avatar(r, h->avatar)) {
+        avd_session_error(s, AVP_ERR_AVATAR_TAKEN, "avatar '%s' is already speaking in room '%s'",
+                          h->avatar, r->name);
+        return -1;
+    }
+    if (r->navatars >= cfg->max_speakers_per_room) {
+        avd_session_error(s, AVP_ERR_ROOM_FULL, "room '%s' has its %d speakers", r->name,
+                          cfg->max_speakers_per_room);
+        return -1;
+    }
+    s->avatar = avd_room_add_avatar(r, h->avatar, s);
+    if (!s->avatar) {
+        avd_session_error(s, AVP_ERR_INTERNAL, "out of memory");
+        return -1;
+    }
+    av_error err;
+    s->key = avd_server_register(s->srv, s);
+    s->speaker = avd_workers_add(s->srv->workers, s->key, r->res, avd_now_us(),
+                                 cfg->look_ahead_ms / 1000.0, &err);
+    if (!s->speaker) {
+        avd_session_error(s, AVP_ERR_INTERNAL, "cannot start a controller: %s", err.msg);
+        return -1;
+    }
+    atomic_fetch_add(&avd_stats.speakers, 1);
+    return 0;
+}
+
+static void on_hello(avd_session *s, const avp_hello *h)
+{
+    if (s->hello_done) {
+        avd_session_error(s, AVP_ERR_DUPLICATE_HELLO, "hello was already sent");
+        return;
+    }
+    if (check_token(s, h) != 0)
+        return;
+    avd_room *r = avd_server_room(s->srv, h->room);
+    if (!r) {
+        avd_session_error(s, AVP_ERR_NO_SUCH_ROOM, "no room '%s' on this server", h->room);
+        return;
+    }
+    s->role = h->role;
+    s->telemetry = h->telemetry;
+    avd_room_join(r, s);
+    s->hello_done = 1;
+    if ((h->role & AVP_ROLE_SPEAKER) && become_speaker(s, h) != 0)
+        return;
+    if (h->role & AVP_ROLE_LISTENER)
+        atomic_fetch_add(&avd_stats.listeners, 1);
+    send_welcome(s);
+    if (s->avatar)
+        announce_joined(s);
+    avd_info("session %s joined room '%s' as %s%s%s", s->id, r->name, avp_role_name(h->role),
+             s->avatar ? " " : "", s->avatar ? s->avatar->name : "");
+}
+
+/* ==== Messages ==== */
+
+static void broadcast_speaking(avd_session *s, int speaking, uint64_t now)
+{
+    s->avatar->speaking = speaking;
+    avp_msg m = {.type = AVP_MSG_SPEAKING};
+    m.speaking = (avp_speaking){.avatar = s->avatar->id, .speaking = speaking, .time = now};
+    avp_error e;
+    char *text = avp_msg_dump(&m, &e);
+    if (text)
+        avd_room_broadcast_text(s->room, text, NULL);
+    free(text);
+}
+
+static void relay_audio(avd_session *s, const avp_audio *a, uint64_t stamp)
+{
+    size_t size = avp_relay_size(a->opus_len);
+    uint8_t *buf = malloc(size);
+    avp_relay rl = {.flags = a->flags, .duration = a->duration, .avatar = s->avatar->id,
+                    .time = stamp, .seq = a->seq, .opus = a->opus, .opus_len = a->opus_len};
+    avp_error e;
+    if (buf && avp_relay_encode(&rl, buf, size, &e) == size) {
+        int n = 0;
+        for (avd_session *m = s->room->members; m; m = m->next)
+            if (m != s && avd_session_listens(m)) {
+                avd_session_send(m, buf, size, 1, 0);
+                n++;
+            }
+        atomic_fetch_add(&avd_stats.relayed_frames, (unsigned long long)n);
+    }
+    free(buf);
+}
+
+static void on_audio(avd_session *s, const uint8_t *buf, size_t len)
+{
+    avp_audio a;
+    avp_error e;
+    if (avp_audio_decode(buf, len, &a, &e) != 0) {
+        atomic_fetch_add(&avd_stats.bad_frames, 1);
+        avd_session_error(s, e.code, "%s", e.msg);
+        return;
+    }
+    if (!s->avatar) {
+        avd_session_error(s, AVP_ERR_NOT_SPEAKER, "audio from a session that joined as %s",
+                          avp_role_name(s->role));
+        return;
+    }
+    atomic_fetch_add(&avd_stats.audio_frames_in, 1);
+    uint64_t now = avd_now_us();
+    /* Place the packet on the server clock: it continues the talk spurt
+     * unless it comes late (a new spurt) or far too early. */
+    uint64_t stamp = s->next_audio_us;
+    if (!stamp || now > stamp + SPURT_GAP_US || stamp > now + 1000000u)
+        stamp = now;
+    s->next_audio_us = stamp + (uint64_t)a.duration * 1000000u / 48000u;
+    int eot = (a.flags & AVP_AUDIO_END_OF_TALK) != 0;
+    s->avatar->last_audio_us = now;
+    if (!s->avatar->speaking && !eot)
+        broadcast_speaking(s, 1, stamp);
+    if (s->room->voice_relay)
+        relay_audio(s, &a, stamp);
+    avd_workers_audio(s->srv->workers, s->speaker, a.opus, a.opus_len, stamp, now, a.seq, eot);
+    if (eot) {
+        s->next_audio_us = 0;
+        if (s->avatar->speaking)
+            broadcast_speaking(s, 0, now);
+    }
+}
+
+static void on_text(avd_session *s, const char *text, size_t len)
+{
+    avp_msg m;
+    avp_error e;
+    if (avp_msg_parse(text, len, AVP_TO_SERVER, &m, &e) != 0) {
+        avd_session_error(s, e.code, "%s", e.msg);
+        if (!s->hello_done) /* a broken hello ends the session (PROTOCOL.md) */
+            avd_session_close(s, AVP_CLOSE_BASE + (int)e.code, avp_code_name(e.code));
+        return;
+    }
+    if (!s->hello_done && m.type != AVP_MSG_HELLO && m.type != AVP_MSG_PING) {
+        avd_session_error(s, AVP_ERR_HELLO_EXPECTED, "the first message must be hello, not %s",
+                          avp_msg_type_name(m.type));
+    } else if (m.type == AVP_MSG_HELLO) {
+        on_hello(s, &m.hello);
+    } else if (m.type == AVP_MSG_PING) {
+        avp_msg p = {.type = AVP_MSG_PONG};
+        p.pong = (avp_pong){.client_time = m.ping.client_time, .server_time = avd_now_us()};
+        send_text(s, avp_msg_dump(&p, &e));
+    } else if (m.type == AVP_MSG_STYLE) {
+        if (m.style.count)
+            avd_session_error(s, AVP_ERR_UNKNOWN_STYLE, "this room has no tones (style '%s')",
+                              m.style.weights[0].name);
+    } else if (m.type == AVP_MSG_GESTURE) {
+        avd_session_error(s, AVP_ERR_UNKNOWN_GESTURE, "this room has no named gesture '%s'",
+                          m.gesture.name);
+    }
+    avp_msg_free(&m);
+}
+
+static void on_binary(avd_session *s, const uint8_t *buf, size_t len)
+{
+    avp_error e;
+    if (!s->hello_done) {
+        atomic_fetch_add(&avd_stats.bad_frames, 1);
+        avd_session_error(s, AVP_ERR_BINARY_BEFORE_HELLO, "a binary frame before hello");
+        return;
+    }
+    int type = avp_frame_type(buf, len, AVP_TO_SERVER, &e);
+    if (type < 0) {
+        atomic_fetch_add(&avd_stats.bad_frames, 1);
+        avd_session_error(s, e.code, "%s", e.msg);
+        return;
+    }
+    if (type == AVP_FRAME_AUDIO)
+        on_audio(s, buf, len);
+}
+
+/* ==== Receiving ==== */
+
+static void on_receive(avd_session *s, const void *in, size_t len)
+{
+    size_t max = (size_t)s->srv->cfg->max_message_bytes;
+    if (lws_is_first_fragment(s->wsi)) {
+        s->rx_len = 0;
+        s->rx_overflow = 0;
+    }
+    if (!s->rx_overflow) {
+        if (s->rx_len + len > max) {
+            s->rx_overflow = 1;
+        } else {
+            if (s->rx_len + len + 1 > s->rx_cap) {
+                size_t cap = s->rx_cap ? s->rx_cap : 4096;
+                while (cap < s->rx_len + len + 1)
+                    cap *= 2;
+                unsigned char *b = realloc(s->rx, cap);
+                if (!b) {
+                    s->rx_overflow = 1;
+                    return;
+                }
+                s->rx = b;
+                s->rx_cap = cap;
+            }
+            memcpy(s->rx + s->rx_len, in, len);
+            s->rx_len += len;
+        }
+    }
+    if (!lws_is_final_fragment(s->wsi) || lws_remaining_packet_payload(s->wsi))
+        return;
+    if (s->rx_overflow) {
+        atomic_fetch_add(&avd_stats.bad_frames, 1);
+        avd_session_error(s, AVP_ERR_MESSAGE_TOO_LARGE, "message larger than %zu bytes", max);
+        return;
+    }
+    if (lws_frame_is_binary(s->wsi)) {
+        on_binary(s, s->rx, s->rx_len);
+    } else {
+        s->rx[s->rx_len] = '\0';
+        on_text(s, (const char *)s->rx, s->rx_len);
+    }
+}
+
+/* ==== Lifetime ==== */
+
+static void on_established(avd_session *s, struct lws *wsi)
+{
+    memset(s, 0, sizeof *s);
+    s->wsi = wsi;
+    s->srv = lws_context_user(lws_get_context(wsi));
+    avd_server_session_opened(s->srv, s);
+}
+
+static void on_closed(avd_session *s)
+{
+    avd_room *r = s->room;
+    if (s->hello_done && (s->role & AVP_ROLE_LISTENER))
+        atomic_fetch_sub(&avd_stats.listeners, 1);
+    if (s->speaker) {
+        if (s->srv->workers) /* after shutdown stopped them, they freed every speaker */
+            avd_workers_remove(s->srv->workers, s->speaker);
+        s->speaker = NULL;
+        atomic_fetch_sub(&avd_stats.speakers, 1);
+    }
+    if (s->key)
+        avd_server_unregister(s->srv, s);
+    if (r) {
+        avd_room_leave(r, s);
+        if (s->avatar) {
+            uint32_t id = s->avatar->id;
+            avd_room_remove_avatar(r, s->avatar);
+            s->avatar = NULL;
+            avp_msg m = {.type = AVP_MSG_LEFT};
+            m.left.avatar = id;
+            avp_error e;
+            char *text = avp_msg_dump(&m, &e);
+            if (text)
+                avd_room_broadcast_text(r, text, NULL);
+            free(text);
+        }
+    }
+    while (s->q_head) {
+        avd_out *o = s->q_head;
+        s->q_head = o->next;
+        free(o);
+    }
+    free(s->rx);
+    avd_server_session_closed(s->srv, s);
+    s->wsi = NULL;
+}
+
+int avd_session_callback(struct lws *wsi, enum lws_callback_reasons reason, void *user,
+                         void *in, size_t len)
+{
+    avd_session *s = user;
+    switch (reason) {
+    case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION: {
+        avd_server *srv = lws_context_user(lws_get_context(wsi));
+        if (srv->stopping || srv->nsessions >= srv->cfg->max_connections) {
+            atomic_fetch_add(&avd_stats.connections_refused, 1);
+            return 1; /* refuse the upgrade */
+        }
+        return 0;
+    }
+    case LWS_CALLBACK_ESTABLISHED:
+        on_established(s, wsi);
+        break;
+    case LWS_CALLBACK_RECEIVE:
+        on_receive(s, in, len);
+        break;
+    case LWS_CALLBACK_SERVER_WRITEABLE:
+        return write_one(s);
+    case LWS_CALLBACK_CLOSED:
+        on_closed(s);
+        break;
+    default:
+        break;
+    }
+    return 0;
+}

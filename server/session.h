@@ -1,0 +1,72 @@
+/* session: one WebSocket client speaking avatar.v1 — its hello, its audio,
+ * its bounded send queue — and the lws protocol callback that drives it.
+ *
+ * avd_session is the per-session struct lws allocates for the avatar.v1
+ * protocol; it is owned by the loop thread. Slow clients: every message to a
+ * client goes through its send queue; past `limits.send_queue_bytes` the
+ * queued gesture events are replaced by one snapshot of the room (only the
+ * latest event per avatar matters), and a client that stays over the limit
+ * for a second is disconnected with close code 4023 (slow_consumer). So a
+ * slow client never holds up the loop or anyone else.
+ */
+#ifndef AVD_SESSION_H
+#define AVD_SESSION_H
+
+#include <libwebsockets.h>
+#include <stdint.h>
+
+#include "av_proto.h"
+#include "room.h"
+#include "worker.h"
+
+typedef struct avd_out {
+    struct avd_out *next;
+    int binary;
+    int is_events;            /* may be coalesced into a room snapshot */
+    size_t len;
+    unsigned char buf[];      /* LWS_PRE bytes of headroom, then the message */
+} avd_out;
+
+struct avd_session {
+    struct lws *wsi;
+    struct avd_server *srv;
+    avd_session *prev, *next;     /* room members */
+    avd_session *map_next;        /* the server's speaker-key table */
+    int all_index;                /* in the server's list of open sessions */
+    avd_room *room;
+    avp_role role;
+    int hello_done;
+    int telemetry;
+    char id[24];
+    /* speaking */
+    avd_avatar *avatar;
+    uint32_t key;                 /* worker speaker key, 0 if none */
+    avd_speaker *speaker;
+    uint64_t next_audio_us;       /* server time the next packet continues at */
+    /* receiving */
+    unsigned char *rx;
+    size_t rx_len, rx_cap;
+    int rx_overflow;
+    /* sending */
+    avd_out *q_head, *q_tail;
+    size_t q_bytes;
+    uint64_t over_since_us;
+    int close_code;               /* close after the queue drains (0: open) */
+    char close_reason[120];
+};
+
+#define AVD_PROTOCOL_RX_CHUNK 4096
+
+int avd_session_callback(struct lws *wsi, enum lws_callback_reasons reason, void *user,
+                         void *in, size_t len);
+
+/* Queues a message (copied) for the session. */
+void avd_session_send(avd_session *s, const void *data, size_t len, int binary, int is_events);
+/* Sends an error message; fatal codes close the session after it (4000 + code). */
+void avd_session_error(avd_session *s, avp_code code, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+/* Closes after what is queued has gone out. */
+void avd_session_close(avd_session *s, int code, const char *reason);
+int avd_session_listens(const avd_session *s);
+
+#endif

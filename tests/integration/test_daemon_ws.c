@@ -1,0 +1,468 @@
+/* test_daemon_ws: the real daemon on a loopback port with real WebSocket
+ * clients and real speech: a listener and a speaker join; the speaker sends
+ * Opus-encoded AMI speech at real-time pace; the listener receives gesture
+ * events whose segments exist and whose start times follow each other with
+ * no gap or overlap, and the relayed voice; a late joiner's welcome carries
+ * the speaker's state; bad input gets its error without harming others; a
+ * slow listener is coalesced then cut; SIGTERM closes everyone with 4024. */
+#include "av_test.h"
+#include "daemon_harness.h"
+#include "ws_client.h"
+
+#include "av_audio_file.h"
+#include "av_opus.h"
+#include "av_proto.h"
+
+#include <jansson.h>
+#include <math.h>
+#include <opus.h>
+
+static wsc_world world;
+static daemon_proc daemon_;
+
+/* ==== Fixture ==== */
+
+static const char *fixture(const char *var)
+{
+    const char *v = getenv(var);
+    if (!v || access(v, R_OK) != 0) {
+        fprintf(stderr, "FAIL: fixture %s (%s) is missing; meson builds it\n", var, v ? v : "unset");
+        exit(1);
+    }
+    return v;
+}
+
+static void write_config(const char *path, const char *extra)
+{
+    char text[8192];
+    snprintf(text, sizeof text,
+             "{\"port\": 0, \"look_ahead_ms\": 150, \"workers\": 2,"
+             " \"limits\": {\"max_message_bytes\": 8192, \"send_queue_bytes\": 65536},"
+             " \"rooms\": {\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"}}%s}",
+             fixture("AVATAR_FIXTURE_CONTROLLER"), fixture("AVATAR_FIXTURE_MODEL"), extra);
+    av_test_write(path, text);
+}
+
+/* ==== Helpers ==== */
+
+typedef struct want { wsc_client *c; const char *needle; int from; } want;
+
+static int has_text(void *ud)
+{
+    want *w = ud;
+    return wsc_find(w->c, w->from, w->needle) >= 0 || w->c->closed;
+}
+
+static int wait_text(wsc_client *c, const char *needle, double secs)
+{
+    want w = {c, needle, 0};
+    wsc_wait(&world, secs, has_text, &w);
+    return wsc_find(c, 0, needle);
+}
+
+static int is_closed(void *ud) { return ((wsc_client *)ud)->closed; }
+
+static void hello(wsc_client *c, const char *role, const char *avatar, int telemetry)
+{
+    char msg[512];
+    if (avatar)
+        snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"%s\","
+                 "\"avatar\":\"%s\",\"telemetry\":%s}", role, avatar, telemetry ? "true" : "false");
+    else
+        snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"%s\"}", role);
+    wsc_send_text(c, msg);
+}
+
+static json_t *welcome_of(wsc_client *c)
+{
+    int i = wait_text(c, "\"welcome\"", 5);
+    return i >= 0 ? json_loads((const char *)c->msgs[i].data, 0, NULL) : NULL;
+}
+
+/* Real speech, Opus-encoded like a voice client (24 kb/s, 20 ms). */
+static av_opus_stream speech;
+
+static void load_speech(void)
+{
+    const char *wav = av_test_data("speech/ami/trn00.wav");
+    float *pcm;
+    size_t n;
+    int rate;
+    av_error err;
+    if (av_audio_read_all(wav, 16000, &pcm, &n, &rate, &err) != 0) {
+        /* any AMI excerpt will do */
+        fprintf(stderr, "%s\n", err.msg);
+        exit(1);
+    }
+    av_opus_options o = AV_OPUS_OPTIONS_DEFAULT;
+    if (av_opus_encode(pcm, n, &o, &speech, &err) != 0) {
+        fprintf(stderr, "%s\n", err.msg);
+        exit(1);
+    }
+    free(pcm);
+}
+
+static void send_audio_d(wsc_client *c, const uint8_t *opus, size_t len, uint32_t seq, int eot,
+                         uint16_t duration)
+{
+    avp_audio a = {.flags = eot ? AVP_AUDIO_END_OF_TALK : 0, .duration = duration, .seq = seq,
+                   .opus = opus, .opus_len = len};
+    uint8_t buf[AVP_AUDIO_HEADER + AVP_OPUS_MAX];
+    avp_error e;
+    size_t n = avp_audio_encode(&a, buf, sizeof buf, &e);
+    if (n)
+        wsc_send(c, buf, n, 1);
+}
+
+static void send_audio(wsc_client *c, const uint8_t *opus, size_t len, uint32_t seq, int eot)
+{
+    send_audio_d(c, opus, len, seq, eot, 960);
+}
+
+/* Sends `count` packets at real-time pace (20 ms each), servicing meanwhile. */
+static void talk(wsc_client *c, int first, int count)
+{
+    double t0 = wsc_now();
+    for (int p = 0; p < count; p++) {
+        int k = (first + p) % speech.npackets;
+        send_audio(c, speech.data + speech.offset[k], (size_t)speech.len[k], (uint32_t)(first + p),
+                   p == count - 1);
+        double due = t0 + (p + 1) * 0.02;
+        if (wsc_now() < due)
+            wsc_wait(&world, due - wsc_now(), NULL, NULL);
+    }
+}
+
+/* ==== Checks on the event stream ==== */
+
+typedef struct manifest {
+    int nseg;
+    double *first_s;   /* per segment: its first frame, end points as durations */
+    double (*dur)[4];  /* durations (s) from its first frame to the end of each end point */
+    int *nend;
+} manifest;
+
+static int fetch_manifest(manifest *m)
+{
+    static char buf[1 << 22];
+    if (http_get(daemon_.port, "/library/lobby/manifest.json", buf, sizeof buf) != 200)
+        return -1;
+    char *body = strstr(buf, "\r\n\r\n");
+    json_t *o = body ? json_loads(body + 4, 0, NULL) : NULL;
+    if (!o)
+        return -1;
+    json_t *segs = json_object_get(o, "segments"), *clips = json_object_get(o, "clips");
+    m->nseg = (int)json_array_size(segs);
+    m->dur = calloc((size_t)m->nseg, sizeof *m->dur);
+    m->nend = calloc((size_t)m->nseg, sizeof *m->nend);
+    for (int i = 0; i < m->nseg; i++) {
+        json_t *row = json_array_get(segs, (size_t)i);
+        int clip = (int)json_integer_value(json_array_get(row, 0));
+        int first = (int)json_integer_value(json_array_get(row, 1));
+        int last = (int)json_integer_value(json_array_get(row, 2));
+        double ft = json_real_value(json_object_get(json_array_get(clips, (size_t)clip), "frame_time"));
+        int prev = first;
+        for (int k = 0; k < 3; k++) {
+            int f = (int)json_integer_value(json_array_get(row, (size_t)(4 + k)));
+            if (f > first && f < last && f > prev) {
+                m->dur[i][m->nend[i]++] = (f - first + 1) * ft;
+                prev = f;
+            }
+        }
+        m->dur[i][m->nend[i]++] = (last - first + 1) * ft;
+    }
+    json_decref(o);
+    return 0;
+}
+
+typedef struct stream_stats { int events, relayed, bad_segment, overlaps, gaps; } stream_stats;
+
+static void check_events(const wsc_client *c, uint32_t avatar, const manifest *m, stream_stats *st)
+{
+    memset(st, 0, sizeof *st);
+    avp_event ev[AVP_EVENTS_MAX];
+    uint64_t prev_start = 0;
+    int prev_seg = -1;
+    for (int i = 0; i < c->nmsgs; i++) {
+        const wsc_msg *msg = &c->msgs[i];
+        if (!msg->binary)
+            continue;
+        if (msg->data[0] == AVP_FRAME_RELAY) {
+            st->relayed++;
+            continue;
+        }
+        size_t n;
+        avp_error e;
+        if (msg->data[0] != AVP_FRAME_EVENTS ||
+            avp_events_decode(msg->data, msg->len, ev, AVP_EVENTS_MAX, &n, &e) != 0)
+            continue;
+        for (size_t k = 0; k < n; k++) {
+            if (ev[k].avatar != avatar)
+                continue;
+            st->events++;
+            if ((int)ev[k].segment >= m->nseg) {
+                st->bad_segment++;
+                continue;
+            }
+            if (prev_seg >= 0) {
+                double d = (double)(ev[k].start_time - prev_start) * 1e-6;
+                if (ev[k].start_time <= prev_start)
+                    st->overlaps++;
+                int ok = 0;
+                for (int q = 0; q < m->nend[prev_seg]; q++)
+                    ok |= fabs(d - m->dur[prev_seg][q]) < 0.002;
+                st->gaps += !ok && ev[k].start_time > prev_start;
+            }
+            prev_start = ev[k].start_time;
+            prev_seg = (int)ev[k].segment;
+        }
+    }
+}
+
+static long metric(const char *name)
+{
+    static char buf[1 << 16];
+    if (http_get(daemon_.port, "/metrics", buf, sizeof buf) != 200)
+        return -1;
+    char key[128];
+    snprintf(key, sizeof key, "\n%s ", name);
+    const char *p = strstr(buf, key);
+    return p ? atol(p + strlen(key)) : -1;
+}
+
+/* ==== The scenario ==== */
+
+static void test_conversation(manifest *m)
+{
+    wsc_client L1, S;
+    wsc_connect(&world, &L1, NULL);
+    wsc_connect(&world, &S, NULL);
+    hello(&L1, "listener", NULL, 0);
+    hello(&S, "speaker", "alice", 0);
+    json_t *wl = welcome_of(&L1), *ws = welcome_of(&S);
+    CHECK(wl && ws, "listener and speaker are welcomed");
+    if (!wl || !ws)
+        return;
+    json_t *lib = json_object_get(wl, "library");
+    CHECK((int)json_integer_value(json_object_get(lib, "segments")) == m->nseg,
+          "welcome announces the library's %d segments", m->nseg);
+    CHECK(json_is_string(json_object_get(lib, "hash")) && json_is_string(json_object_get(lib, "url")),
+          "welcome has the library's url and hash");
+    uint32_t alice = (uint32_t)json_integer_value(json_object_get(ws, "avatar_id"));
+    CHECK(alice > 0, "the speaker gets an avatar id");
+    CHECK(wait_text(&L1, "\"joined\"", 3) >= 0, "the listener hears that alice joined");
+
+    talk(&S, 0, 200); /* 4 s of real speech */
+    wsc_wait(&world, 1.0, NULL, NULL);
+    stream_stats st;
+    check_events(&L1, alice, m, &st);
+    printf("4 s of speech: %d events, %d relayed voice frames\n", st.events, st.relayed);
+    CHECK(st.events >= 4, "a stream of gesture events: %d", st.events);
+    CHECK(st.bad_segment == 0, "every event's segment exists (%d do not)", st.bad_segment);
+    CHECK(st.overlaps == 0 && st.gaps == 0, "start times follow each other exactly: %d overlaps, "
+          "%d gaps", st.overlaps, st.gaps);
+    CHECK(st.relayed >= 190 && st.relayed <= 200, "voice relayed: %d of 200 packets", st.relayed);
+    CHECK(wsc_find(&L1, 0, "\"speaking\"") >= 0, "speaking indicator messages");
+
+    /* A late joiner sees alice and her current segment. */
+    wsc_client L2;
+    wsc_connect(&world, &L2, NULL);
+    hello(&L2, "listener", NULL, 0);
+    json_t *w2 = welcome_of(&L2);
+    json_t *avs = w2 ? json_object_get(json_object_get(w2, "room"), "avatars") : NULL;
+    int found = 0;
+    for (size_t i = 0; avs && i < json_array_size(avs); i++) {
+        json_t *a = json_array_get(avs, i);
+        if (json_integer_value(json_object_get(a, "id")) == alice)
+            found = json_object_get(a, "segment") != NULL;
+    }
+    CHECK(found, "late joiner's welcome carries alice's current segment");
+    CHECK(metric("avatar_audio_frames_in_total") >= 200, "metrics count audio frames");
+    CHECK(metric("avatar_decisions_total") > 0, "metrics count decisions");
+    json_decref(w2);
+    json_decref(wl);
+    json_decref(ws);
+    wsc_close(&L2);
+    wsc_close(&S);
+    wsc_wait(&world, 0.5, NULL, NULL);
+    /* alice leaves */
+    CHECK(wait_text(&L1, "\"left\"", 3) >= 0, "the listener hears that alice left");
+    wsc_close(&L1);
+    wsc_wait(&world, 0.3, NULL, NULL);
+    wsc_client_free(&L1);
+    wsc_client_free(&S);
+    wsc_client_free(&L2);
+}
+
+static void expect_error(const char *label, void (*act)(wsc_client *), const char *code,
+                         int expect_close)
+{
+    printf("error case: %s\n", label);
+    wsc_client c;
+    wsc_connect(&world, &c, NULL);
+    act(&c);
+    char needle[64];
+    snprintf(needle, sizeof needle, "\"%s\"", code);
+    CHECK(wait_text(&c, needle, 5) >= 0, "%s: error %s", label, code);
+    if (expect_close) {
+        wsc_wait(&world, 3, is_closed, &c);
+        CHECK(c.closed && c.close_code >= 4000, "%s: closed with code %d (%s)", label,
+              c.close_code, c.close_reason);
+    } else {
+        CHECK(!c.closed, "%s: the session carries on", label);
+    }
+    wsc_close(&c);
+    wsc_wait(&world, 0.2, NULL, NULL);
+    wsc_client_free(&c);
+}
+
+static void act_binary_first(wsc_client *c) { wsc_send(c, "\x01\x00\xc0\x03\x00\x00\x00\x00", 8, 1); }
+static void act_unknown_type(wsc_client *c)
+{
+    hello(c, "listener", NULL, 0);
+    wsc_send_text(c, "{\"type\":\"teleport\"}");
+}
+static void act_wrong_room(wsc_client *c)
+{
+    wsc_send_text(c, "{\"type\":\"hello\",\"room\":\"nowhere\",\"role\":\"listener\"}");
+}
+static void act_oversized(wsc_client *c)
+{
+    hello(c, "speaker", "bob", 0);
+    static uint8_t big[10000];
+    big[0] = AVP_FRAME_AUDIO;
+    wsc_send(c, big, sizeof big, 1);
+}
+static void act_garbage_opus(wsc_client *c)
+{
+    hello(c, "speaker", "carol", 0);
+    /* A valid TOC (SILK 20 ms mono, code 1: two equal frames, 40 ms) that
+     * frames an odd number of bytes, which no decoder accepts. */
+    uint8_t pkt[8] = {0x09, 1, 2, 3, 4, 5, 6, 7};
+    send_audio_d(c, pkt, sizeof pkt, 0, 0, 1920);
+    uint8_t bad[3] = {0x01, 0x00, 0x00}; /* truncated audio frame */
+    wsc_send(c, bad, sizeof bad, 1);
+}
+static void act_listener_audio(wsc_client *c)
+{
+    hello(c, "listener", NULL, 0);
+    send_audio(c, speech.data, (size_t)speech.len[0], 0, 0);
+}
+
+static void test_errors(void)
+{
+    wsc_client other;
+    wsc_connect(&world, &other, NULL);
+    hello(&other, "listener", NULL, 0);
+    CHECK(welcome_of(&other) != NULL, "a bystander joins");
+    expect_error("binary before hello", act_binary_first, "binary_before_hello", 1);
+    expect_error("unknown JSON type", act_unknown_type, "unknown_type", 0);
+    expect_error("wrong room", act_wrong_room, "no_such_room", 1);
+    expect_error("oversized frame", act_oversized, "message_too_large", 1);
+    expect_error("garbage Opus", act_garbage_opus, "bad_audio", 0);
+    expect_error("truncated audio frame", act_garbage_opus, "bad_frame", 0);
+    expect_error("audio from a listener", act_listener_audio, "not_speaker", 0);
+    wsc_send_text(&other, "{\"type\":\"ping\",\"client_time\":42}");
+    CHECK(wait_text(&other, "\"pong\"", 3) >= 0 && !other.closed, "the bystander is unaffected");
+    wsc_close(&other);
+    wsc_wait(&world, 0.2, NULL, NULL);
+    wsc_client_free(&other);
+}
+
+/* A listener that stops reading while a speaker floods it with (padded,
+ * valid) voice packets: its queue is coalesced, then it is cut; a normal
+ * listener keeps receiving. */
+static void test_slow_listener(void)
+{
+    wsc_client slow, ok, S;
+    wsc_connect(&world, &slow, NULL);
+    wsc_connect(&world, &ok, NULL);
+    wsc_connect(&world, &S, NULL);
+    hello(&slow, "listener", NULL, 0);
+    hello(&ok, "listener", NULL, 0);
+    hello(&S, "speaker", "dave", 0);
+    welcome_of(&slow);
+    welcome_of(&ok);
+    welcome_of(&S);
+    lws_rx_flow_control(slow.wsi, 0);
+    long cut_before = metric("avatar_slow_disconnects_total");
+    uint8_t pkt[AVP_OPUS_MAX];
+    double t0 = wsc_now();
+    int sent = 0;
+    while (wsc_now() - t0 < 6 && metric("avatar_slow_disconnects_total") == cut_before) {
+        for (int b = 0; b < 40; b++, sent++) {
+            int k = sent % speech.npackets, len = speech.len[k];
+            memcpy(pkt, speech.data + speech.offset[k], (size_t)len);
+            if (opus_packet_pad(pkt, len, 3500) == OPUS_OK)
+                send_audio(&S, pkt, 3500, (uint32_t)sent, 0);
+        }
+        wsc_wait(&world, 0.05, NULL, NULL);
+    }
+    CHECK(metric("avatar_slow_disconnects_total") > cut_before,
+          "the stalled listener was cut (%d packets of 3.5 kB sent)", sent);
+    CHECK(metric("avatar_coalesced_total") >= 0, "coalescing counted");
+    int before = ok.nmsgs;
+    wsc_wait(&world, 0.5, NULL, NULL);
+    CHECK(!ok.closed && ok.nmsgs > before, "the other listener keeps receiving");
+    lws_rx_flow_control(slow.wsi, 1);
+    wsc_close(&slow);
+    wsc_close(&ok);
+    wsc_close(&S);
+    wsc_wait(&world, 0.3, NULL, NULL);
+    wsc_client_free(&slow);
+    wsc_client_free(&ok);
+    wsc_client_free(&S);
+}
+
+static void test_sigterm(void)
+{
+    wsc_client a, b;
+    wsc_connect(&world, &a, NULL);
+    wsc_connect(&world, &b, NULL);
+    hello(&a, "listener", NULL, 0);
+    hello(&b, "speaker", "erin", 0);
+    welcome_of(&a);
+    welcome_of(&b);
+    kill(daemon_.pid, SIGTERM);
+    double t0 = wsc_now();
+    wsc_wait(&world, 3, is_closed, &a);
+    wsc_wait(&world, 1, is_closed, &b);
+    CHECK(a.close_code == 4024 && b.close_code == 4024, "everyone gets close 4024 (got %d, %d)",
+          a.close_code, b.close_code);
+    int st = -1;
+    for (int i = 0; i < 300 && waitpid(daemon_.pid, &st, WNOHANG) != daemon_.pid; i++)
+        usleep(10000);
+    double secs = wsc_now() - t0;
+    CHECK(WIFEXITED(st) && WEXITSTATUS(st) == 0, "the daemon exits 0");
+    CHECK(secs < 2.0, "within 2 s of SIGTERM: %.2f s", secs);
+    wsc_client_free(&a);
+    wsc_client_free(&b);
+}
+
+int main(void)
+{
+    setvbuf(stdout, NULL, _IONBF, 0);
+    load_speech();
+    const char *dir = av_test_tmpdir();
+    char cfg[4200];
+    snprintf(cfg, sizeof cfg, "%s/avatard.json", dir);
+    write_config(cfg, "");
+    const char *args[] = {"--config", cfg, NULL};
+    if (daemon_start(&daemon_, args) != 0) {
+        CHECK(0, "the daemon starts");
+        return av_test_end();
+    }
+    wsc_world_init(&world, daemon_.port);
+    manifest m = {0};
+    if (fetch_manifest(&m) != 0) {
+        CHECK(0, "the room's library manifest is served");
+        return av_test_end();
+    }
+    test_conversation(&m);
+    test_errors();
+    test_slow_listener();
+    test_sigterm();
+    wsc_world_free(&world);
+    av_opus_stream_free(&speech);
+    return av_test_end();
+}

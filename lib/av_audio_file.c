@@ -39,7 +39,8 @@ static uint32_t le32(const unsigned char *p)
 }
 
 /* Walks a RIFF/WAVE file's chunks to its "fmt " chunk; *rate gets the rate
- * field. Returns 1 when found. */
+ * field. Returns 0 for a file that is not RIFF/WAVE, 1 when the rate was
+ * found, 2 when the file is RIFF/WAVE without a readable "fmt " chunk. */
 static int wav_header_rate(FILE *f, uint32_t *rate)
 {
     unsigned char h[12], c[8], fmt[8];
@@ -48,11 +49,11 @@ static int wav_header_rate(FILE *f, uint32_t *rate)
     for (int i = 0; i < 64 && fread(c, 1, 8, f) == 8; i++) {
         uint32_t size = le32(c + 4);
         if (memcmp(c, "fmt ", 4) == 0)
-            return fread(fmt, 1, 8, f) == 8 ? (*rate = le32(fmt + 4), 1) : 0;
+            return fread(fmt, 1, 8, f) == 8 ? (*rate = le32(fmt + 4), 1) : 2;
         if (fseek(f, (long)size + (size & 1), SEEK_CUR) != 0)
-            return 0;
+            return 2;
     }
-    return 0;
+    return 2;
 }
 
 /* An Ogg stream whose first packet is an Opus header. */
@@ -65,6 +66,20 @@ static int is_ogg_opus(FILE *f)
     for (size_t i = 27; i + 8 <= n; i++)
         if (memcmp(h + i, "OpusHead", 8) == 0)
             return 1;
+    return 0;
+}
+
+/* Whether this libsndfile was built with Opus. */
+static int sndfile_reads_opus(void)
+{
+    int count = 0;
+    sf_command(NULL, SFC_GET_FORMAT_SUBTYPE_COUNT, &count, sizeof count);
+    for (int i = 0; i < count; i++) {
+        SF_FORMAT_INFO fi = {.format = i};
+        if (sf_command(NULL, SFC_GET_FORMAT_SUBTYPE, &fi, sizeof fi) == 0 &&
+            fi.format == SF_FORMAT_OPUS)
+            return 1;
+    }
     return 0;
 }
 
@@ -86,12 +101,16 @@ static int open_failure(const char *path, av_error *err)
     rewind(f);
     int opus = is_ogg_opus(f);
     fclose(f);
-    if (wav && rate == 0)
+    if (wav == 1 && rate == 0)
         return av_error_set(err, "%s: the WAV header gives a sample rate of 0 Hz", path);
-    if (opus)
+    if (wav)
+        return av_error_set(err, "%s: a damaged or truncated WAV file (%s)", path, why);
+    if (opus && !sndfile_reads_opus())
         return av_error_set(err, "%s: an Ogg Opus file, which this build of libsndfile (%s) "
-                            "cannot read (%s); convert it to WAV or FLAC", path,
-                            sf_version_string(), why);
+                            "cannot read; convert it to WAV or FLAC", path,
+                            sf_version_string());
+    if (opus)
+        return av_error_set(err, "%s: a damaged or truncated Ogg Opus file (%s)", path, why);
     return av_error_set(err, "%s: not an audio file libsndfile can read (%s)", path, why);
 }
 
@@ -204,8 +223,8 @@ static int refill(av_audio_file *f, av_error *err)
     int ch = f->info.channels;
     sf_count_t got = sf_readf_float(f->sf, f->frames, BLOCK);
     if (got < 0 || sf_error(f->sf) != SF_ERR_NO_ERROR)
-        return av_error_set(err, "%s: decoding failed after %lld frames: %s", f->path,
-                            f->frames_read, sf_strerror(f->sf));
+        return av_error_set(err, "%s: truncated or damaged: decoding failed after %lld "
+                            "frames (%s)", f->path, f->frames_read, sf_strerror(f->sf));
     for (sf_count_t i = 0; i < got; i++) {
         float sum = 0;
         for (int c = 0; c < ch; c++)

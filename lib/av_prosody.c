@@ -57,11 +57,11 @@ struct av_prosody {
     int hop;                     /* samples per hop */
     int finished;
     /* hop assembly */
-    double sumsq;
-    int fill;
+    int fill;                    /* samples of the current hop in hopbuf */
     int taps, taps4, decim;      /* band-pass FIR of the intensity's input (0: none) */
     long long nsamples;
     float fir[MAX_TAPS], hist[MAX_TAPS];
+    float hopbuf[MAX_HOP];
     float cur_f0;                /* F0 of the Opus frame being fed */
     long long packets;
     /* hops waiting for their F0 (AV_F0_PCM) */
@@ -328,11 +328,11 @@ static float sum_squares(const float *x, int n)
     return sum;
 }
 
-static void hop_done(av_prosody *p)
+/* A hop's samples are all in: its dB, then its F0 (now, or from the tracker). */
+static void hop_done(av_prosody *p, const float *x)
 {
-    float db = (float)(10 * log10(p->sumsq / p->hop + 1e-10));
-    p->sumsq = 0;
-    p->fill = 0;
+    double sumsq = p->taps ? band_energy(p, x, p->hop) : sum_squares(x, p->hop);
+    float db = (float)(10 * log10(sumsq / p->hop + 1e-10));
     p->hops_raw++;
     if (p->opt.f0 == AV_F0_PCM) {
         if (p->pend_count == PENDING)  /* cannot happen with valid options; stay safe */
@@ -344,17 +344,27 @@ static void hop_done(av_prosody *p)
     }
 }
 
-/* Samples in, cut at hop boundaries so the tracker's reports interleave. */
+/* Samples in. A hop's energy is computed once all of it is in, over the
+ * whole hop, so the arithmetic (and the result, to the last bit) does not
+ * depend on how the samples were chunked; whole hops in the input (20 ms
+ * Opus frames) are used in place, partial ones gathered in hopbuf. */
 static void feed_samples(av_prosody *p, const float *x, size_t n)
 {
     while (n > 0) {
-        size_t k = (size_t)(p->hop - p->fill);
-        if (k > n)
-            k = n;
-        p->sumsq += p->taps ? band_energy(p, x, (int)k) : sum_squares(x, (int)k);
-        p->fill += (int)k;
-        if (p->fill == p->hop)
-            hop_done(p);
+        size_t k = (size_t)p->hop;
+        if (p->fill == 0 && n >= k) {
+            hop_done(p, x);
+        } else {
+            k = (size_t)(p->hop - p->fill);
+            if (k > n)
+                k = n;
+            memcpy(p->hopbuf + p->fill, x, k * sizeof *x);
+            p->fill += (int)k;
+            if (p->fill == p->hop) {
+                p->fill = 0;
+                hop_done(p, p->hopbuf);
+            }
+        }
         if (p->tracker)
             av_pitch_tracker_push(p->tracker, x, k, on_tracker_f0, p);
         x += k;

@@ -18,6 +18,10 @@ unit_tests = {
   'library' : [],
   'motion_realdata' : [],
   'pitch' : [],
+  'prosody' : [opus_dep],
+  'audio_file' : [sndfile_dep],
+  'textgrid' : [],
+  'prosody_realdata' : [],
 }
 
 foreach name, extra_deps : unit_tests

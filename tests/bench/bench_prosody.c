@@ -5,30 +5,33 @@
  * each starting at its own place in that speech, are decoded round-robin one
  * 20 ms packet at a time, as the daemon would: (a) bare Opus decoders,
  * (b) av_prosody streams (decode + OPUS_GET_PITCH + intensity + syllables).
- * The two alternate three times in the same run; the best of each is kept.
- * Prints µs per 20 ms frame for both, their ratio (target <= 1.10), the
- * bytes of state per stream (target <= 32 KiB with the decoder), and, for
- * reference, the cost of the PCM path with our YIN tracker.
+ * Runs of (a) and (b) alternate; the best of each is kept (load from
+ * elsewhere on the machine only ever slows a run down). Decoding at 16 kHz,
+ * the daemon's rate, and at 48 kHz for comparison.
+ *
+ * Prints µs per 20 ms frame for both, their ratio (target <= 1.10), the bytes
+ * of state per stream (target <= 32 KiB with the decoder); and, on the same
+ * recordings, the agreement of the decoder's pitch with our tracker (target
+ * >= 90 % of the hops voiced in both within 10 %) and the cost of the PCM
+ * path with our tracker.
  */
 #include "av_test.h"
-#include "av_audio_file.h"
-#include "av_opus.h"
-#include "av_prosody.h"
+#include "prosody_eval.h"
 
 #include <dirent.h>
-#include <math.h>
 #include <opus.h>
 #include <time.h>
 
 #define NSTREAMS 200
 #define FRAMES 250       /* per stream per run: 5 s of speech */
-#define REPEATS 5
-#define RATE 16000
+#define MAXFILES 32
 
 typedef struct corpus {
-    av_opus_stream s[32];
+    av_opus_stream s[MAXFILES];
     int nfiles;
-    long total;          /* packets */
+    long total;                 /* packets */
+    long both[2], agree[2];     /* pitch agreement: BEAT2, AMI */
+    double pcm_seconds, pcm_audio;
 } corpus;
 
 static double now(void)
@@ -38,29 +41,40 @@ static double now(void)
     return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
-static void add_file(corpus *c, const char *path)
+/* Encodes one recording, and compares the two pitch sources on it. */
+static void add_file(corpus *c, const char *path, int which)
 {
     float *pcm;
     size_t n;
     av_error err;
-    if (c->nfiles == 32 || av_audio_read_all(path, RATE, &pcm, &n, NULL, &err) != 0)
+    if (c->nfiles == MAXFILES || av_audio_read_all(path, PE_RATE, &pcm, &n, NULL, &err) != 0)
         return;
     av_opus_options oo = AV_OPUS_OPTIONS_DEFAULT;
-    if (n > (size_t)RATE && av_opus_encode(pcm, n, &oo, &c->s[c->nfiles], &err) == 0)
+    if (n > PE_RATE && av_opus_encode(pcm, n, &oo, &c->s[c->nfiles], &err) == 0) {
+        pe_run a, b;
+        double t0 = now();
+        int ok = pe_run_pcm(pcm, n, 320, &a, &err) == 0;
+        c->pcm_seconds += now() - t0;
+        c->pcm_audio += (double)n / PE_RATE;
+        if (ok && pe_run_opus(&c->s[c->nfiles], &b, &err) == 0)
+            pe_pitch_agreement(&a, &b, &c->both[which], &c->agree[which]);
+        pe_run_free(&a);
+        pe_run_free(&b);
         c->total += c->s[c->nfiles++].npackets;
+    }
     free(pcm);
 }
 
-static void add_dir(corpus *c, const char *dir)
+static void add_dir(corpus *c, const char *dir, int which)
 {
     DIR *d = opendir(dir);
     struct dirent *e;
     char path[8192];
     while (d && (e = readdir(d))) {
         size_t n = strlen(e->d_name);
-        if (n > 4 && strcmp(e->d_name + n - 4, ".wav") == 0) {
+        if (n > 4 && strcmp(e->d_name + n - 4, ".wav") == 0 && strcmp(e->d_name, "empty.wav")) {
             snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
-            add_file(c, path);
+            add_file(c, path, which);
         }
     }
     if (d)
@@ -82,8 +96,8 @@ static void count_syllable(void *user, const av_syllable *s)
     ++*(long *)user;
 }
 
-/* One run: NSTREAMS streams decoded round-robin, one 20 ms frame of each in
- * turn, FRAMES times; bare decoders, or av_prosody streams. Returns seconds. */
+/* One run: NSTREAMS streams, one 20 ms frame of each in turn, FRAMES times;
+ * bare decoders, or av_prosody streams. Returns seconds. */
 static double run(const corpus *c, int rate, int prosody, long *syllables, size_t *bytes)
 {
     static OpusDecoder *dec[NSTREAMS];
@@ -128,61 +142,51 @@ static double run(const corpus *c, int rate, int prosody, long *syllables, size_
     return t;
 }
 
-/* For reference: the offline path, PCM with our tracker, on one stream. */
-static double run_pcm_path(const char *path, double *seconds)
+static void compare(const corpus *c, int rate, int repeats)
 {
-    float *pcm;
-    size_t n;
-    av_error err;
-    if (av_audio_read_all(path, RATE, &pcm, &n, NULL, &err) != 0)
-        return 0;
-    long count = 0;
-    av_prosody_options o = AV_PROSODY_OPTIONS_DEFAULT;
-    av_prosody *p = av_prosody_new(&o, count_syllable, &count, &err);
-    double t0 = now();
-    for (size_t at = 0; at < n; at += 320)
-        av_prosody_feed_pcm(p, pcm + at, n - at < 320 ? n - at : 320, &err);
-    av_prosody_flush(p);
-    double t = now() - t0;
-    av_prosody_free(p);
-    free(pcm);
-    *seconds = (double)n / RATE;
-    return t;
+    double best[2] = {1e9, 1e9};
+    long syllables = 0;
+    size_t bytes = 0;
+    for (int r = 0; r < repeats; r++)
+        for (int prosody = 0; prosody < 2; prosody++)
+            best[prosody] = fmin(best[prosody], run(c, rate, prosody, &syllables, &bytes));
+    double frames = (double)NSTREAMS * FRAMES;
+    double us_dec = 1e6 * best[0] / frames, us_pro = 1e6 * best[1] / frames;
+    printf("decoding at %d Hz, %d streams x %d frames, best of %d runs each:\n", rate,
+           NSTREAMS, FRAMES, repeats);
+    printf("  opus decode alone:      %7.2f us per 20 ms frame\n", us_dec);
+    printf("  opus decode + prosody:  %7.2f us per 20 ms frame\n", us_pro);
+    printf("  ratio %.3f (target <= 1.10): prosody adds %.2f us per frame\n", us_pro / us_dec,
+           us_pro - us_dec);
+    printf("  state per stream: %zu bytes (%.1f KiB, target <= 32 KiB), of which the Opus "
+           "decoder %d\n", bytes, bytes / 1024.0, opus_decoder_get_size(1));
+    printf("  syllables: %.2f per stream-second\n", syllables / (repeats * frames * 0.02));
 }
 
 int main(void)
 {
     static corpus c;
-    char beat[4096];
-    snprintf(beat, sizeof beat, "%s", av_test_data("cospeech/beat2_scott_0_1_1.wav"));
-    add_file(&c, beat);
-    add_dir(&c, av_test_data("speech/ami"));
+    add_file(&c, av_test_data("cospeech/beat2_scott_0_1_1.wav"), 0);
+    add_dir(&c, av_test_data("speech/ami"), 1);
     if (c.nfiles == 0) {
         printf("no speech could be read\n");
         return 1;
     }
-    printf("%d recordings, %ld Opus packets (%.0f s), %d streams x %d frames per run\n",
-           c.nfiles, c.total, c.total * 0.02, NSTREAMS, FRAMES);
-    /* Alternating runs, the best of each: load from elsewhere on the machine
-     * only ever slows a run down. */
-    double best[2] = {1e9, 1e9};
-    long syllables = 0;
-    size_t bytes = 0;
-    for (int r = 0; r < REPEATS; r++)
-        for (int prosody = 0; prosody < 2; prosody++)
-            best[prosody] = fmin(best[prosody], run(&c, RATE, prosody, &syllables, &bytes));
-    double frames = (double)NSTREAMS * FRAMES;
-    double us_dec = 1e6 * best[0] / frames, us_pro = 1e6 * best[1] / frames;
-    printf("opus decode alone:      %7.2f us per 20 ms frame\n", us_dec);
-    printf("opus decode + prosody:  %7.2f us per 20 ms frame\n", us_pro);
-    printf("ratio: %.3f (target <= 1.10); prosody adds %.2f us per frame\n", us_pro / us_dec,
-           us_pro - us_dec);
-    printf("state per stream: %zu bytes (%.1f KiB, target <= 32 KiB), of which the Opus "
-           "decoder %d bytes\n", bytes, bytes / 1024.0, opus_decoder_get_size(1));
-    printf("syllables emitted: %.2f per stream-second\n", syllables / (REPEATS * frames * 0.02));
-    double seconds = 0, t = run_pcm_path(beat, &seconds);
-    if (seconds > 0)
-        printf("PCM path (YIN tracker), one stream: %.2f us per 20 ms of audio (%.0fx real "
-               "time)\n", 1e6 * t / (seconds * 50), seconds / t);
+    printf("%d recordings, %ld Opus packets (%.0f s of speech)\n", c.nfiles, c.total,
+           c.total * 0.02);
+    const char *names[2] = {"BEAT2 take", "AMI excerpts"};
+    for (int k = 0; k < 2; k++)
+        printf("Opus pitch vs our tracker, %s: %ld hops voiced in both, %.1f %% within 10 %% "
+               "(target >= 90 %%)\n", names[k], c.both[k],
+               c.both[k] ? 100.0 * c.agree[k] / c.both[k] : 0);
+    long both = c.both[0] + c.both[1], agree = c.agree[0] + c.agree[1];
+    printf("Opus pitch vs our tracker, all: %ld hops, %.1f %% within 10 %%\n", both,
+           both ? 100.0 * agree / both : 0);
+    printf("PCM path with our tracker: %.2f us per 20 ms of audio (%.0fx real time)\n",
+           1e6 * c.pcm_seconds / (c.pcm_audio * 50), c.pcm_audio / c.pcm_seconds);
+    compare(&c, 16000, 5);
+    compare(&c, 48000, 3);
+    for (int i = 0; i < c.nfiles; i++)
+        av_opus_stream_free(&c.s[i]);
     return 0;
 }

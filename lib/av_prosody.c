@@ -27,6 +27,7 @@
 #define BAND_RATE 4000          /* its outputs per second */
 #define LEVEL_ATTACK_S 0.2      /* the running level's rise time constant */
 #define DB_FLOOR -100.0         /* dB of digital silence */
+#define DB_CEIL 100.0           /* dB of samples gone mad */
 
 enum { SILENT, RISING, FALLING };
 
@@ -333,6 +334,8 @@ static void hop_done(av_prosody *p, const float *x)
 {
     double sumsq = p->taps ? band_energy(p, x, p->hop) : sum_squares(x, p->hop);
     float db = (float)(10 * log10(sumsq / p->hop + 1e-10));
+    if (!(db <= DB_CEIL))      /* NaN or infinite samples: keep the totals finite */
+        db = isnan(db) ? (float)DB_FLOOR : (float)DB_CEIL;
     p->hops_raw++;
     if (p->opt.f0 == AV_F0_PCM) {
         if (p->pend_count == PENDING)  /* cannot happen with valid options; stay safe */
@@ -501,15 +504,17 @@ int av_prosody_feed_opus(av_prosody *p, const unsigned char *data, int len, av_e
     float pcm[MAX_FRAME];
     int n;
     if (data) {
+        if (len <= 0)
+            return av_error_set(err, "prosody: Opus packet %lld is empty", p->packets);
         n = opus_decode_float(p->dec, data, len, pcm, MAX_FRAME, 0);
     } else {
         if (len <= 0 || len > MAX_FRAME)
-            return av_error_set(err, "prosody: lost packet of %d samples", len);
+            return av_error_set(err, "prosody: lost packet %lld of %d samples", p->packets, len);
         n = opus_decode_float(p->dec, NULL, 0, pcm, len, 0);
     }
     if (n < 0)
-        return av_error_set(err, "prosody: Opus packet %lld (%d bytes): %s", p->packets,
-                            len, opus_strerror(n));
+        return av_error_set(err, "prosody: %s packet %lld (%d %s): %s", data ? "Opus" : "lost",
+                            p->packets, len, data ? "bytes" : "samples", opus_strerror(n));
     p->packets++;
     opus_int32 lag = 0;
     if (data)

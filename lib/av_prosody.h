@@ -7,11 +7,19 @@
  * syllable as soon as the syllable is complete (~50-100 ms after its end).
  *
  * Per 10 ms hop (AV_PROSODY_HOP_S):
- *   - intensity I = 10·log10(mean square) in dB re full scale (floor -100 dB);
+ *   - intensity I = 10·log10(mean square) in dB re full scale (floor -100 dB)
+ *     of the signal band-passed to band_lo_hz..band_hi_hz (500-2000 Hz, where
+ *     vowels have their first formants: fricatives and low hum then make no
+ *     syllables of their own: F1 against vowels 0.80, 0.76 at best full-band).
+ *     The band-pass is a 2 ms linear-phase FIR whose output is taken 4000
+ *     times a second only, which estimates the band's energy without bias;
+ *     band_hi_hz = 0 turns it off (plain sum of squares);
  *   - F0 from the Opus decoder (OPUS_GET_PITCH: lag in 48 kHz samples, 0 when
  *     unvoiced) for AV_F0_OPUS, or from our YIN tracker (av_pitch.h) for
- *     AV_F0_PCM, or none. The live path uses the decoder's pitch: it costs a
- *     sum of squares and a log per hop on top of the decode.
+ *     AV_F0_PCM, or none. The live path uses the decoder's pitch and never
+ *     runs the tracker: on top of the decode it costs the FIR, two logs and
+ *     the detector, ~0.4 µs per 20 ms frame (decode alone: ~10 µs at 16 kHz;
+ *     tests/bench/bench_prosody.c).
  * Syllables: the I curve is smoothed (Gaussian, σ = smooth_s) and cut at its
  * troughs: a syllable is the stretch between two troughs around one peak that
  * rises at least prominence_db above both of them and lies above the silence
@@ -27,14 +35,18 @@
  * sample, minus time_offset_s (a codec's delay, when known).
  *
  * The defaults were tuned on the BEAT2 take against its phone alignment
- * (F1 of peaks vs vowel centres, tests/unit/test_prosody_realdata.c) and
- * checked on the AMI meeting excerpts; they are round numbers on purpose.
+ * (peaks within ±60 ms of vowel centres: F1 0.80 on the PCM path, 0.78 on
+ * the Opus path; tests/unit/test_prosody_realdata.c) and checked on the AMI
+ * meeting excerpts. F1 stays within 0.02 of its best for band edges
+ * 300-700 / 1500-2500 Hz, prominence 1.5-3 dB and floors 20-30 dB below
+ * the level; the defaults are round numbers inside that plateau.
  *
  * Determinism: everything happens per hop, so feeding a recording whole or in
  * chunks of any size gives identical syllables. av_prosody_flush() ends the
  * stream (a final partial hop is dropped) and emits the last syllable.
- * State: one allocation, ~1.5 KiB plus the Opus decoder (~18 KiB) or the
- * tracker's span buffer (~3 KiB at 16 kHz); no buffer grows with the stream.
+ * State: one allocation, ~3.8 KiB plus the Opus decoder (18 KiB; 21.6 KiB in
+ * all) or the tracker's span buffer (~3 KiB at 16 kHz); nothing grows with
+ * the stream.
  */
 #ifndef AV_PROSODY_H
 #define AV_PROSODY_H
@@ -56,9 +68,10 @@ typedef struct av_prosody_options {
     int rate;                    /* PCM rate, or the Opus decoder's output rate;
                                     default 16000 (Opus: 8/12/16/24/48 kHz) */
     av_f0_source f0;             /* default AV_F0_PCM */
-    double band_lo_hz, band_hi_hz; /* intensity band (0: open), default 0, 0 */
-    double smooth_s;             /* σ of the intensity smoothing, default 0.02 s (<= 0.1) */
-    double prominence_db;        /* peak above both troughs, default 3 dB */
+    double band_lo_hz;           /* intensity band, default 500 Hz (0: low-pass only) */
+    double band_hi_hz;           /* default 2000 Hz (0: no band-pass, full band) */
+    double smooth_s;             /* σ of the intensity smoothing, default 0.01 s (<= 0.1) */
+    double prominence_db;        /* peak above both troughs, default 2 dB */
     double floor_below_level_db; /* silence floor below the running level, default 25 dB */
     double floor_min_db;         /* absolute silence floor, default -60 dBFS */
     double level_decay_db_s;     /* how fast the running level falls, default 1 dB/s */
@@ -68,7 +81,8 @@ typedef struct av_prosody_options {
 } av_prosody_options;
 
 #define AV_PROSODY_OPTIONS_DEFAULT \
-    {16000, AV_F0_PCM, 500, 2000, 0.01, 2.0, 25.0, -60.0, 1.0, 0.3, 0.0, AV_PITCH_OPTIONS_DEFAULT}
+    {16000, AV_F0_PCM, 500, 2000, 0.01, 2.0, 25.0, -60.0, 1.0, 0.3, 0.0, \
+     AV_PITCH_OPTIONS_DEFAULT}
 
 typedef void (*av_syllable_fn)(void *user, const av_syllable *syl);
 /* Per hop, in order: its index, intensity (dB) and F0 (Hz, 0 when unvoiced). */

@@ -61,10 +61,13 @@ static void usage(FILE *out)
         "  --pitch opus|pcm|none   F0 from the Opus decoder after encoding the file\n"
         "                          at 16 kHz, 24 kb/s, 20 ms frames (the daemon's path),\n"
         "                          from our YIN tracker (default), or none\n"
-        "  --prominence DB         a peak's rise above both troughs (default 3)\n"
+        "  --prominence DB         a peak's rise above both troughs (default 2)\n"
         "  --floor-below DB        silence floor below the running level (default 25)\n"
         "  --floor-min DB          absolute silence floor, dBFS (default -60)\n"
-        "  --smooth S              intensity smoothing sigma, s (default 0.02)\n"
+        "  --smooth S              intensity smoothing sigma, s (default 0.01)\n"
+        "  --band-lo HZ, --band-hi HZ\n"
+        "                          the band whose intensity is measured (default\n"
+        "                          500..2000; --band-hi 0: the full band)\n"
         "  --voicing T             YIN threshold, 0..1 (default 0.2)\n"
         "  -h, --help              this text\n");
 }

@@ -82,7 +82,8 @@ static inline av_prosody *pe_start(const av_prosody_options *o, pe_run *r, av_er
 }
 
 /* PCM path, fed in chunks of `chunk` samples. */
-static inline int pe_run_pcm(const float *pcm, size_t n, size_t chunk, pe_run *r, av_error *err)
+static inline int pe_run_pcm(const float *pcm, size_t n, size_t chunk, pe_run *r,
+                             av_error *err)
 {
     av_prosody_options o = AV_PROSODY_OPTIONS_DEFAULT;
     av_prosody *p = pe_start(&o, r, err);
@@ -120,7 +121,8 @@ static inline int pe_run_opus(const av_opus_stream *s, pe_run *r, av_error *err)
 }
 
 /* Hops voiced on both paths, and those within 10 % of each other. */
-static inline void pe_pitch_agreement(const pe_run *a, const pe_run *b, long *both, long *agree)
+static inline void pe_pitch_agreement(const pe_run *a, const pe_run *b, long *both,
+                                      long *agree)
 {
     for (long k = 0; k < a->nhops && k < b->nhops; k++)
         if (a->f0[k] > 0 && b->f0[k] > 0) {
@@ -152,8 +154,8 @@ static inline int pe_cmp_pair(const void *x, const void *y)
 }
 
 /* Syllable peaks matched one-to-one to reference times within tol seconds. */
-static inline void pe_match(const pe_run *r, const double *ref, int nref, double tol, double *precision,
-                     double *recall, double *f1)
+static inline void pe_match(const pe_run *r, const double *ref, int nref, double tol,
+                            double *precision, double *recall, double *f1)
 {
     int cap = 64, np = 0, matched = 0;
     pe_pair *pairs = malloc(sizeof *pairs * (size_t)cap);

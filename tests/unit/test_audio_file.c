@@ -78,7 +78,8 @@ static void test_resampler_streaming(void)
     for (int i = 0; i < n; i++)
         x[i] = (float)sin(i * 0.05) * (float)(i % 97) / 97;
     av_error err;
-    av_resampler *a = av_resampler_new(44100, 16000, &err), *b = av_resampler_new(44100, 16000, &err);
+    av_resampler *a = av_resampler_new(44100, 16000, &err);
+    av_resampler *b = av_resampler_new(44100, 16000, &err);
     size_t cap = (size_t)n + 64;  /* room for the 16 -> 16 kHz copy below too */
     float *ya = malloc(sizeof *ya * cap), *yb = malloc(sizeof *yb * cap);
     long na = av_resampler_push(a, x, (size_t)n, ya, &err);

@@ -226,6 +226,10 @@ static void test_opus_path(void)
         av_prosody *q = av_prosody_new(&o, on_syl, &out, &err);
         CHECK(q && av_prosody_feed_opus(q, bad, 2, &err) == -1, "malformed packet refused");
         CHECK_ERR(err.msg, "packet 0");
+        CHECK(av_prosody_feed_opus(q, bad, 0, &err) == -1, "empty packet refused");
+        CHECK_ERR(err.msg, "empty");
+        CHECK(av_prosody_feed_opus(q, NULL, 123, &err) == -1, "123-sample loss refused");
+        CHECK_ERR(err.msg, "lost packet 0 (123 samples)");
         av_prosody_free(q);
     }
     av_prosody_free(p);
@@ -263,6 +267,19 @@ static void test_silence_clicks_bursts(void)
         x[N / 3 + i] = uniform() < 0.5 ? 1.0f : -1.0f;
     c = count_syllables(x, N);
     CHECK(c <= 1, "clipped noise gave %d syllables", c);
+    /* Samples that are not numbers must not poison what follows. */
+    int m;
+    float *u = utterance(&m);
+    u[100] = NAN;
+    u[RATE / 10] = INFINITY;
+    syls s;
+    av_prosody_options o = AV_PROSODY_OPTIONS_DEFAULT;
+    run_pcm(u, m, 320, &o, &s);
+    CHECK(s.n >= NBURSTS - 1, "NaN and Inf at the start: %d syllables", s.n);
+    for (int i = 0; i < s.n; i++)
+        CHECK(isfinite(s.v[i].intensity_db) && isfinite(s.v[i].start), "syllable %d: %g dB",
+              i, s.v[i].intensity_db);
+    free(u);
     /* A few samples, and nothing at all. */
     CHECK(count_syllables(x, 100) == 0, "100 samples gave syllables");
     CHECK(count_syllables(x, 0) == 0, "no samples gave syllables");

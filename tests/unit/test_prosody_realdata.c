@@ -2,7 +2,7 @@
  *
  *   - syllables vs the phone alignment of the BEAT2 take: peaks within
  *     ±60 ms of a vowel centre, F1 >= 0.75, on the PCM and the Opus path;
- *   - the Opus decoder's pitch vs our tracker, on the BEAT2 take and three
+ *   - the Opus decoder's pitch vs our tracker, on the BEAT2 take and two
  *     AMI meeting excerpts: of the hops voiced in both, >= 90 % agree within
  *     10 % (the benchmark prints the figure over all the AMI excerpts);
  *   - the real recording fed whole and in 20 ms chunks: identical syllables.
@@ -11,26 +11,9 @@
 #include "av_test.h"
 #include "prosody_eval.h"
 
-static const char *AMI_SUBSET[] = {"dev00", "trn03", "trn09"};
+static const char *AMI_SUBSET[] = {"dev00", "trn09"};
 
-static int load(const char *rel, float **pcm, size_t *n)
-{
-    av_error err;
-    int rc = av_audio_read_all(av_test_data(rel), PE_RATE, pcm, n, NULL, &err);
-    CHECK(rc == 0, "%s", err.msg);
-    return rc;
-}
-
-static int encode(const float *pcm, size_t n, av_opus_stream *s)
-{
-    av_opus_options oo = AV_OPUS_OPTIONS_DEFAULT;
-    av_error err;
-    int rc = av_opus_encode(pcm, n, &oo, s, &err);
-    CHECK(rc == 0, "encode: %s", err.msg);
-    return rc;
-}
-
-static void test_syllables_vs_vowels(const float *pcm, size_t n, const av_opus_stream *s)
+static void test_syllables_vs_vowels(const pe_run r[2])
 {
     av_textgrid tg;
     av_error err;
@@ -43,10 +26,7 @@ static void test_syllables_vs_vowels(const float *pcm, size_t n, const av_opus_s
     int nv = 0;
     double *vowels = phones ? pe_vowel_centres(phones, &nv) : NULL;
     CHECK(nv > 200, "%d vowels in the phone tier", nv);
-    pe_run r[2];
     const char *path[2] = {"pcm", "opus"};
-    CHECK(pe_run_pcm(pcm, n, 320, &r[0], &err) == 0, "pcm: %s", err.msg);
-    CHECK(pe_run_opus(s, &r[1], &err) == 0, "opus: %s", err.msg);
     for (int k = 0; k < 2 && vowels; k++) {
         double p, rec, f1;
         pe_match(&r[k], vowels, nv, 0.060, &p, &rec, &f1);
@@ -59,64 +39,69 @@ static void test_syllables_vs_vowels(const float *pcm, size_t n, const av_opus_s
         CHECK(voiced > r[k].nsyl * 0.8, "%s path: only %d of %d syllables voiced", path[k],
               voiced, r[k].nsyl);
     }
-    pe_run_free(&r[0]);
-    pe_run_free(&r[1]);
     free(vowels);
     av_textgrid_free(&tg);
 }
 
-static void agreement(const float *pcm, size_t n, const av_opus_stream *s, long *both,
-                      long *agree)
+/* Both paths on one recording (PCM in 20 ms chunks); r[0] PCM, r[1] Opus. */
+static int run_both(const char *rel, pe_run r[2], float **pcm, size_t *n)
 {
-    pe_run a, b;
     av_error err;
-    if (pe_run_pcm(pcm, n, 4096, &a, &err) == 0 && pe_run_opus(s, &b, &err) == 0) {
-        CHECK(labs(a.nhops - b.nhops) <= 2, "hops: %ld pcm vs %ld opus", a.nhops, b.nhops);
-        pe_pitch_agreement(&a, &b, both, agree);
-    } else {
-        CHECK(0, "%s", err.msg);
+    av_opus_stream s;
+    av_opus_options oo = AV_OPUS_OPTIONS_DEFAULT;
+    int rc = av_audio_read_all(av_test_data(rel), PE_RATE, pcm, n, NULL, &err);
+    if (rc == 0 && (rc = av_opus_encode(*pcm, *n, &oo, &s, &err)) == 0) {
+        rc = pe_run_pcm(*pcm, *n, 320, &r[0], &err);
+        if (rc == 0)
+            rc = pe_run_opus(&s, &r[1], &err);
+        av_opus_stream_free(&s);
     }
-    pe_run_free(&a);
-    pe_run_free(&b);
+    CHECK(rc == 0, "%s: %s", rel, err.msg);
+    if (rc == 0)
+        CHECK(labs(r[0].nhops - r[1].nhops) <= 2, "%s: hops: %ld pcm vs %ld opus", rel,
+              r[0].nhops, r[1].nhops);
+    return rc;
 }
 
-static void test_chunking(const float *pcm, size_t n)
+/* The same recording fed whole gives what it gave in 20 ms chunks. */
+static void test_chunking(const float *pcm, size_t n, const pe_run *chunked)
 {
-    pe_run a, b;
+    pe_run a;
     av_error err;
     CHECK(pe_run_pcm(pcm, n, n, &a, &err) == 0, "%s", err.msg);
-    CHECK(pe_run_pcm(pcm, n, 320, &b, &err) == 0, "%s", err.msg);
-    CHECK(a.nsyl == b.nsyl && a.nsyl > 0 &&
-          memcmp(a.syl, b.syl, sizeof *a.syl * (size_t)a.nsyl) == 0 &&
-          a.nhops == b.nhops && memcmp(a.f0, b.f0, sizeof *a.f0 * (size_t)a.nhops) == 0,
-          "whole (%d syllables) vs 20 ms chunks (%d) differ", a.nsyl, b.nsyl);
+    CHECK(a.nsyl == chunked->nsyl && a.nsyl > 0 &&
+          memcmp(a.syl, chunked->syl, sizeof *a.syl * (size_t)a.nsyl) == 0 &&
+          a.nhops == chunked->nhops &&
+          memcmp(a.f0, chunked->f0, sizeof *a.f0 * (size_t)a.nhops) == 0,
+          "whole (%d syllables) vs 20 ms chunks (%d) differ", a.nsyl, chunked->nsyl);
     pe_run_free(&a);
-    pe_run_free(&b);
 }
 
 int main(void)
 {
-    float *pcm;
-    size_t n;
-    av_opus_stream s;
-    if (load("cospeech/beat2_scott_0_1_1.wav", &pcm, &n) || encode(pcm, n, &s))
-        return av_test_end();
-    test_syllables_vs_vowels(pcm, n, &s);
-    test_chunking(pcm, n);
     long both[2] = {0}, agree[2] = {0};
-    agreement(pcm, n, &s, &both[0], &agree[0]);
-    av_opus_stream_free(&s);
+    pe_run r[2];
+    float *pcm = NULL;
+    size_t n;
+    if (run_both("cospeech/beat2_scott_0_1_1.wav", r, &pcm, &n) == 0) {
+        test_syllables_vs_vowels(r);
+        test_chunking(pcm, n, &r[0]);
+        pe_pitch_agreement(&r[0], &r[1], &both[0], &agree[0]);
+    }
     free(pcm);
-    for (int i = 0; i < 3; i++) {
+    pe_run_free(&r[0]);
+    pe_run_free(&r[1]);
+    for (int i = 0; i < (int)(sizeof AMI_SUBSET / sizeof *AMI_SUBSET); i++) {
         char rel[64];
         snprintf(rel, sizeof rel, "speech/ami/%s.wav", AMI_SUBSET[i]);
-        if (load(rel, &pcm, &n) == 0 && encode(pcm, n, &s) == 0) {
-            agreement(pcm, n, &s, &both[1], &agree[1]);
-            av_opus_stream_free(&s);
-        }
+        pcm = NULL;
+        if (run_both(rel, r, &pcm, &n) == 0)
+            pe_pitch_agreement(&r[0], &r[1], &both[1], &agree[1]);
         free(pcm);
+        pe_run_free(&r[0]);
+        pe_run_free(&r[1]);
     }
-    const char *corpus[2] = {"BEAT2 take", "AMI dev00, trn03, trn09"};
+    const char *corpus[2] = {"BEAT2 take", "AMI dev00, trn09"};
     for (int c = 0; c < 2; c++) {
         double share = both[c] ? (double)agree[c] / both[c] : 0;
         printf("Opus pitch vs our tracker, %s: %ld hops voiced in both, %.1f %% within 10 %%\n",

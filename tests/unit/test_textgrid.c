@@ -145,7 +145,8 @@ static void test_errors(const char *dir)
 {
     expect_error("\"TextGrid\"", "\"Pitch\"", "class.TextGrid", "object class \"Pitch\"");
     expect_error("\"ooTextFile\"", "\"binary\"", "type.TextGrid", "not a Praat text file");
-    expect_error("\"IntervalTier\"", "\"FancyTier\"", "tier.TextGrid", "tier.TextGrid:10: tier 1 has class");
+    expect_error("\"IntervalTier\"", "\"FancyTier\"", "tier.TextGrid",
+                 "tier.TextGrid:10: tier 1 has class");
     expect_error("            xmin = 1.2 ", "            xmin = 0.7 ", "order.TextGrid",
                  "order.TextGrid:20: tier \"words\": interval 2");
     expect_error("xmax = 1.2 ", "xmax = 1.2.3 ", "number.TextGrid",

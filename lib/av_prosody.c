@@ -1,10 +1,10 @@
 /* av_prosody: hops, smoothing, and the incremental syllable detector
  * (see av_prosody.h).
  *
- * Data flow, per stream: samples -> hop energy (sum of squares) -> hop dB,
- * joined with the hop's F0 (from the Opus packet being fed, or from the YIN
- * tracker, which reports ~2 hops late, so dB values wait in a tiny queue) ->
- * a ring of the last hops -> the smoothed dB of the hop `half` hops back ->
+ * Data flow, per stream: samples -> hop energy (band-passed sum of squares,
+ * over whole hops only) -> hop dB, joined with the hop's F0 (from the Opus
+ * packet being fed, or from the YIN tracker, which reports ~2 hops late, so
+ * dB values wait in a tiny queue) -> a ring of the last hops -> the smoothed dB of the hop `half` hops back ->
  * the trough/peak state machine. Syllable sums (dB, log F0, voiced hops) are
  * differences of running totals taken at the boundaries, so no per-hop
  * history beyond the smoothing ring is kept, however long a syllable is.
@@ -13,7 +13,6 @@
 
 #include <math.h>
 #include <opus.h>
-#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 

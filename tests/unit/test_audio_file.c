@@ -12,16 +12,6 @@
 #include <math.h>
 #include <sndfile.h>
 
-static unsigned long long rng = 0x2545F4914F6CDD1DULL;
-
-static int rand_below(int n)
-{
-    rng ^= rng << 13;
-    rng ^= rng >> 7;
-    rng ^= rng << 17;
-    return (int)(rng % (unsigned long long)n);
-}
-
 /* ==== Resampling ==== */
 
 /* in -> out Hz, a sine at f Hz: returns the RMS error against the exact sine
@@ -86,7 +76,7 @@ static void test_resampler_streaming(void)
     na += av_resampler_flush(a, ya + na, &err);
     long nb = 0;
     for (int at = 0; at < n;) {
-        int k = 1 + rand_below(999);
+        int k = 1 + (int)(av_test_uniform() * 999);
         if (k > n - at)
             k = n - at;
         long got = av_resampler_push(b, x + at, (size_t)k, yb + nb, &err);
@@ -240,6 +230,18 @@ static void expect_failure(const char *path, const char *fragment)
     CHECK(pcm == NULL, "no samples on failure");
 }
 
+/* A good file of `format`, cut after `bytes`, must fail with `fragment`. */
+static void expect_cut(const char *dir, int format, const char *name, long bytes,
+                       const char *fragment)
+{
+    char good[4300], path[4300];
+    snprintf(good, sizeof good, "%s/good-%s", dir, name);
+    write_sine(good, format, 16000, 1, 1.0, 0);
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    copy_prefix(good, path, bytes);
+    expect_failure(path, fragment);
+}
+
 static void test_bad_files(const char *dir)
 {
     char path[4300], good[4300];
@@ -253,14 +255,12 @@ static void test_bad_files(const char *dir)
     expect_failure(path, "no such file");
     expect_failure(dir, "directory");
 
+    expect_cut(dir, SF_FORMAT_WAV | SF_FORMAT_PCM_16, "cut_data.wav", 20000, "truncated");
+    expect_cut(dir, SF_FORMAT_WAV | SF_FORMAT_PCM_16, "cut_header.wav", 30, "truncated WAV");
+    expect_cut(dir, SF_FORMAT_FLAC | SF_FORMAT_PCM_16, "cut.flac", 3000, "truncated");
+    expect_cut(dir, SF_FORMAT_OGG | SF_FORMAT_OPUS, "cut.opus", 2000, "Ogg Opus");
     snprintf(good, sizeof good, "%s/good.wav", dir);
     write_sine(good, SF_FORMAT_WAV | SF_FORMAT_PCM_16, 16000, 1, 1.0, 0);
-    snprintf(path, sizeof path, "%s/cut_data.wav", dir);
-    copy_prefix(good, path, 20000);
-    expect_failure(path, "truncated");
-    snprintf(path, sizeof path, "%s/cut_header.wav", dir);
-    copy_prefix(good, path, 30);
-    expect_failure(path, "truncated WAV");
     /* The sample-rate field of the canonical header, at byte 24, set to 0. */
     char *data;
     size_t len;
@@ -271,17 +271,6 @@ static void test_bad_files(const char *dir)
     av_file_write_atomic(path, data, len, &err);
     free(data);
     expect_failure(path, "0 Hz");
-
-    snprintf(good, sizeof good, "%s/good.flac", dir);
-    write_sine(good, SF_FORMAT_FLAC | SF_FORMAT_PCM_16, 16000, 1, 1.0, 0);
-    snprintf(path, sizeof path, "%s/cut.flac", dir);
-    copy_prefix(good, path, 3000);
-    expect_failure(path, "truncated");
-    snprintf(good, sizeof good, "%s/good.opus", dir);
-    write_sine(good, SF_FORMAT_OGG | SF_FORMAT_OPUS, 16000, 1, 1.0, 0);
-    snprintf(path, sizeof path, "%s/cut.opus", dir);
-    copy_prefix(good, path, 2000);
-    expect_failure(path, "Ogg Opus");
 }
 
 int main(void)

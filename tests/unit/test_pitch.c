@@ -11,19 +11,10 @@
 #define RATE 16000
 #define HOP 160
 
-static unsigned long long rng = 88172645463325252ULL;
-
-static double uniform(void)
-{
-    rng ^= rng << 13;
-    rng ^= rng >> 7;
-    rng ^= rng << 17;
-    return (rng >> 11) * (1.0 / 9007199254740992.0);
-}
 
 static double gauss(void)
 {
-    double u = uniform() + 1e-12, v = uniform();
+    double u = av_test_uniform() + 1e-12, v = av_test_uniform();
     return sqrt(-2 * log(u)) * cos(2 * M_PI * v);
 }
 
@@ -35,7 +26,7 @@ static void synth(float *x, double *truth, int n, double fa, double fb, double f
 {
     double phase[64] = {0}, offs[64], power = 0;
     for (int k = 0; k < 64; k++)
-        offs[k] = 2 * M_PI * uniform();
+        offs[k] = 2 * M_PI * av_test_uniform();
     for (int i = 0; i < n; i++) {
         double f0 = fa * pow(fb / fa, (double)i / n), s = 0;
         truth[i] = f0;

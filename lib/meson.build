@@ -10,6 +10,25 @@ lib_sources = files(
   'av_kinematics.c',
   'av_segment.c',
   'av_library.c',
+  'av_hash.c',
+  'av_delta.c',
+  'av_successor.c',
+  'av_parallel.c',
+  'av_mdp.c',
+  'av_dpsynth.c',
+  'av_controller.c',
+  'av_linalg.c',
+  'av_kmeans.c',
+  'av_chain.c',
+  'av_hmm.c',
+  'av_gmm.c',
+  'av_lbfgs.c',
+  'av_crf.c',
+  'av_remap.c',
+  'av_timegrid.c',
+  'av_model.c',
+  'av_train.c',
+  'av_motion_stats.c',
   'av_resample.c',
   'av_audio_file.c',
   'av_pitch.c',
@@ -18,7 +37,8 @@ lib_sources = files(
   'av_opus.c',
 )
 
-lib_deps = [m_dep, jansson_dep, opus_dep, sndfile_dep]
+libcrypto_dep = dependency('libcrypto')
+lib_deps = [m_dep, jansson_dep, thread_dep, libcrypto_dep, opus_dep, sndfile_dep]
 
 libavatar = static_library('avatar', lib_sources,
   include_directories : config_inc,

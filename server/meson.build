@@ -3,6 +3,7 @@ avatar_cli_sources = files(
   'avatar.c',
   'cli.c',
   'cmd_library.c',
+  'cmd_controller.c',
   'cmd_prosody.c',
 )
 
@@ -10,6 +11,16 @@ avatar_exe = executable('avatar', avatar_cli_sources,
   include_directories : config_inc,
   dependencies : [libavatar_dep])
 
-avatard_exe = executable('avatard', 'avatard.c',
+avatard_sources = files(
+  'avatard.c',
+  'config.c',
+  'http.c',
+  'log.c',
+  'metrics.c',
+  'server.c',
+)
+
+avatard_exe = executable('avatard', avatard_sources,
   include_directories : config_inc,
-  dependencies : [libavatar_dep, libuv_dep, lws_dep, opus_dep, sndfile_dep, jansson_dep])
+  dependencies : [libavatar_dep, libuv_dep, lws_dep, opus_dep, sndfile_dep, jansson_dep,
+                  thread_dep])

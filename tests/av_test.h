@@ -86,14 +86,4 @@ static inline void av_test_write(const char *path, const char *text)
     }
 }
 
-/* Deterministic pseudo-random numbers in [0, 1) (xorshift64), for test signals. */
-static inline double av_test_uniform(void)
-{
-    static unsigned long long state = 0x9E3779B97F4A7C15ULL;
-    state ^= state << 13;
-    state ^= state >> 7;
-    state ^= state << 17;
-    return (state >> 11) * (1.0 / 9007199254740992.0);
-}
-
 #endif

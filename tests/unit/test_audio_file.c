@@ -5,12 +5,15 @@
  * empty, truncated WAV, FLAC and Ogg Opus, a WAV header saying 0 Hz,
  * missing, a directory. Every error names the file and the problem. */
 #include "av_test.h"
+#include "av_rng.h"
 #include "av_audio_file.h"
 #include "av_fileio.h"
 #include "av_resample.h"
 
 #include <math.h>
 #include <sndfile.h>
+
+static av_rng rng = {3};
 
 /* ==== Resampling ==== */
 
@@ -76,7 +79,7 @@ static void test_resampler_streaming(void)
     na += av_resampler_flush(a, ya + na, &err);
     long nb = 0;
     for (int at = 0; at < n;) {
-        int k = 1 + (int)(av_test_uniform() * 999);
+        int k = 1 + (int)(av_rng_uniform(&rng) * 999);
         if (k > n - at)
             k = n - at;
         long got = av_resampler_push(b, x + at, (size_t)k, yb + nb, &err);

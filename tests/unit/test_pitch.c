@@ -4,19 +4,15 @@
  * (a voiced hop unvoiced, or more than 20 % off) on under 2 % of the voiced
  * hops; noise and silence must come out unvoiced; bad options are refused. */
 #include "av_test.h"
+#include "av_rng.h"
 #include "av_pitch.h"
 
 #include <math.h>
 
+static av_rng rng = {2};
+
 #define RATE 16000
 #define HOP 160
-
-
-static double gauss(void)
-{
-    double u = av_test_uniform() + 1e-12, v = av_test_uniform();
-    return sqrt(-2 * log(u)) * cos(2 * M_PI * v);
-}
 
 /* Harmonics up to 4 kHz; amplitude 1/k, or shaped by a formant at
  * `formant` Hz when > 0. f0 follows an exponential glide f_a -> f_b. The
@@ -26,7 +22,7 @@ static void synth(float *x, double *truth, int n, double fa, double fb, double f
 {
     double phase[64] = {0}, offs[64], power = 0;
     for (int k = 0; k < 64; k++)
-        offs[k] = 2 * M_PI * av_test_uniform();
+        offs[k] = 2 * M_PI * av_rng_uniform(&rng);
     for (int i = 0; i < n; i++) {
         double f0 = fa * pow(fb / fa, (double)i / n), s = 0;
         truth[i] = f0;
@@ -45,7 +41,7 @@ static void synth(float *x, double *truth, int n, double fa, double fb, double f
     double scale = 0.3 / sqrt(power / n + 1e-20);
     double noise = 0.3 * pow(10, -snr_db / 20);
     for (int i = 0; i < n; i++)
-        x[i] = (float)(x[i] * scale + noise * gauss());
+        x[i] = (float)(x[i] * scale + noise * av_rng_normal(&rng));
 }
 
 typedef struct collect {
@@ -141,7 +137,7 @@ static void test_unvoiced(void)
     enum { N = RATE };
     static float x[N];
     for (int i = 0; i < N; i++)
-        x[i] = (float)(0.1 * gauss());
+        x[i] = (float)(0.1 * av_rng_normal(&rng));
     collect c;
     track(x, N, 160, &c);
     int voiced = 0;

@@ -6,11 +6,14 @@
  * Opus path agrees and its state is small; silence gives nothing, a click or
  * a clipped burst at most one syllable; misuse fails with a message. */
 #include "av_test.h"
+#include "av_rng.h"
 #include "av_opus.h"
 #include "av_prosody.h"
 
 #include <math.h>
 #include <opus.h>
+
+static av_rng rng = {1};
 
 #define RATE 16000
 
@@ -56,13 +59,13 @@ static float *utterance(int *n_out)
                     v += formants(k * u->f0) * sin(k * phase);
                 v *= 0.12;
             } else {
-                v = 0.5 * (av_test_uniform() - 0.5);
+                v = 0.5 * (av_rng_uniform(&rng) - 0.5);
             }
             x[s0 + i] += (float)(u->gain * env * v);
         }
     }
     for (int i = 0; i < n; i++)  /* a little background noise, -75 dBFS */
-        x[i] += (float)(3e-4 * (av_test_uniform() - 0.5));
+        x[i] += (float)(3e-4 * (av_rng_uniform(&rng) - 0.5));
     *n_out = n;
     return x;
 }
@@ -91,7 +94,7 @@ static void run_pcm(const float *x, int n, int chunk, const av_prosody_options *
     if (!p)
         return;
     for (int at = 0; at < n;) {
-        int k = chunk > 0 ? chunk : 1 + (int)(av_test_uniform() * -chunk);
+        int k = chunk > 0 ? chunk : 1 + (int)(av_rng_uniform(&rng) * -chunk);
         if (k > n - at)
             k = n - at;
         CHECK(av_prosody_feed_pcm(p, x + at, (size_t)k, &err) == 0, "feed: %s", err.msg);
@@ -242,7 +245,7 @@ static void test_silence_clicks_bursts(void)
     static float x[N];
     CHECK(count_syllables(x, N) == 0, "digital silence gave syllables");
     for (int i = 0; i < N; i++)
-        x[i] = (float)(2e-4 * (av_test_uniform() - 0.5));
+        x[i] = (float)(2e-4 * (av_rng_uniform(&rng) - 0.5));
     CHECK(count_syllables(x, N) == 0, "-80 dBFS noise gave syllables");
     x[N / 2] = 1.0f;   /* a click */
     int c = count_syllables(x, N);
@@ -255,7 +258,7 @@ static void test_silence_clicks_bursts(void)
     c = count_syllables(x, N);
     CHECK(c <= 1, "a clipped burst gave %d syllables", c);
     for (int i = 0; i < RATE / 5; i++)   /* clipped noise */
-        x[N / 3 + i] = av_test_uniform() < 0.5 ? 1.0f : -1.0f;
+        x[N / 3 + i] = av_rng_uniform(&rng) < 0.5 ? 1.0f : -1.0f;
     c = count_syllables(x, N);
     CHECK(c <= 1, "clipped noise gave %d syllables", c);
     /* Samples that are not numbers must not poison what follows. */

@@ -1,10 +1,10 @@
 /* av_prosody: hops, smoothing, and the incremental syllable detector
  * (see av_prosody.h).
  *
- * Data flow, per stream: samples -> hop energy (sum of squares) -> hop dB,
- * joined with the hop's F0 (from the Opus packet being fed, or from the YIN
- * tracker, which reports ~2 hops late, so dB values wait in a tiny queue) ->
- * a ring of the last hops -> the smoothed dB of the hop `half` hops back ->
+ * Data flow, per stream: samples -> hop energy (band-passed sum of squares,
+ * over whole hops only) -> hop dB, joined with the hop's F0 (from the Opus
+ * packet being fed, or from the YIN tracker, which reports ~2 hops late, so
+ * dB values wait in a tiny queue) -> a ring of the last hops -> the smoothed dB of the hop `half` hops back ->
  * the trough/peak state machine. Syllable sums (dB, log F0, voiced hops) are
  * differences of running totals taken at the boundaries, so no per-hop
  * history beyond the smoothing ring is kept, however long a syllable is.
@@ -13,7 +13,6 @@
 
 #include <math.h>
 #include <opus.h>
-#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -27,6 +26,7 @@
 #define BAND_RATE 4000          /* its outputs per second */
 #define LEVEL_ATTACK_S 0.2      /* the running level's rise time constant */
 #define DB_FLOOR -100.0         /* dB of digital silence */
+#define DB_CEIL 100.0           /* dB of samples gone mad */
 
 enum { SILENT, RISING, FALLING };
 
@@ -57,11 +57,11 @@ struct av_prosody {
     int hop;                     /* samples per hop */
     int finished;
     /* hop assembly */
-    double sumsq;
-    int fill;
+    int fill;                    /* samples of the current hop in hopbuf */
     int taps, taps4, decim;      /* band-pass FIR of the intensity's input (0: none) */
     long long nsamples;
     float fir[MAX_TAPS], hist[MAX_TAPS];
+    float hopbuf[MAX_HOP];
     float cur_f0;                /* F0 of the Opus frame being fed */
     long long packets;
     /* hops waiting for their F0 (AV_F0_PCM) */
@@ -328,11 +328,13 @@ static float sum_squares(const float *x, int n)
     return sum;
 }
 
-static void hop_done(av_prosody *p)
+/* A hop's samples are all in: its dB, then its F0 (now, or from the tracker). */
+static void hop_done(av_prosody *p, const float *x)
 {
-    float db = (float)(10 * log10(p->sumsq / p->hop + 1e-10));
-    p->sumsq = 0;
-    p->fill = 0;
+    double sumsq = p->taps ? band_energy(p, x, p->hop) : sum_squares(x, p->hop);
+    float db = (float)(10 * log10(sumsq / p->hop + 1e-10));
+    if (!(db <= DB_CEIL))      /* NaN or infinite samples: keep the totals finite */
+        db = isnan(db) ? (float)DB_FLOOR : (float)DB_CEIL;
     p->hops_raw++;
     if (p->opt.f0 == AV_F0_PCM) {
         if (p->pend_count == PENDING)  /* cannot happen with valid options; stay safe */
@@ -344,17 +346,27 @@ static void hop_done(av_prosody *p)
     }
 }
 
-/* Samples in, cut at hop boundaries so the tracker's reports interleave. */
+/* Samples in. A hop's energy is computed once all of it is in, over the
+ * whole hop, so the arithmetic (and the result, to the last bit) does not
+ * depend on how the samples were chunked; whole hops in the input (20 ms
+ * Opus frames) are used in place, partial ones gathered in hopbuf. */
 static void feed_samples(av_prosody *p, const float *x, size_t n)
 {
     while (n > 0) {
-        size_t k = (size_t)(p->hop - p->fill);
-        if (k > n)
-            k = n;
-        p->sumsq += p->taps ? band_energy(p, x, (int)k) : sum_squares(x, (int)k);
-        p->fill += (int)k;
-        if (p->fill == p->hop)
-            hop_done(p);
+        size_t k = (size_t)p->hop;
+        if (p->fill == 0 && n >= k) {
+            hop_done(p, x);
+        } else {
+            k = (size_t)(p->hop - p->fill);
+            if (k > n)
+                k = n;
+            memcpy(p->hopbuf + p->fill, x, k * sizeof *x);
+            p->fill += (int)k;
+            if (p->fill == p->hop) {
+                p->fill = 0;
+                hop_done(p, p->hopbuf);
+            }
+        }
         if (p->tracker)
             av_pitch_tracker_push(p->tracker, x, k, on_tracker_f0, p);
         x += k;
@@ -491,15 +503,17 @@ int av_prosody_feed_opus(av_prosody *p, const unsigned char *data, int len, av_e
     float pcm[MAX_FRAME];
     int n;
     if (data) {
+        if (len <= 0)
+            return av_error_set(err, "prosody: Opus packet %lld is empty", p->packets);
         n = opus_decode_float(p->dec, data, len, pcm, MAX_FRAME, 0);
     } else {
         if (len <= 0 || len > MAX_FRAME)
-            return av_error_set(err, "prosody: lost packet of %d samples", len);
+            return av_error_set(err, "prosody: lost packet %lld of %d samples", p->packets, len);
         n = opus_decode_float(p->dec, NULL, 0, pcm, len, 0);
     }
     if (n < 0)
-        return av_error_set(err, "prosody: Opus packet %lld (%d bytes): %s", p->packets,
-                            len, opus_strerror(n));
+        return av_error_set(err, "prosody: %s packet %lld (%d %s): %s", data ? "Opus" : "lost",
+                            p->packets, len, data ? "bytes" : "samples", opus_strerror(n));
     p->packets++;
     opus_int32 lag = 0;
     if (data)

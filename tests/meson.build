@@ -30,6 +30,10 @@ unit_tests = {
   'inference_realdata' : [],
   'proto' : [avproto_dep, opus_dep],
   'pitch' : [],
+  'prosody' : [opus_dep],
+  'audio_file' : [sndfile_dep],
+  'textgrid' : [],
+  'prosody_realdata' : [],
 }
 
 foreach name, extra_deps : unit_tests

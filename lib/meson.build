@@ -30,6 +30,7 @@ lib_sources = files(
   'av_train.c',
   'av_motion_stats.c',
   'av_gesture.c',
+  'av_synth.c',
   'av_resample.c',
   'av_audio_file.c',
   'av_pitch.c',

@@ -4,6 +4,7 @@ avatar_cli_sources = files(
   'cli.c',
   'cmd_library.c',
   'cmd_controller.c',
+  'cmd_synth.c',
   'cmd_prosody.c',
 )
 

@@ -1,0 +1,37 @@
+/* av_synth: synthesizing animation for a whole recording, offline or online.
+ *
+ * The offline path (paper §7.1) knows the whole utterance: syllables → time
+ * grid → φ → CRF forward-backward γ_t → dynamic programming over (segment,
+ * frame). The online path (paper §7.2) runs the daemon's own per-speaker
+ * controller (av_gesture) on the recording fed in 20 ms pieces at their
+ * times, exactly as live audio would arrive. Both give a list of plays, which
+ * av_synth_render turns into a BVH on the library's skeleton.
+ */
+#ifndef AV_SYNTH_H
+#define AV_SYNTH_H
+
+#include <stddef.h>
+#include "av_bvh.h"
+#include "av_controller.h"
+#include "av_dpsynth.h"
+#include "av_library.h"
+#include "av_model.h"
+
+/* Syllables of a recording (PCM at `rate`), with our pitch tracker. */
+int av_synth_syllables(const float *pcm, size_t n, int rate, av_syllable **syl, int *nsyl,
+                       av_error *err);
+
+int av_synth_offline(const av_model *m, const av_controller *ctl, const av_library *lib,
+                     const float *pcm, size_t n, int rate, av_play **plays, int *nplays,
+                     av_error *err);
+
+int av_synth_online(const av_model *m, const av_controller *ctl, const av_library *lib,
+                    const float *pcm, size_t n, int rate, double look_ahead_s,
+                    av_play **plays, int *nplays, av_error *err);
+
+/* Frames of the plays, in order, from the library's clips (DIR/clips/...):
+ * a BVH on the first clip's skeleton. Every clip must share that skeleton. */
+int av_synth_render(const av_library *lib, const char *library_dir, const av_play *plays,
+                    int nplays, av_bvh *out, av_error *err);
+
+#endif

@@ -40,9 +40,9 @@ static void build_usage(FILE *out)
         "  --eta X                      discount per inference step (default 0.9)\n"
         "  --tolerance X                stop when values change less (default 1e-4)\n"
         "  --threads N                  threads (default: all cores)\n"
-        "  --interrupt-penalty X        added to every interruption (default 2.0)\n"
+        "  --interrupt-penalty X        added to every interruption (default 4.0)\n"
         "  --w-pose X, --w-length X, --w-signature X   transition cost weights\n"
-        "                               (defaults 10 per m, 0.5, 0.5)\n"
+        "                               (defaults 60 per m, 0.5, 0.5)\n"
         "  --json                       print seconds, sweeps, segments, pruned_fraction\n"
         "  -h, --help                   this text\n");
 }

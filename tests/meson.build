@@ -19,6 +19,7 @@ unit_tests = {
   'control' : [],
   'controller' : [],
   'motion_stats' : [],
+  'synth' : [],
   'library' : [],
   'motion_realdata' : [],
   'hmm' : [],

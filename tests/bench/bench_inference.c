@@ -12,7 +12,7 @@
  * A benchmark, not a test: it prints figures and never fails on speed.
  */
 #include "av_test.h"
-#include "av_synth.h"
+#include "synth_corpus.h"
 #include "av_train.h"
 
 #include <time.h>

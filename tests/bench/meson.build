@@ -19,3 +19,8 @@ bench_prosody = executable('bench_prosody', 'bench_prosody.c',
   include_directories : [test_inc, config_inc],
   dependencies : [libavatar_dep, opus_dep])
 benchmark('prosody', bench_prosody, env : test_env, timeout : 600)
+
+bench_quality = executable('bench_quality', 'bench_quality.c',
+  include_directories : [test_inc, config_inc],
+  dependencies : [libavatar_dep])
+benchmark('quality', bench_quality, env : test_env, timeout : 600)

@@ -106,7 +106,8 @@ static void test_policy_by_hand(void)
     lib.segments[1].raw[AV_P_V] = 2;
     av_succ succ;
     av_error err;
-    if (av_succ_init(&succ, &lib, NULL, &err) != 0) {
+    av_succ_params sp = {0.5, 10.0, 0.5, 2.0, 1.0}; /* the costs below are worked out for these */
+    if (av_succ_init(&succ, &lib, &sp, &err) != 0) {
         CHECK(0, "succ: %s", err.msg);
         return;
     }

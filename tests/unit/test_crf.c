@@ -4,7 +4,7 @@
  * above chance, that a window helps when prosody leads the motion, and that
  * it explains held-out kinematics better than the prosody-blind baseline. */
 #include "av_test.h"
-#include "av_synth.h"
+#include "synth_corpus.h"
 #include "av_crf.h"
 #include "av_gmm.h"
 #include "av_hmm.h"

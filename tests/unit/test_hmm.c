@@ -2,7 +2,7 @@
  * posteriors are consistent, training is deterministic, and the chain
  * recursion matches brute-force enumeration. */
 #include "av_test.h"
-#include "av_synth.h"
+#include "synth_corpus.h"
 #include "av_chain.h"
 #include "av_hmm.h"
 

@@ -3,7 +3,7 @@
  * of the loaded model, and the errors for damaged, truncated, wrong-version
  * and inconsistent files. */
 #include "av_test.h"
-#include "av_synth.h"
+#include "synth_corpus.h"
 #include "av_fileio.h"
 #include "av_train.h"
 

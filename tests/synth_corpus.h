@@ -1,4 +1,4 @@
-/* av_synth: a synthetic corpus with planted structure, for inference tests.
+/* synth_corpus: a synthetic corpus with planted structure, for inference tests.
  *
  * A known hidden Markov chain (sticky: gesture phases last several steps)
  * drives both streams: each state has its own 6-D kinematic Gaussian and its
@@ -8,8 +8,8 @@
  * so a causal window of more than `lag` steps sees the state's own prosody.
  * Also a matching of learnt states to planted ones, for accuracies.
  */
-#ifndef AV_SYNTH_H
-#define AV_SYNTH_H
+#ifndef SYNTH_CORPUS_H
+#define SYNTH_CORPUS_H
 
 #include <math.h>
 #include <stdlib.h>

@@ -18,6 +18,7 @@ static const struct command {
 } COMMANDS[] = {
     {"library", cmd_library, "build and inspect motion libraries (BVH clips -> segments)"},
     {"controller", cmd_controller, "build and inspect gesture controllers (library x model)"},
+    {"token", cmd_token, "mint an access token for avatard (auth enabled)"},
     {"synth", cmd_synth, "animate a recording with a controller (offline or online) as BVH"},
     {"prosody", cmd_prosody, "syllables, pitch and intensity of a recording"},
 };

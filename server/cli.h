@@ -27,6 +27,7 @@ int cli_usage_error(const char *cmd, const char *fmt, ...) __attribute__((format
 int cmd_library(int argc, char **argv);
 int cmd_controller(int argc, char **argv);
 int cmd_synth(int argc, char **argv);
+int cmd_token(int argc, char **argv);
 int cmd_prosody(int argc, char **argv);
 
 #endif

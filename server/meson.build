@@ -5,12 +5,13 @@ avatar_cli_sources = files(
   'cmd_library.c',
   'cmd_controller.c',
   'cmd_synth.c',
+  'cmd_token.c',
   'cmd_prosody.c',
 )
 
 avatar_exe = executable('avatar', avatar_cli_sources,
   include_directories : config_inc,
-  dependencies : [libavatar_dep])
+  dependencies : [libavatar_dep, avproto_dep])
 
 avatard_sources = files(
   'avatard.c',

@@ -16,6 +16,36 @@ void av_rot_axis(int axis, double deg, double R[9])
     }
 }
 
+void av_rot_axis_angle(const double u[3], double deg, double R[9])
+{
+    double a = deg * (M_PI / 180.0), c = cos(a), s = sin(a), C = 1 - c;
+    double x = u[0], y = u[1], z = u[2];
+    double M[9] = {c + x * x * C,     x * y * C - z * s, x * z * C + y * s,
+                   y * x * C + z * s, c + y * y * C,     y * z * C - x * s,
+                   z * x * C - y * s, z * y * C + x * s, c + z * z * C};
+    memcpy(R, M, sizeof M);
+}
+
+void av_rot_zxy(double x, double y, double z, double R[9])
+{
+    double A[9], B[9];
+    av_rot_axis(2, z, R);
+    av_rot_axis(0, x, A);
+    av_rot_axis(1, y, B);
+    av_mat3_mul(R, A, R);
+    av_mat3_mul(R, B, R);
+}
+
+void av_euler_zxy(const double R[9], double *x, double *y, double *z)
+{
+    /* R[7] = sin x, R[1] = -sin z cos x, R[4] = cos z cos x,
+     * R[6] = -cos x sin y, R[8] = cos x cos y */
+    double s = R[7] > 1 ? 1 : R[7] < -1 ? -1 : R[7];
+    *x = asin(s) * (180.0 / M_PI);
+    *z = atan2(-R[1], R[4]) * (180.0 / M_PI);
+    *y = atan2(-R[6], R[8]) * (180.0 / M_PI);
+}
+
 void av_mat3_mul(const double A[9], const double B[9], double out[9])
 {
     double t[9];

@@ -20,6 +20,12 @@ void av_fk_frame(const av_bvh *bvh, int frame, double (*pos)[3], double (*rot)[9
 
 /* Rotation about one axis (0 = X, 1 = Y, 2 = Z) by `deg` degrees. */
 void av_rot_axis(int axis, double deg, double R[9]);
+/* Rotation by `deg` degrees about a unit axis (Rodrigues). */
+void av_rot_axis_angle(const double axis[3], double deg, double R[9]);
+/* R = Rz(z) Rx(x) Ry(y) (a ZXY joint's local rotation), and its inverse
+ * (x in [-90, 90]); angles in degrees. */
+void av_rot_zxy(double x, double y, double z, double R[9]);
+void av_euler_zxy(const double R[9], double *x, double *y, double *z);
 void av_mat3_mul(const double A[9], const double B[9], double out[9]);
 void av_mat3_apply(const double R[9], const double v[3], double out[3]);
 

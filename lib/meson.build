@@ -17,6 +17,15 @@ lib_sources = files(
   'av_mdp.c',
   'av_dpsynth.c',
   'av_controller.c',
+  'av_rng.c',
+  'av_curve.c',
+  'av_humanoid.c',
+  'av_gen.c',
+  'av_gen_humanoid.c',
+  'av_gen_tentacles.c',
+  'av_libcompare.c',
+  'av_png.c',
+  'av_render.c',
 )
 
 libcrypto_dep = dependency('libcrypto')

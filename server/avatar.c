@@ -16,7 +16,8 @@ static const struct command {
     cli_command_fn run;
     const char *summary;
 } COMMANDS[] = {
-    {"library", cmd_library, "build and inspect motion libraries (BVH clips -> segments)"},
+    {"library", cmd_library, "build, generate and inspect motion libraries (BVH clips -> segments)"},
+    {"render", cmd_render, "draw BVH frames as stick figures into a PNG"},
 };
 
 #define NCOMMANDS (int)(sizeof COMMANDS / sizeof COMMANDS[0])

@@ -25,5 +25,6 @@ int cli_parse_int(const char *cmd, const char *opt, const char *s, int *out);
 int cli_usage_error(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
 int cmd_library(int argc, char **argv);
+int cmd_render(int argc, char **argv);
 
 #endif

@@ -2,12 +2,17 @@
  *
  *   avatar library build -o DIR [options] FILE.bvh|DIR ...
  *   avatar library info [--json] LIB
+ *   avatar library generate --preset humanoid|tentacles [--seed N] [--minutes M] -o DIR
+ *   avatar library compare [--json] CANDIDATE REFERENCE
  *
  * The library format and what is in it are described in lib/av_library.h.
  */
 #include "cli.h"
+#include "av_gen.h"
+#include "av_libcompare.h"
 #include "av_library.h"
 
+#include <errno.h>
 #include <getopt.h>
 #include <jansson.h>
 #include <math.h>
@@ -291,6 +296,193 @@ static int library_info(int argc, char **argv)
     return CLI_OK;
 }
 
+/* ==== library generate ==== */
+
+static void generate_usage(FILE *out)
+{
+    fprintf(out,
+        "usage: avatar library generate --preset humanoid|tentacles [--seed N]\n"
+        "                               [--minutes M] -o DIR\n"
+        "\n"
+        "Authors a motion library in code (no mocap needed; lib/av_gen.h): writes the\n"
+        "clips to DIR/src/*.bvh and their labels (kind, hand, stroke frames) to\n"
+        "DIR/gestures.json, then builds them into the library directory DIR\n"
+        "(library.avl, manifest.json, clips/), as 'avatar library build' would, with\n"
+        "the preset's effectors (the two hands; the eight tentacle tips).\n"
+        "The same seed gives byte-identical files.\n"
+        "\n"
+        "Presets:\n"
+        "  humanoid    a speaker: idle, beats (3 amplitudes x 2 speeds x 3 heights x\n"
+        "              left/right/both), palm-up presentations, spreads, pointing,\n"
+        "              wave, shrug, nod\n"
+        "  tentacles   a body with eight tentacles: tip beats, raises, spreads,\n"
+        "              pointing, waves, idle\n"
+        "\n"
+        "Options:\n"
+        "  --preset NAME     humanoid or tentacles (required)\n"
+        "  -o, --output DIR  library directory to write (required)\n"
+        "  --seed N          random seed (default %d)\n"
+        "  --minutes M       at least this much motion (default %g)\n"
+        "  -h, --help        this text\n",
+        AV_GEN_DEFAULT_SEED, AV_GEN_DEFAULT_MINUTES);
+}
+
+static int library_generate(int argc, char **argv)
+{
+    static const struct option longopts[] = {
+        {"preset", required_argument, 0, 'p'},
+        {"output", required_argument, 0, 'o'},
+        {"seed", required_argument, 0, 's'},
+        {"minutes", required_argument, 0, 'm'},
+        {"help", no_argument, 0, 'h'},
+        {0, 0, 0, 0}};
+    const char *cmd = "library generate", *out = NULL, *preset = NULL;
+    av_gen_options gopt = {AV_GEN_DEFAULT_SEED, AV_GEN_DEFAULT_MINUTES};
+    int c;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "o:h", longopts, NULL)) != -1) {
+        switch (c) {
+        case 'p': preset = optarg; break;
+        case 'o': out = optarg; break;
+        case 's': {
+            char *end;
+            errno = 0;
+            unsigned long long v = strtoull(optarg, &end, 10);
+            if (end == optarg || *end || errno || optarg[0] == '-')
+                return cli_usage_error(cmd, "--seed: '%s' is not a non-negative integer",
+                                       optarg);
+            gopt.seed = v;
+            break;
+        }
+        case 'm':
+            if (cli_parse_double(cmd, "--minutes", optarg, &gopt.minutes) != 0)
+                return CLI_USAGE;
+            break;
+        case 'h': generate_usage(stdout); return CLI_OK;
+        default: return cli_usage_error(cmd, "unknown option");
+        }
+    }
+    if (!preset)
+        return cli_usage_error(cmd, "--preset humanoid|tentacles is required");
+    if (!out)
+        return cli_usage_error(cmd, "-o DIR is required");
+    if (optind != argc)
+        return cli_usage_error(cmd, "unexpected argument '%s'", argv[optind]);
+    if (!(gopt.minutes >= 0 && gopt.minutes <= 600))
+        return cli_usage_error(cmd, "--minutes must be in 0..600");
+    av_gen_set set;
+    av_error err;
+    if (av_gen_generate(preset, &gopt, &set, &err) != 0) {
+        fprintf(stderr, "avatar %s: %s\n", cmd, err.msg);
+        return strncmp(err.msg, "generate: unknown preset", 24) == 0 ? CLI_USAGE : CLI_FAIL;
+    }
+    int rc = av_gen_write(&set, out, &err);
+    av_library lib;
+    if (rc == 0) {
+        av_library_options opt;
+        av_gen_library_options(&set, &opt);
+        char *name = last_component(out), *src = malloc(strlen(out) + 8);
+        opt.name = name;
+        if (src)
+            sprintf(src, "%s/src", out);
+        const char *inputs[1] = {src};
+        rc = name && src ? av_library_build(inputs, 1, &opt, cli_progress, "building", &lib,
+                                            &err)
+                         : av_error_set(&err, "out of memory");
+        if (rc == 0) {
+            rc = av_library_save(&lib, out, &err);
+            if (rc == 0)
+                fprintf(stderr, "%s: %s preset, seed %llu: %d clips, %d segments, %.1f s of "
+                        "motion\n", out, preset, (unsigned long long)gopt.seed, lib.nclips,
+                        lib.nsegments, av_library_seconds(&lib));
+            av_library_free(&lib);
+        }
+        free(name);
+        free(src);
+    }
+    av_gen_set_free(&set);
+    if (rc != 0) {
+        fprintf(stderr, "avatar %s: %s\n", cmd, err.msg);
+        return CLI_FAIL;
+    }
+    return CLI_OK;
+}
+
+/* ==== library compare ==== */
+
+static void compare_usage(FILE *out)
+{
+    fprintf(out,
+        "usage: avatar library compare [--json] CANDIDATE REFERENCE\n"
+        "\n"
+        "Compares the raw (log-scale) kinematic parameters of two libraries' segments,\n"
+        "e.g. a generated library against one built from real motion: per parameter,\n"
+        "the fraction of the reference's segments inside the candidate's 5th-95th\n"
+        "percentile range (coverage), the overlap coefficient of the two histograms\n"
+        "(%d common bins; 1 = the same distribution), both ranges and means.\n"
+        "\n"
+        "Options:\n"
+        "  --json      print one JSON object on stdout\n"
+        "  -h, --help  this text\n", AV_COMPARE_BINS);
+}
+
+static int library_compare(int argc, char **argv)
+{
+    static const struct option longopts[] = {
+        {"json", no_argument, 0, 'j'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
+    const char *cmd = "library compare";
+    int json = 0, c;
+    optind = 1;
+    while ((c = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
+        if (c == 'j')
+            json = 1;
+        else if (c == 'h') {
+            compare_usage(stdout);
+            return CLI_OK;
+        } else
+            return cli_usage_error(cmd, "unknown option");
+    }
+    if (optind + 2 != argc)
+        return cli_usage_error(cmd, "give a candidate and a reference library");
+    av_library lib[2];
+    av_error err;
+    for (int i = 0; i < 2; i++)
+        if (av_library_load(&lib[i], argv[optind + i], &err) != 0) {
+            fprintf(stderr, "avatar %s: %s\n", cmd, err.msg);
+            if (i)
+                av_library_free(&lib[0]);
+            return CLI_FAIL;
+        }
+    av_param_compare pc[AV_NPARAMS];
+    av_library_compare(&lib[0], &lib[1], pc);
+    json_t *o = json_object();
+    for (int p = 0; p < AV_NPARAMS; p++)
+        json_object_set_new(o, av_param_names[p],
+                            json_pack("{s:f,s:f,s:[f,f],s:[f,f],s:f,s:f}", "coverage",
+                                      pc[p].coverage, "overlap", pc[p].overlap,
+                                      "candidate_p5_p95", pc[p].cand_p05, pc[p].cand_p95,
+                                      "reference_p5_p95", pc[p].ref_p05, pc[p].ref_p95,
+                                      "candidate_mean", pc[p].cand_mean, "reference_mean",
+                                      pc[p].ref_mean));
+    if (json) {
+        json_dumpf(o, stdout, JSON_INDENT(2) | JSON_REAL_PRECISION(6));
+        putchar('\n');
+    } else {
+        printf("candidate %s: %d segments; reference %s: %d segments\n", lib[0].name,
+               lib[0].nsegments, lib[1].name, lib[1].nsegments);
+        printf("%-16s %8s %8s %17s %17s\n", "parameter", "coverage", "overlap",
+               "candidate p5..p95", "reference p5..p95");
+        for (int p = 0; p < AV_NPARAMS; p++)
+            printf("%-16s %8.2f %8.2f %8.2f..%-8.2f %8.2f..%-8.2f\n", av_param_names[p],
+                   pc[p].coverage, pc[p].overlap, pc[p].cand_p05, pc[p].cand_p95,
+                   pc[p].ref_p05, pc[p].ref_p95);
+    }
+    json_decref(o);
+    av_library_free(&lib[0]);
+    av_library_free(&lib[1]);
+    return CLI_OK;
+}
+
 /* ==== Dispatch ==== */
 
 static void library_usage(FILE *out)
@@ -319,6 +511,10 @@ int cmd_library(int argc, char **argv)
         return library_build(argc - 1, argv + 1);
     if (strcmp(argv[1], "info") == 0)
         return library_info(argc - 1, argv + 1);
+    if (strcmp(argv[1], "generate") == 0)
+        return library_generate(argc - 1, argv + 1);
+    if (strcmp(argv[1], "compare") == 0)
+        return library_compare(argc - 1, argv + 1);
     fprintf(stderr, "avatar library: unknown subcommand '%s'\n", argv[1]);
     library_usage(stderr);
     return CLI_USAGE;

@@ -3,6 +3,7 @@ avatar_cli_sources = files(
   'avatar.c',
   'cli.c',
   'cmd_library.c',
+  'cmd_render.c',
 )
 
 avatar_exe = executable('avatar', avatar_cli_sources,

@@ -18,8 +18,8 @@
 
 #define MAX_ATTEMPTS 12
 #define MIN_ELBOW 18.0    /* degrees: gestures keep the elbow soft */
-#define HAND_ACCEL_MAX 14.0 /* m/s^2 a stroke is timed for, under the check's bound */
-#define MOVE_SPEED_MAX 1.4  /* m/s, peak wrist speed of a move between two keys */
+#define HAND_ACCEL_MAX 20.0 /* m/s^2 a stroke is timed for, under the check's bound */
+#define MOVE_SPEED_MAX 1.5  /* m/s, peak chord speed of a move between two keys (arcs are longer) */
 
 enum { KIND_IDLE, KIND_BEAT, KIND_PRESENT, KIND_SPREAD, KIND_POINT, KIND_WAVE, KIND_SHRUG,
        KIND_NOD };
@@ -38,6 +38,7 @@ typedef struct author {
     double tarm[2];    /* each arm's last key time */
     double lag;        /* forearm and wrist trail the upper arm by this */
     double breath_period, breath_phase;
+    double micro_freq[3], micro_phase[2][4][3], micro_amp; /* restless hands, below */
     av_gen_clip *clip;
     av_error *err;
     int failed;
@@ -207,7 +208,7 @@ static void head_accent(author *A, double t0, double t1, double deg)
 static const char *const AMP_NAMES[3] = {"small", "medium", "large"};
 static const char *const SPEED_NAMES[2] = {"slow", "fast"};
 static const char *const HEIGHT_NAMES[3] = {"low", "mid", "high"};
-static const double HEIGHT_Y[3][2] = {{-22, -14}, {-13, -4}, {-3, 9}};
+static const double HEIGHT_Y[3][2] = {{-20, -12}, {-10, 0}, {0, 12}};
 
 /* The time both arms need to reach their poses p[side] (for the arms in
  * `hands`), at least `nominal`. */
@@ -259,43 +260,75 @@ static void retract(author *A, int hands, int home)
                                   AV_KEY_EASE, A->err));
 }
 
-/* One group of beats at one place of gesture space. */
+/* One group of beats at one place of gesture space. With one beating hand,
+ * the other often comes up too and follows the rhythm with smaller beats
+ * (speakers rarely keep one arm dead still). */
 static void beat_group(author *A, const spec *sp, int nbeats, double y)
 {
     double t = sync_arms(A);
     double out = R(12, 30), z = R(18, 34), swivel = R(10, 35);
     int palm_up = av_rng_chance(&A->rng, 0.25);
     double pron = palm_up ? R(-80, -40) : R(10, 70);
-    static const double AMP_CM[3][2] = {{3, 6}, {7, 12}, {13, 21}};
-    double base = sp->speed ? R(0.13, 0.18) : R(0.25, 0.34);
-    double offset = sp->hands == HAND_BOTH ? R(0, 0.05) : 0;
+    static const double AMP_CM[3][2] = {{7, 13}, {14, 24}, {24, 38}};
+    double base = sp->speed ? R(0.10, 0.14) : R(0.18, 0.26);
+    double offset = R(0, 0.05);
+    int hands = sp->hands, flurry = av_rng_chance(&A->rng, sp->speed ? 0.5 : 0.25);
+    double gain[2] = {1, 1};
+    if (hands != HAND_BOTH && av_rng_chance(&A->rng, 0.75)) {
+        gain[hands == HAND_LEFT ? AV_SIDE_RIGHT : AV_SIDE_LEFT] = R(0.4, 0.8);
+        hands = HAND_BOTH;
+    } else if (hands == HAND_BOTH) {
+        gain[1] = R(0.8, 1.1);
+    }
     double dir[3] = {R(-0.2, 0.4), -1, R(0, 0.5)};
     double dn = sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
-    double ready[2][AV_ARM_NDOF];
-    for (int s = 0; s < 2; s++)
-        reach(A, s, out + R(-3, 3), y + R(-2, 2), z + R(-3, 3), swivel, pron, ready[s]);
-    double prep = moves_time(A, sp->hands, ready, R(0.3, 0.55));
-    moves(A, sp->hands, ready, t, prep, offset, AV_KEY_EASE);
+    double ready[2][AV_ARM_NDOF], place[2][3];
+    for (int s = 0; s < 2; s++) {
+        double low = gain[s] < 0.9 ? R(2, 6) : 0; /* a companion hand rides lower */
+        place[s][0] = out + R(-3, 3);
+        place[s][1] = y + R(-2, 2) - low;
+        place[s][2] = z + R(-3, 3) - low;
+        reach(A, s, place[s][0], place[s][1], place[s][2], swivel, pron, ready[s]);
+    }
+    double prep = moves_time(A, hands, ready, R(0.3, 0.5));
+    moves(A, hands, ready, t, prep, offset, AV_KEY_EASE);
     t += prep;
     for (int b = 0; b < nbeats && !A->failed; b++) {
         double amp = R(AMP_CM[sp->amp][0], AMP_CM[sp->amp][1]);
-        double ts = stroke_time(amp, base), tr = ts * R(1.3, 2.0);
-        double jitter[3] = {R(-2.5, 2.5), R(-2, 2), R(-2.5, 2.5)};
-        double hit[2][AV_ARM_NDOF], back[2][AV_ARM_NDOF];
+        /* A quick stroke, a short post-stroke hold, a slower recovery. In a
+         * flurry the hand never stops: the stroke goes down one side of a loop
+         * and the recovery comes up the other (keys flow through). */
+        double ts = stroke_time(amp, base) * (flurry ? 1.3 : 1);
+        double th = flurry ? 0 : R(0.05, 0.18), tr = ts * (flurry ? R(1.0, 1.4) : R(1.4, 2.4));
+        double jitter[3] = {R(-3, 3), R(-2.5, 2.5), R(-3, 3)}, loop = R(0.25, 0.45);
+        double hit[2][AV_ARM_NDOF], back[2][AV_ARM_NDOF], down[2][AV_ARM_NDOF],
+            up[2][AV_ARM_NDOF];
         for (int s = 0; s < 2; s++) {
-            double amp_s = amp * (s && sp->hands == HAND_BOTH ? R(0.8, 1.1) : 1);
-            reach(A, s, out + jitter[0] + amp_s * dir[0] / dn, y + jitter[1] - amp_s / dn,
-                  z + jitter[2] + amp_s * dir[2] / dn, swivel, pron + R(-8, 8), hit[s]);
-            reach(A, s, out + jitter[0], y + jitter[1], z + jitter[2], swivel, pron, back[s]);
+            double a = amp * gain[s], x = place[s][0] + jitter[0], yy = place[s][1] + jitter[1];
+            double zz = place[s][2] + jitter[2], dx = a * dir[0] / dn, dy = -a / dn;
+            double dz = a * dir[2] / dn, side = 0.7 * a * loop;
+            reach(A, s, x + dx, yy + dy, zz + dz, swivel, pron + R(-8, 8), hit[s]);
+            reach(A, s, x, yy, zz, swivel, pron, back[s]);
+            reach(A, s, x + dx / 2 + side, yy + dy / 2, zz + dz / 2 + side, swivel, pron, down[s]);
+            reach(A, s, x + dx / 2 - side, yy + dy / 2, zz + dz / 2 - side, swivel, pron, up[s]);
         }
-        moves(A, sp->hands, hit, t, ts, offset, AV_KEY_EASE);
-        moves(A, sp->hands, back, t, ts + tr, offset, AV_KEY_EASE);
+        if (flurry) {
+            int last = b + 1 == nbeats;
+            moves(A, hands, down, t, ts / 2, offset, AV_KEY_FLOW);
+            moves(A, hands, hit, t, ts, offset, AV_KEY_FLOW);
+            moves(A, hands, up, t, ts + tr / 2, offset, AV_KEY_FLOW);
+            moves(A, hands, back, t, ts + tr, offset, last ? AV_KEY_EASE : AV_KEY_FLOW);
+        } else {
+            moves(A, hands, hit, t, ts, offset, AV_KEY_EASE);
+            moves(A, hands, hit, t, ts + th, offset, AV_KEY_EASE);
+            moves(A, hands, back, t, ts + th + tr, offset, AV_KEY_EASE);
+        }
         add_stroke(A, t, t + ts);
         head_accent(A, t, t + ts, R(1, 3.5));
-        head_accent(A, t + ts, t + ts + tr, R(-0.5, 0.5));
-        t += ts + tr;
-        if (av_rng_chance(&A->rng, 0.3))
-            t += R(0.1, 0.45); /* a short hold between beats */
+        head_accent(A, t + ts + th, t + ts + th + tr, R(-0.5, 0.5));
+        t += ts + th + tr;
+        if (!flurry && av_rng_chance(&A->rng, 0.15))
+            t += R(0.08, 0.3); /* a short hold between beats */
     }
 }
 
@@ -303,11 +336,11 @@ static void unit_beats(author *A, const spec *sp)
 {
     double y = R(HEIGHT_Y[sp->height][0], HEIGHT_Y[sp->height][1]);
     beat_group(A, sp, 3 + av_rng_int(&A->rng, 3), y);
-    hold_both(A, 0.2, 0.7);
+    hold_both(A, 0.1, 0.4);
     if (av_rng_chance(&A->rng, 0.6)) {
         /* a second group somewhere near: the hands travel, then beat again */
         beat_group(A, sp, 2 + av_rng_int(&A->rng, 3), y + R(-6, 6));
-        hold_both(A, 0.15, 0.6);
+        hold_both(A, 0.1, 0.4);
     }
     retract(A, HAND_BOTH, av_rng_chance(&A->rng, 0.3));
 }
@@ -395,19 +428,20 @@ static void unit_wave(author *A, const spec *sp)
 {
     int s = sp->hands == HAND_LEFT ? AV_SIDE_LEFT : AV_SIDE_RIGHT;
     double t = sync_arms(A), p[AV_ARM_NDOF];
-    reach(A, s, R(30, 38), R(24, 32), R(10, 20), R(35, 55), R(-20, 0), p);
+    double out = R(34, 42), y = R(32, 42), z = R(16, 24), swivel = R(35, 50);
+    reach(A, s, out, y, z, swivel, R(-20, 0), p);
     p[AV_ARM_WRIST_FLEX] = R(-20, -5);
     double prep = move_time(A, s, p, R(0.45, 0.65));
     arm_key(A, s, t + prep, p, AV_KEY_EASE);
-    double amp = R(12, 18), half = R(0.18, 0.26), start = t + prep;
+    double amp = R(7, 11), half = R(0.18, 0.26), start = t + prep;
     int cycles = 3 + av_rng_int(&A->rng, 3);
     for (int k = 0; k < 2 * cycles; k++) {
-        double q[AV_ARM_NDOF];
-        memcpy(q, p, sizeof q);
-        double sign = (k % 2) ? -1 : 1;
-        q[AV_ARM_TWIST] += sign * amp;
-        q[AV_ARM_WRIST_DEV] = sign * R(6, 12);
-        arm_move(A, s, k == 0 ? half / 2 : half, q, AV_KEY_EASE);
+        /* the hand swings side to side about the elbow */
+        double q[AV_ARM_NDOF], sign = (k % 2) ? -1 : 1;
+        reach(A, s, out + sign * amp, y - 2, z, swivel, p[AV_ARM_PRON], q);
+        q[AV_ARM_WRIST_FLEX] = p[AV_ARM_WRIST_FLEX];
+        q[AV_ARM_WRIST_DEV] = -sign * R(6, 12);
+        arm_move(A, s, move_time(A, s, q, k == 0 ? half / 2 : half), q, AV_KEY_EASE);
     }
     arm_move(A, s, half / 2, p, AV_KEY_EASE);
     add_stroke(A, start, A->tarm[s]);
@@ -523,19 +557,21 @@ static void sway_layer(author *A, double end, double gap_lo, double gap_hi, doub
     }
 }
 
-static void drift_layer(author *A, int s, double end)
+/* Hands are never quite still: a slow wander of the arm angles, livelier
+ * while gesturing (`size` scales it). */
+static void drift_layer(author *A, int s, double end, double size)
 {
     double v[AV_ARM_NDOF] = {0}, t = 0;
     check_key(A, av_curve_key(&A->drift[s], 0, v, AV_KEY_FLOW, A->err));
     while (t < end && !A->failed) {
-        t += R(0.7, 1.4);
-        v[AV_ARM_FLEX] = 1.2 * av_rng_normal(&A->rng);
-        v[AV_ARM_ABD] = 1.0 * av_rng_normal(&A->rng);
-        v[AV_ARM_TWIST] = 2.0 * av_rng_normal(&A->rng);
-        v[AV_ARM_ELBOW] = 1.5 * av_rng_normal(&A->rng);
-        v[AV_ARM_WRIST_FLEX] = 3.0 * av_rng_normal(&A->rng);
+        t += R(0.35, 0.8);
+        v[AV_ARM_FLEX] = 2.0 * size * av_rng_normal(&A->rng);
+        v[AV_ARM_ABD] = 1.5 * size * av_rng_normal(&A->rng);
+        v[AV_ARM_TWIST] = 3.0 * size * av_rng_normal(&A->rng);
+        v[AV_ARM_ELBOW] = 3.0 * size * av_rng_normal(&A->rng);
+        v[AV_ARM_WRIST_FLEX] = 4.0 * size * av_rng_normal(&A->rng);
         for (int k = 0; k < AV_ARM_NDOF; k++)
-            v[k] = fmax(-4, fmin(4, v[k]));
+            v[k] = fmax(-7, fmin(7, v[k]));
         check_key(A, av_curve_key(&A->drift[s], t, v, AV_KEY_FLOW, A->err));
     }
 }
@@ -548,6 +584,19 @@ static double end_time(const author *A)
     if (A->body.n > 0)
         t = fmax(t, A->body.t[A->body.n - 1]);
     return t + 0.3;
+}
+
+/* Micro-motion: a person's arms are never still, even in a hold. Three
+ * incommensurate sines (1.3-3.3 Hz, random phases) per arm angle, well under a
+ * degree each: the hand wanders by millimetres, irregularly. */
+static const int MICRO_DOF[4] = {AV_ARM_FLEX, AV_ARM_ABD, AV_ARM_ELBOW, AV_ARM_WRIST_FLEX};
+
+static double micro(const author *A, int s, int k, double t)
+{
+    double v = 0;
+    for (int i = 0; i < 3; i++)
+        v += sin(2 * M_PI * A->micro_freq[i] * t + A->micro_phase[s][k][i]) / (1 + i);
+    return A->micro_amp * v;
 }
 
 static void sample_pose(const author *A, double t, av_humanoid_pose *p)
@@ -569,6 +618,8 @@ static void sample_pose(const author *A, double t, av_humanoid_pose *p)
             p->arm[s][k] = lagged[k];
         for (int k = 0; k < AV_ARM_NDOF; k++)
             p->arm[s][k] += drift[k];
+        for (int k = 0; k < 4; k++)
+            p->arm[s][MICRO_DOF[k]] += micro(A, s, k, t) * (k == 3 ? 2 : 1);
         p->arm[s][AV_ARM_CLAV_ELEV] += 0.8 * breath;
     }
 }
@@ -602,6 +653,13 @@ static void author_init(author *A, uint64_t seed, av_gen_clip *clip, av_error *e
     A->lag = R(0.03, 0.07);
     A->breath_period = R(3.5, 5.0);
     A->breath_phase = R(0, 2 * M_PI);
+    A->micro_amp = R(0.3, 0.6);
+    for (int i = 0; i < 3; i++)
+        A->micro_freq[i] = R(1.3 + 0.7 * i, 1.9 + 0.7 * i);
+    for (int s = 0; s < 2; s++)
+        for (int k = 0; k < 4; k++)
+            for (int i = 0; i < 3; i++)
+                A->micro_phase[s][k][i] = R(0, 2 * M_PI);
     A->clip = clip;
     A->err = err;
     for (int s = 0; s < 2; s++) {
@@ -641,7 +699,7 @@ static void perform(author *A, const spec *sp)
     int idle = sp->kind == KIND_IDLE;
     sway_layer(A, end, idle ? 1.5 : 2.5, idle ? 3.5 : 5.0, idle ? 3.0 : 1.5);
     for (int s = 0; s < 2; s++)
-        drift_layer(A, s, end);
+        drift_layer(A, s, end, idle ? 0.6 : 1.0);
 }
 
 static const char *const KIND_NAMES[] = {"idle", "beat", "present", "spread", "point",

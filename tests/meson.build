@@ -19,6 +19,11 @@ unit_tests = {
   'controller' : [],
   'library' : [],
   'motion_realdata' : [],
+  'curve' : [],
+  'gen_humanoid' : [jansson_dep],
+  'gen_tentacles' : [jansson_dep],
+  'render' : [],
+  'gen_realdata' : [],
 }
 
 foreach name, extra_deps : unit_tests

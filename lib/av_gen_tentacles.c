@@ -124,6 +124,7 @@ typedef struct tauthor {
     double weight[AV_TENTACLES][AV_TENTACLE_JOINTS];
     double lag;                 /* seconds from one joint to the next */
     double ripple_phase[AV_TENTACLES], ripple_period;
+    double quiver_phase[AV_TENTACLES], quiver_freq; /* a faster, smaller ripple */
     av_gen_clip *clip;
     av_error *err;
     int failed;
@@ -222,7 +223,7 @@ static void tu_beats(tauthor *A, int n, int amp, int fast)
     pick(A, n, who);
     double t = tsync(A), prep = TR(A, 0.35, 0.6);
     double ready = TR(A, 25, 45), swing = TR(A, -10, 10);
-    static const double AMP[3][2] = {{6, 10}, {12, 18}, {20, 30}};
+    static const double AMP[3][2] = {{10, 16}, {18, 28}, {28, 40}};
     double base = fast ? TR(A, 0.13, 0.18) : TR(A, 0.25, 0.34);
     for (int i = 0; i < n; i++)
         tkey(A, who[i], t + prep + 0.04 * i, ready + TR(A, -5, 5), swing);
@@ -382,7 +383,8 @@ static void sample_frame(const tauthor *A, av_bvh *b, int f, const int first[AV_
         double c[3] = {across[1] * d[2] - across[2] * d[1], across[2] * d[0] - across[0] * d[2],
                        across[0] * d[1] - across[1] * d[0]};
         double sign = c[1] > 0 ? 1 : -1;
-        double ripple = 3.0 * sin(2 * M_PI * t / A->ripple_period + A->ripple_phase[k]);
+        double ripple = 9.0 * sin(2 * M_PI * t / A->ripple_period + A->ripple_phase[k]) +
+                        2.0 * sin(2 * M_PI * A->quiver_freq * t + A->quiver_phase[k]);
         for (int j = 0; j < AV_TENTACLE_JOINTS; j++) {
             double q[T_NDOF], Rl[9], Rs[9];
             av_curve_eval(&A->arm[k], t - j * A->lag, q);
@@ -438,13 +440,15 @@ static void tauthor_init(tauthor *A, uint64_t seed, av_gen_clip *clip, av_error 
     A->clip = clip;
     A->err = err;
     A->lag = TR(A, 0.03, 0.06);
-    A->ripple_period = TR(A, 2.5, 4.0);
+    A->ripple_period = TR(A, 1.4, 2.4);
+    A->quiver_freq = TR(A, 2.5, 3.5);
     av_curve_init(&A->body, B_NDOF);
     static const double W[AV_TENTACLE_JOINTS] = {0.3, 0.27, 0.23, 0.2};
     for (int k = 0; k < AV_TENTACLES; k++) {
         av_curve_init(&A->arm[k], T_NDOF);
         memcpy(A->weight[k], W, sizeof W);
         A->ripple_phase[k] = TR(A, 0, 2 * M_PI);
+        A->quiver_phase[k] = TR(A, 0, 2 * M_PI);
         tkey(A, k, 0, TR(A, -3, 5), 0);
         thold(A, k, TR(A, 0.2, 0.4));
     }
@@ -519,7 +523,8 @@ int av_gen_tentacles(const av_gen_options *opt, av_gen_set *set, av_error *err)
         if (tmake_clip(set, &FIXED[i], err) != 0)
             return -1;
     for (int n = 0;; n++) {
-        tspec b = {TK_BEAT, 1 + n % 3, (n / 3) % 3, (n / 9) % 2};
+        static const int GROUP[3] = {3, 5, 8}; /* tentacles beating together */
+        tspec b = {TK_BEAT, GROUP[n % 3], (n / 3) % 3, (n / 9) % 2};
         if (tmake_clip(set, &b, err) != 0)
             return -1;
         if (n % 8 == 7) {

@@ -16,9 +16,9 @@
 #include <jansson.h>
 #include <math.h>
 
-static int generate(uint64_t seed, av_gen_set *set)
+static int generate(uint64_t seed, double minutes, av_gen_set *set)
 {
-    av_gen_options opt = {seed, AV_GEN_DEFAULT_MINUTES};
+    av_gen_options opt = {seed, minutes};
     av_error err;
     if (av_gen_generate("humanoid", &opt, set, &err) != 0) {
         CHECK(0, "generate seed %llu: %s", (unsigned long long)seed, err.msg);
@@ -49,14 +49,11 @@ static int same_bytes(const av_gen_set *a, const av_gen_set *b)
     return same;
 }
 
-static void test_determinism(const av_gen_set *one)
+static void test_determinism(const av_gen_set *one, const av_gen_set *again)
 {
-    av_gen_set again, other;
-    if (generate(1, &again) != 0)
-        return;
-    CHECK(same_bytes(one, &again), "seed 1 twice: the same bytes");
-    av_gen_set_free(&again);
-    if (generate(2, &other) != 0)
+    av_gen_set other;
+    CHECK(same_bytes(one, again), "seed 1 twice: the same bytes");
+    if (generate(2, 0, &other) != 0)
         return;
     CHECK(!same_bytes(one, &other), "seeds 1 and 2 differ");
     int differing = 0;
@@ -67,8 +64,8 @@ static void test_determinism(const av_gen_set *one)
         free(ta);
         free(tb);
     }
-    CHECK(differing > one->nclips / 2, "most clips change with the seed (%d of %d)", differing,
-          one->nclips);
+    CHECK(differing > other.nclips / 2, "most clips change with the seed (%d of %d)", differing,
+          other.nclips);
     av_gen_set_free(&other);
 }
 
@@ -317,7 +314,7 @@ static int build(const av_gen_set *set, const char *dir, av_library *lib)
     return 0;
 }
 
-static void test_library(const av_gen_set *set)
+static void test_library(const av_gen_set *set, const av_gen_set *again)
 {
     const char *dir = av_test_tmpdir();
     av_library lib;
@@ -342,8 +339,7 @@ static void test_library(const av_gen_set *set)
     size_t len_before[5];
     for (int k = 0; k < 5; k++)
         CHECK(read_file(dir, files[k], &before[k], &len_before[k]) == 0, "%s written", files[k]);
-    av_gen_set again;
-    if (generate(1, &again) == 0 && build(&again, dir, &lib) == 0) {
+    if (build(again, dir, &lib) == 0) {
         for (int k = 0; k < 5; k++) {
             char *after;
             size_t len;
@@ -353,22 +349,22 @@ static void test_library(const av_gen_set *set)
         }
         av_library_free(&lib);
     }
-    av_gen_set_free(&again);
     for (int k = 0; k < 5; k++)
         free(before[k]);
 }
 
 int main(void)
 {
-    av_gen_set set;
-    if (generate(1, &set) != 0)
+    av_gen_set set, again;
+    if (generate(1, AV_GEN_DEFAULT_MINUTES, &set) != 0 ||
+        generate(1, AV_GEN_DEFAULT_MINUTES, &again) != 0)
         return av_test_end();
     CHECK(av_gen_seconds(&set) >= 300, "5 minutes generated (%.1f s)", av_gen_seconds(&set));
     test_looks_human(&set);
     test_check_rejects(&set);
     test_index(&set);
-    test_determinism(&set);
-    test_library(&set);
+    test_determinism(&set, &again);
+    test_library(&set, &again);
     av_gen_options bad = {1, -1};
     av_gen_set none;
     av_error err;
@@ -376,5 +372,6 @@ int main(void)
     CHECK_ERR(err.msg, "unknown preset 'robot'");
     CHECK(av_gen_generate("humanoid", &bad, &none, &err) == -1, "negative minutes refused");
     av_gen_set_free(&set);
+    av_gen_set_free(&again);
     return av_test_end();
 }

@@ -11,9 +11,9 @@
 
 #include <math.h>
 
-static int generate(uint64_t seed, av_gen_set *set)
+static int generate(uint64_t seed, double minutes, av_gen_set *set)
 {
-    av_gen_options opt = {seed, AV_GEN_DEFAULT_MINUTES};
+    av_gen_options opt = {seed, minutes};
     av_error err;
     int rc = av_gen_generate("tentacles", &opt, set, &err);
     CHECK(rc == 0, "generate: %s", err.msg);
@@ -115,9 +115,9 @@ static void test_library(const av_gen_set *set)
 int main(void)
 {
     av_gen_set a, b, c;
-    if (generate(1, &a) != 0)
+    if (generate(1, AV_GEN_DEFAULT_MINUTES, &a) != 0)
         return av_test_end();
-    if (generate(1, &b) == 0) {
+    if (generate(1, AV_GEN_DEFAULT_MINUTES, &b) == 0) {
         int same = a.nclips == b.nclips;
         for (int i = 0; same && i < a.nclips; i++)
             same = clip_equal(&a.clips[i].bvh, &b.clips[i].bvh);
@@ -127,7 +127,7 @@ int main(void)
         free(jb);
         av_gen_set_free(&b);
     }
-    if (generate(5, &c) == 0) {
+    if (generate(5, 0, &c) == 0) {
         CHECK(!clip_equal(&a.clips[0].bvh, &c.clips[0].bvh), "another seed, other motion");
         av_gen_set_free(&c);
     }

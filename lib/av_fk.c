@@ -26,14 +26,21 @@ void av_rot_axis_angle(const double u[3], double deg, double R[9])
     memcpy(R, M, sizeof M);
 }
 
+void av_rot_euler(const char order[3], double x, double y, double z, double R[9])
+{
+    static const double I[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    double deg[3] = {x, y, z}, A[9];
+    memcpy(R, I, sizeof I);
+    for (int k = 0; k < 3; k++) {
+        int axis = order[k] - 'X';
+        av_rot_axis(axis, deg[axis], A);
+        av_mat3_mul(R, A, R);
+    }
+}
+
 void av_rot_zxy(double x, double y, double z, double R[9])
 {
-    double A[9], B[9];
-    av_rot_axis(2, z, R);
-    av_rot_axis(0, x, A);
-    av_rot_axis(1, y, B);
-    av_mat3_mul(R, A, R);
-    av_mat3_mul(R, B, R);
+    av_rot_euler("ZXY", x, y, z, R);
 }
 
 void av_euler_zxy(const double R[9], double *x, double *y, double *z)

@@ -22,6 +22,9 @@ void av_fk_frame(const av_bvh *bvh, int frame, double (*pos)[3], double (*rot)[9
 void av_rot_axis(int axis, double deg, double R[9]);
 /* Rotation by `deg` degrees about a unit axis (Rodrigues). */
 void av_rot_axis_angle(const double axis[3], double deg, double R[9]);
+/* The rotation of three channels in `order` (e.g. "ZXY": R = Rz Rx Ry), from
+ * the X, Y and Z angles in degrees. */
+void av_rot_euler(const char order[3], double x, double y, double z, double R[9]);
 /* R = Rz(z) Rx(x) Ry(y) (a ZXY joint's local rotation), and its inverse
  * (x in [-90, 90]); angles in degrees. */
 void av_rot_zxy(double x, double y, double z, double R[9]);

@@ -170,3 +170,24 @@ void av_gen_library_options(const av_gen_set *set, av_library_options *opt)
     opt->traj.effectors = set->effectors[0] ? set->effectors : NULL;
     opt->traj.unit_scale = 0.01; /* the presets author in centimetres */
 }
+
+int av_gen_build(const av_gen_set *set, const char *dir, const char *name,
+                 av_progress_fn progress, void *ud, av_library *lib, av_error *err)
+{
+    memset(lib, 0, sizeof *lib);
+    if (av_gen_write(set, dir, err) != 0)
+        return -1;
+    av_library_options opt;
+    av_gen_library_options(set, &opt);
+    char *src = av_path_join(dir, "src");
+    opt.name = name ? name : "library";
+    const char *inputs[1] = {src};
+    int rc = src ? av_library_build(inputs, 1, &opt, progress, ud, lib, err)
+                             : av_error_set(err, "%s: out of memory", dir);
+    if (rc == 0)
+        rc = av_library_save(lib, dir, err);
+    if (rc != 0)
+        av_library_free(lib);
+    free(src);
+    return rc;
+}

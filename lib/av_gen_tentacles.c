@@ -217,6 +217,19 @@ static void pick(tauthor *A, int n, int out[AV_TENTACLES])
 
 /* ==== Units ==== */
 
+/* The tentacles in who[] hold together, then sink back to rest one after
+ * the other (`stagger` seconds apart). */
+static void hold_and_return(tauthor *A, const int *who, int n, double hold_lo, double hold_hi,
+                            double ret_lo, double ret_hi, double stagger)
+{
+    tsync(A);
+    for (int i = 0; i < n; i++)
+        thold(A, who[i], TR(A, hold_lo, hold_hi));
+    double t = tsync(A), ret = TR(A, ret_lo, ret_hi);
+    for (int i = 0; i < n; i++)
+        tkey(A, who[i], t + ret + stagger * i, TR(A, -3, 5), 0);
+}
+
 static void tu_beats(tauthor *A, int n, int amp, int fast)
 {
     int who[AV_TENTACLES];
@@ -239,13 +252,7 @@ static void tu_beats(tauthor *A, int n, int amp, int fast)
         tstroke(A, t, t + ts);
         t += ts + tr + (av_rng_chance(&A->rng, 0.3) ? TR(A, 0.1, 0.4) : 0);
     }
-    tsync(A);
-    for (int i = 0; i < n; i++)
-        thold(A, who[i], TR(A, 0.2, 0.6));
-    t = tsync(A);
-    double ret = TR(A, 0.5, 0.8);
-    for (int i = 0; i < n; i++)
-        tkey(A, who[i], t + ret + 0.04 * i, TR(A, -3, 5), 0);
+    hold_and_return(A, who, n, 0.2, 0.6, 0.5, 0.8, 0.04);
 }
 
 /* Raise and hold (a presentation), several tentacles or all (a spread). */
@@ -263,13 +270,7 @@ static void tu_raise(tauthor *A, int n, int curl)
         tkey(A, k, t + rise + 0.03 * i, lift + TR(A, -6, 6), TR(A, -12, 12));
     }
     tstroke(A, t, t + rise);
-    tsync(A);
-    for (int i = 0; i < n; i++)
-        thold(A, who[i], TR(A, 0.6, 1.2));
-    t = tsync(A);
-    double fall = TR(A, 0.6, 0.9);
-    for (int i = 0; i < n; i++)
-        tkey(A, who[i], t + fall + 0.03 * i, TR(A, -3, 5), 0);
+    hold_and_return(A, who, n, 0.6, 1.2, 0.6, 0.9, 0.03);
 }
 
 /* Point: one front tentacle straightens up toward the listener. */

@@ -290,12 +290,7 @@ static void clavicle(const double a[AV_ARM_NDOF], double Rc[9], double S[3])
 
 static void arm_matrix(double x, double z, double y, double R[9])
 {
-    double A[9], B[9];
-    av_rot_axis(0, x, R);
-    av_rot_axis(2, z, A);
-    av_rot_axis(1, y, B);
-    av_mat3_mul(R, A, R);
-    av_mat3_mul(R, B, R);
+    av_rot_euler("XZY", x, y, z, R);
 }
 
 void av_humanoid_arm_fk(int side, const double a[AV_ARM_NDOF], double wrist[3])

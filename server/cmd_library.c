@@ -260,22 +260,34 @@ static void print_text_summary(json_t *o)
     }
 }
 
-static int library_info(int argc, char **argv)
+/* The options of info and compare, [--json] [-h]: returns -1 to go on, or
+ * the exit code. */
+static int json_options(int argc, char **argv, const char *cmd, void (*usage)(FILE *),
+                        int *json)
 {
     static const struct option longopts[] = {
         {"json", no_argument, 0, 'j'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
-    const char *cmd = "library info";
-    int json = 0, c;
+    int c;
+    *json = 0;
     optind = 1;
     while ((c = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
         if (c == 'j')
-            json = 1;
+            *json = 1;
         else if (c == 'h') {
-            info_usage(stdout);
+            usage(stdout);
             return CLI_OK;
         } else
             return cli_usage_error(cmd, "unknown option");
     }
+    return -1;
+}
+
+static int library_info(int argc, char **argv)
+{
+    const char *cmd = "library info";
+    int json, rc = json_options(argc, argv, cmd, info_usage, &json);
+    if (rc >= 0)
+        return rc;
     if (optind + 1 != argc)
         return cli_usage_error(cmd, "give exactly one library");
     av_library lib;
@@ -376,30 +388,17 @@ static int library_generate(int argc, char **argv)
         fprintf(stderr, "avatar %s: %s\n", cmd, err.msg);
         return strncmp(err.msg, "generate: unknown preset", 24) == 0 ? CLI_USAGE : CLI_FAIL;
     }
-    int rc = av_gen_write(&set, out, &err);
     av_library lib;
+    char *name = last_component(out);
+    int rc = name ? av_gen_build(&set, out, name, cli_progress, "building", &lib, &err)
+                  : av_error_set(&err, "out of memory");
     if (rc == 0) {
-        av_library_options opt;
-        av_gen_library_options(&set, &opt);
-        char *name = last_component(out), *src = malloc(strlen(out) + 8);
-        opt.name = name;
-        if (src)
-            sprintf(src, "%s/src", out);
-        const char *inputs[1] = {src};
-        rc = name && src ? av_library_build(inputs, 1, &opt, cli_progress, "building", &lib,
-                                            &err)
-                         : av_error_set(&err, "out of memory");
-        if (rc == 0) {
-            rc = av_library_save(&lib, out, &err);
-            if (rc == 0)
-                fprintf(stderr, "%s: %s preset, seed %llu: %d clips, %d segments, %.1f s of "
-                        "motion\n", out, preset, (unsigned long long)gopt.seed, lib.nclips,
-                        lib.nsegments, av_library_seconds(&lib));
-            av_library_free(&lib);
-        }
-        free(name);
-        free(src);
+        fprintf(stderr, "%s: %s preset, seed %llu: %d clips, %d segments, %.1f s of motion\n",
+                out, preset, (unsigned long long)gopt.seed, lib.nclips, lib.nsegments,
+                av_library_seconds(&lib));
+        av_library_free(&lib);
     }
+    free(name);
     av_gen_set_free(&set);
     if (rc != 0) {
         fprintf(stderr, "avatar %s: %s\n", cmd, err.msg);
@@ -428,20 +427,10 @@ static void compare_usage(FILE *out)
 
 static int library_compare(int argc, char **argv)
 {
-    static const struct option longopts[] = {
-        {"json", no_argument, 0, 'j'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
     const char *cmd = "library compare";
-    int json = 0, c;
-    optind = 1;
-    while ((c = getopt_long(argc, argv, "h", longopts, NULL)) != -1) {
-        if (c == 'j')
-            json = 1;
-        else if (c == 'h') {
-            compare_usage(stdout);
-            return CLI_OK;
-        } else
-            return cli_usage_error(cmd, "unknown option");
-    }
+    int json, rc = json_options(argc, argv, cmd, compare_usage, &json);
+    if (rc >= 0)
+        return rc;
     if (optind + 2 != argc)
         return cli_usage_error(cmd, "give a candidate and a reference library");
     av_library lib[2];

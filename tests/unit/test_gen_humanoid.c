@@ -300,14 +300,7 @@ static int read_file(const char *dir, const char *rel, char **data, size_t *len)
 static int build(const av_gen_set *set, const char *dir, av_library *lib)
 {
     av_error err;
-    char src[4300];
-    snprintf(src, sizeof src, "%s/src", dir);
-    av_library_options opt;
-    av_gen_library_options(set, &opt);
-    opt.name = "default";
-    const char *inputs[1] = {src};
-    if (av_gen_write(set, dir, &err) != 0 || av_library_build(inputs, 1, &opt, NULL, NULL, lib, &err) != 0 ||
-        av_library_save(lib, dir, &err) != 0) {
+    if (av_gen_build(set, dir, "default", NULL, NULL, lib, &err) != 0) {
         CHECK(0, "write and build: %s", err.msg);
         return -1;
     }
@@ -325,6 +318,9 @@ static void test_library(const av_gen_set *set, const av_gen_set *again)
     CHECK(lib.nsegments >= 300, "several hundred segments (%d)", lib.nsegments);
     CHECK(lib.nclips == set->nclips, "every clip in the library");
     CHECK(lib.clips[0].neff == 2, "two hands as effectors");
+    char expect[128];
+    snprintf(expect, sizeof expect, "/src/%s.bvh", lib.clips[0].name);
+    CHECK(strstr(lib.clips[0].source, expect) != NULL, "provenance: %s", lib.clips[0].source);
     double seg_s = 0;
     for (int i = 0; i < lib.nsegments; i++)
         seg_s += (lib.segments[i].last - lib.segments[i].first + 1) / 30.0;

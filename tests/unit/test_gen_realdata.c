@@ -19,14 +19,9 @@ int main(void)
         return av_test_end();
     }
     const char *dir = av_test_tmpdir();
-    char src[4300];
-    snprintf(src, sizeof src, "%s/src", dir);
     av_library gen, ref;
-    av_library_options opt;
-    av_gen_library_options(&set, &opt);
-    const char *gin[1] = {src}, *rin[1] = {real};
-    int ok = av_gen_write(&set, dir, &err) == 0 &&
-             av_library_build(gin, 1, &opt, NULL, NULL, &gen, &err) == 0;
+    const char *rin[1] = {real};
+    int ok = av_gen_build(&set, dir, NULL, NULL, NULL, &gen, &err) == 0;
     CHECK(ok, "generated library: %s", err.msg);
     av_library_options ropt = {0};
     ropt.seg = (av_seg_options)AV_SEG_OPTIONS_DEFAULT;

@@ -83,15 +83,11 @@ static void test_library(const av_gen_set *set)
 {
     const char *dir = av_test_tmpdir();
     av_error err;
-    CHECK(av_gen_write(set, dir, &err) == 0, "write: %s", err.msg);
-    char src[4300];
-    snprintf(src, sizeof src, "%s/src", dir);
     av_library_options opt;
     av_gen_library_options(set, &opt);
     CHECK(opt.traj.effectors && strstr(opt.traj.effectors, "Tentacle8_Tip"), "tips as effectors");
-    const char *inputs[1] = {src};
     av_library lib;
-    if (av_library_build(inputs, 1, &opt, NULL, NULL, &lib, &err) != 0) {
+    if (av_gen_build(set, dir, NULL, NULL, NULL, &lib, &err) != 0) {
         CHECK(0, "build: %s", err.msg);
         return;
     }

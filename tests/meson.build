@@ -37,6 +37,7 @@ endforeach
 # Integration: the built binaries, run as a user would.
 integration_tests = {
   'cli_library' : [jansson_dep, m_dep],
+  'cli_generate' : [jansson_dep],
 }
 foreach name, extra_deps : integration_tests
   exe = executable('test_' + name, 'integration' / 'test_' + name + '.c',

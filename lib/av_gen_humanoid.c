@@ -20,9 +20,10 @@
 #define MIN_ELBOW 18.0    /* degrees: gestures keep the elbow soft */
 #define HAND_ACCEL_MAX 20.0 /* m/s^2 a stroke is timed for, under the check's bound */
 #define MOVE_SPEED_MAX 1.5  /* m/s, peak chord speed of a move between two keys (arcs are longer) */
+#define JOINT_SPEED_MAX 330.0 /* deg/s, peak joint speed of a move, under the check's 15/frame */
 
 enum { KIND_IDLE, KIND_BEAT, KIND_PRESENT, KIND_SPREAD, KIND_POINT, KIND_WAVE, KIND_SHRUG,
-       KIND_NOD };
+       KIND_NOD, KIND_CYCLE };
 enum { HAND_LEFT = 1, HAND_RIGHT = 2, HAND_BOTH = 3 };
 
 typedef struct spec {
@@ -131,13 +132,14 @@ static void reach(author *A, int s, double out, double y, double z, double swive
 /* Hands resting together in front of the belly. */
 static void home_arm(author *A, int s, double p[AV_ARM_NDOF])
 {
-    reach(A, s, R(5, 8), R(-26, -21), R(18, 23), R(8, 20), R(20, 45), p);
+    reach(A, s, R(7, 10), R(-26, -21), R(18, 23), R(8, 20), R(20, 45), p);
     p[AV_ARM_WRIST_FLEX] = R(10, 25);
 }
 
 /* At least `nominal` seconds, and enough that the wrist's move from the arm's
  * last key to pose p stays under MOVE_SPEED_MAX and HAND_ACCEL_MAX (the
- * smoothstep of a key-to-key move peaks at 1.5 d / T and 6 d / T^2). */
+ * smoothstep of a key-to-key move peaks at 1.5 d / T and 6 d / T^2), and
+ * every joint under JOINT_SPEED_MAX. */
 static double move_time(author *A, int s, const double p[AV_ARM_NDOF], double nominal)
 {
     double last[AV_ARM_NDOF], a[3], b[3];
@@ -146,7 +148,11 @@ static double move_time(author *A, int s, const double p[AV_ARM_NDOF], double no
     av_humanoid_arm_fk(s, p, b);
     double d = 0.01 * sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
                            (a[2] - b[2]) * (a[2] - b[2]));
-    double t = fmax(1.5 * d / MOVE_SPEED_MAX, sqrt(6 * d / HAND_ACCEL_MAX));
+    double turn = 0; /* and no joint turns faster than JOINT_SPEED_MAX at the peak */
+    for (int k = 0; k < AV_ARM_NDOF; k++)
+        turn = fmax(turn, fabs(p[k] - last[k]));
+    double t = fmax(fmax(1.5 * d / MOVE_SPEED_MAX, sqrt(6 * d / HAND_ACCEL_MAX)),
+                    1.5 * turn / JOINT_SPEED_MAX);
     return t > nominal ? t : nominal;
 }
 
@@ -293,12 +299,14 @@ static void beat_group(author *A, const spec *sp, int nbeats, double y)
     double prep = moves_time(A, hands, ready, R(0.3, 0.5));
     moves(A, hands, ready, t, prep, offset, AV_KEY_EASE);
     t += prep;
+    if (flurry)
+        nbeats += nbeats / 2; /* a flurry runs on */
     for (int b = 0; b < nbeats && !A->failed; b++) {
         double amp = R(AMP_CM[sp->amp][0], AMP_CM[sp->amp][1]);
         /* A quick stroke, a short post-stroke hold, a slower recovery. In a
          * flurry the hand never stops: the stroke goes down one side of a loop
          * and the recovery comes up the other (keys flow through). */
-        double ts = stroke_time(amp, base) * (flurry ? 1.3 : 1);
+        double ts = stroke_time(amp, base) * (flurry ? 1.5 : 1);
         double th = flurry ? 0 : R(0.05, 0.18), tr = ts * (flurry ? R(1.0, 1.4) : R(1.4, 2.4));
         double jitter[3] = {R(-3, 3), R(-2.5, 2.5), R(-3, 3)}, loop = R(0.25, 0.45);
         double hit[2][AV_ARM_NDOF], back[2][AV_ARM_NDOF], down[2][AV_ARM_NDOF],
@@ -312,15 +320,28 @@ static void beat_group(author *A, const spec *sp, int nbeats, double y)
             reach(A, s, x + dx / 2 + side, yy + dy / 2, zz + dz / 2 + side, swivel, pron, down[s]);
             reach(A, s, x + dx / 2 - side, yy + dy / 2, zz + dz / 2 - side, swivel, pron, up[s]);
         }
+        /* each key timed from the one before it (IK makes equal steps in
+         * space unequal in the joints) */
+        double tt = t;
         if (flurry) {
-            int last = b + 1 == nbeats;
-            moves(A, hands, down, t, ts / 2, offset, AV_KEY_FLOW);
-            moves(A, hands, hit, t, ts, offset, AV_KEY_FLOW);
-            moves(A, hands, up, t, ts + tr / 2, offset, AV_KEY_FLOW);
-            moves(A, hands, back, t, ts + tr, offset, last ? AV_KEY_EASE : AV_KEY_FLOW);
+            double d = moves_time(A, hands, down, ts / 2);
+            moves(A, hands, down, tt, d, offset, AV_KEY_FLOW);
+            tt += d;
+            d = moves_time(A, hands, hit, ts / 2);
+            moves(A, hands, hit, tt, d, offset, AV_KEY_FLOW);
+            tt += d;
+            ts = tt - t;
+            d = moves_time(A, hands, up, tr / 2);
+            moves(A, hands, up, tt, d, offset, AV_KEY_FLOW);
+            tt += d;
+            d = moves_time(A, hands, back, tr / 2);
+            moves(A, hands, back, tt, d, offset, b + 1 == nbeats ? AV_KEY_EASE : AV_KEY_FLOW);
+            tr = tt + d - t - ts;
         } else {
+            ts = moves_time(A, hands, hit, ts);
             moves(A, hands, hit, t, ts, offset, AV_KEY_EASE);
             moves(A, hands, hit, t, ts + th, offset, AV_KEY_EASE);
+            tr = moves_time(A, hands, back, tr);
             moves(A, hands, back, t, ts + th + tr, offset, AV_KEY_EASE);
         }
         add_stroke(A, t, t + ts);
@@ -507,6 +528,33 @@ static void unit_nod(author *A, const spec *sp)
         retract(A, HAND_BOTH, 0);
 }
 
+/* Cyclic gesture (searching for a word, "and so on"): the hand(s) roll
+ * forward circles in front of the body, never stopping until the last. */
+static void unit_cycle(author *A, const spec *sp)
+{
+    double t = sync_arms(A), out = R(14, 26), y = R(-12, 0), z = R(24, 32), r = R(7, 13);
+    double period = fmax(R(0.5, 0.8), 2 * M_PI * sqrt(0.01 * r / 12.0)), swivel = R(10, 30);
+    double pron = R(0, 60), start[2][AV_ARM_NDOF];
+    for (int s = 0; s < 2; s++)
+        reach(A, s, out, y + r, z, swivel, pron, start[s]);
+    double prep = moves_time(A, sp->hands, start, R(0.35, 0.55));
+    moves(A, sp->hands, start, t, prep, 0, AV_KEY_EASE);
+    t += prep;
+    int loops = 3 + av_rng_int(&A->rng, 4);
+    double t0 = t;
+    for (int q = 1; q <= 4 * loops; q++) {
+        double a = q * M_PI / 2, p[2][AV_ARM_NDOF]; /* top, front, bottom, back, top */
+        for (int s = 0; s < 2; s++)
+            reach(A, s, out, y + r * cos(a), z + r * sin(a), swivel, pron, p[s]);
+        double quarter = moves_time(A, sp->hands, p, period / 4);
+        moves(A, sp->hands, p, t, quarter, 0, q == 4 * loops ? AV_KEY_EASE : AV_KEY_FLOW);
+        t += quarter;
+    }
+    add_stroke(A, t0, t);
+    hold_both(A, 0.1, 0.4);
+    retract(A, HAND_BOTH, 0);
+}
+
 /* Standing: the hands drift, sometimes rest together in front for a while. */
 static void unit_idle(author *A, double seconds)
 {
@@ -691,6 +739,7 @@ static void perform(author *A, const spec *sp)
     case KIND_POINT: unit_point(A, sp); break;
     case KIND_WAVE: unit_wave(A, sp); break;
     case KIND_SHRUG: unit_shrug(A, sp); break;
+    case KIND_CYCLE: unit_cycle(A, sp); break;
     default: unit_nod(A, sp); break;
     }
     for (int s = 0; s < 2; s++)
@@ -703,7 +752,7 @@ static void perform(author *A, const spec *sp)
 }
 
 static const char *const KIND_NAMES[] = {"idle", "beat", "present", "spread", "point",
-                                         "wave", "shrug", "nod"};
+                                         "wave", "shrug", "nod", "cycle"};
 static const char *const HAND_NAMES[] = {"none", "left", "right", "both"};
 
 static void clip_labels(av_gen_clip *c, const spec *sp)
@@ -725,7 +774,7 @@ static void clip_base(const spec *sp, char *out, size_t cap)
     case KIND_BEAT:
         snprintf(out, cap, "beat_%s_%s_%s", hand, AMP_NAMES[sp->amp], SPEED_NAMES[sp->speed]);
         break;
-    case KIND_PRESENT: case KIND_SPREAD: case KIND_POINT: case KIND_WAVE:
+    case KIND_PRESENT: case KIND_SPREAD: case KIND_POINT: case KIND_WAVE: case KIND_CYCLE:
         snprintf(out, cap, "%s_%s", kind, hand);
         break;
     default: snprintf(out, cap, "%s", kind); break;
@@ -779,6 +828,8 @@ static const spec FIXED[] = {
     {KIND_PRESENT, HAND_BOTH, 0, 0, 0, 1},
     {KIND_SPREAD, HAND_BOTH, 0, 0, 0, 0}, {KIND_SPREAD, HAND_BOTH, 0, 0, 0, 1},
     {KIND_SPREAD, HAND_BOTH, 0, 0, 0, 2},
+    {KIND_CYCLE, HAND_BOTH, 0, 0, 0, 0}, {KIND_CYCLE, HAND_RIGHT, 0, 0, 0, 0},
+    {KIND_CYCLE, HAND_LEFT, 0, 0, 0, 0},
     {KIND_IDLE, 0, 0, 0, 0, 2},       {KIND_IDLE, 0, 0, 0, 0, 3},
 };
 
@@ -789,7 +840,8 @@ int av_gen_humanoid(const av_gen_options *opt, av_gen_set *set, av_error *err)
         if (make_clip(set, &FIXED[i], err) != 0)
             return -1;
     /* Beats: every hand x amplitude x speed once, then again (heights
-     * rotating, an idle every nine) until there is enough motion. */
+     * rotating, an idle every nine, a cyclic gesture every six) until there
+     * is enough motion. */
     static const int HANDS[3] = {HAND_RIGHT, HAND_LEFT, HAND_BOTH};
     int n = 0;
     for (int cycle = 0;; cycle++) {
@@ -802,6 +854,11 @@ int av_gen_humanoid(const av_gen_options *opt, av_gen_set *set, av_error *err)
                     if (n % 9 == 8) {
                         spec idle = {KIND_IDLE, 0, 0, 0, 0, n};
                         if (make_clip(set, &idle, err) != 0)
+                            return -1;
+                    }
+                    if (n % 6 == 5) {
+                        spec cyc = {KIND_CYCLE, HANDS[(n / 6) % 3], 0, 0, 0, n};
+                        if (make_clip(set, &cyc, err) != 0)
                             return -1;
                     }
                     if (cycle > 0 && av_gen_seconds(set) >= 60 * opt->minutes)

@@ -532,7 +532,7 @@ static void unit_nod(author *A, const spec *sp)
  * forward circles in front of the body, never stopping until the last. */
 static void unit_cycle(author *A, const spec *sp)
 {
-    double t = sync_arms(A), out = R(14, 26), y = R(-12, 0), z = R(24, 32), r = R(7, 13);
+    double t = sync_arms(A), out = R(14, 26), y = R(-12, 0), z = R(28, 36), r = R(6, 11);
     double period = fmax(R(0.5, 0.8), 2 * M_PI * sqrt(0.01 * r / 12.0)), swivel = R(10, 30);
     double pron = R(0, 60), start[2][AV_ARM_NDOF];
     for (int s = 0; s < 2; s++)

@@ -235,22 +235,24 @@ static void tu_beats(tauthor *A, int n, int amp, int fast)
     int who[AV_TENTACLES];
     pick(A, n, who);
     double t = tsync(A), prep = TR(A, 0.35, 0.6);
-    double ready = TR(A, 25, 45), swing = TR(A, -10, 10);
-    static const double AMP[3][2] = {{10, 16}, {18, 28}, {28, 40}};
-    double base = fast ? TR(A, 0.13, 0.18) : TR(A, 0.25, 0.34);
+    double ready = TR(A, 45, 70), swing = TR(A, -10, 10);
+    static const double AMP[3][2] = {{14, 22}, {24, 34}, {34, 48}};
+    double base = fast ? TR(A, 0.10, 0.14) : TR(A, 0.18, 0.26);
     for (int i = 0; i < n; i++)
         tkey(A, who[i], t + prep + 0.04 * i, ready + TR(A, -5, 5), swing);
     t += prep;
     int beats = 3 + av_rng_int(&A->rng, 4);
     for (int b = 0; b < beats && !A->failed; b++) {
         double d = TR(A, AMP[amp][0], AMP[amp][1]), ts = tstroke_time(d, base);
-        double tr = ts * TR(A, 1.3, 2.0), back = ready + TR(A, -4, 4);
-        for (int i = 0; i < n; i++) {
-            tkey(A, who[i], t + ts + 0.04 * i, back - d, swing + TR(A, -4, 4));
-            tkey(A, who[i], t + ts + tr + 0.04 * i, back, swing);
+        double tr = ts * TR(A, 1.3, 2.0), back = ready + TR(A, -4, 4), th = TR(A, 0.05, 0.15);
+        for (int i = 0; i < n; i++) { /* stroke, a short hold, recovery */
+            double sw = swing + TR(A, -4, 4);
+            tkey(A, who[i], t + ts + 0.04 * i, back - d, sw);
+            tkey(A, who[i], t + ts + th + 0.04 * i, back - d, sw);
+            tkey(A, who[i], t + ts + th + tr + 0.04 * i, back, swing);
         }
         tstroke(A, t, t + ts);
-        t += ts + tr + (av_rng_chance(&A->rng, 0.3) ? TR(A, 0.1, 0.4) : 0);
+        t += ts + th + tr + (av_rng_chance(&A->rng, 0.2) ? TR(A, 0.1, 0.3) : 0);
     }
     hold_and_return(A, who, n, 0.2, 0.6, 0.5, 0.8, 0.04);
 }
@@ -385,7 +387,7 @@ static void sample_frame(const tauthor *A, av_bvh *b, int f, const int first[AV_
                        across[0] * d[1] - across[1] * d[0]};
         double sign = c[1] > 0 ? 1 : -1;
         double ripple = 9.0 * sin(2 * M_PI * t / A->ripple_period + A->ripple_phase[k]) +
-                        2.0 * sin(2 * M_PI * A->quiver_freq * t + A->quiver_phase[k]);
+                        3.0 * sin(2 * M_PI * A->quiver_freq * t + A->quiver_phase[k]);
         for (int j = 0; j < AV_TENTACLE_JOINTS; j++) {
             double q[T_NDOF], Rl[9], Rs[9];
             av_curve_eval(&A->arm[k], t - j * A->lag, q);

@@ -483,7 +483,8 @@ static int check_channels(const av_bvh *b, const char *name, av_humanoid_report 
                 double v = b->motion[(size_t)f * b->nchannels + col], excess;
                 if (ch >= AV_CH_XROT) {
                     int ax = ch - AV_CH_XROT;
-                    excess = !has_limits ? 0 : v < lo[ax] ? lo[ax] - v : v > hi[ax] ? v - hi[ax] : 0;
+                    excess = !has_limits ? 0
+                             : v < lo[ax] ? lo[ax] - v : v > hi[ax] ? v - hi[ax] : 0;
                     if (excess > r->limit_excess_deg)
                         r->limit_excess_deg = excess;
                     if (f > 0) {

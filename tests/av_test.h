@@ -13,6 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 static int av_test_checks, av_test_failures;
@@ -84,6 +85,19 @@ static inline void av_test_write(const char *path, const char *text)
         perror(path);
         exit(1);
     }
+}
+
+/* Runs a shell command (for the integration tests), captures its stdout
+ * (NUL-terminated, at most cap - 1 bytes); returns its exit status, or -1. */
+static inline int av_test_run(const char *cmd, char *out, size_t cap)
+{
+    FILE *p = popen(cmd, "r");
+    if (!p)
+        return -1;
+    size_t n = fread(out, 1, cap - 1, p);
+    out[n] = '\0';
+    int st = pclose(p);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
 #endif

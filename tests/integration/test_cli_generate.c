@@ -6,20 +6,8 @@
 #include "av_test.h"
 
 #include <jansson.h>
-#include <sys/wait.h>
 
 static char bin[4096];
-
-static int run(const char *cmd, char *out, size_t cap)
-{
-    FILE *p = popen(cmd, "r");
-    if (!p)
-        return -1;
-    size_t n = fread(out, 1, cap - 1, p);
-    out[n] = '\0';
-    int st = pclose(p);
-    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
 
 int main(void)
 {
@@ -33,46 +21,53 @@ int main(void)
     snprintf(png, sizeof png, "%s/wave.png", dir);
 
     snprintf(cmd, sizeof cmd, "%s library generate --help 2>&1", bin);
-    CHECK(run(cmd, out, sizeof out) == 0 && strstr(out, "--preset"), "generate --help");
+    CHECK(av_test_run(cmd, out, sizeof out) == 0 && strstr(out, "--preset"), "generate --help");
     snprintf(cmd, sizeof cmd, "%s library generate -o %s 2>&1", bin, lib);
-    CHECK(run(cmd, out, sizeof out) == 2 && strstr(out, "--preset"), "missing --preset: %s", out);
+    CHECK(av_test_run(cmd, out, sizeof out) == 2 && strstr(out, "--preset"),
+          "missing --preset: %s", out);
     snprintf(cmd, sizeof cmd, "%s library generate --preset robot -o %s 2>&1", bin, lib);
-    CHECK(run(cmd, out, sizeof out) == 2 && strstr(out, "unknown preset"), "bad preset: %s", out);
-    snprintf(cmd, sizeof cmd, "%s library generate --preset humanoid --seed x -o %s 2>&1", bin, lib);
-    CHECK(run(cmd, out, sizeof out) == 2, "bad seed: %s", out);
+    CHECK(av_test_run(cmd, out, sizeof out) == 2 && strstr(out, "unknown preset"),
+          "bad preset: %s", out);
+    snprintf(cmd, sizeof cmd, "%s library generate --preset humanoid --seed x -o %s 2>&1", bin,
+             lib);
+    CHECK(av_test_run(cmd, out, sizeof out) == 2, "bad seed: %s", out);
 
     snprintf(cmd, sizeof cmd, "%s library generate --preset humanoid --seed 3 -o %s 2>&1 && "
              "cp -r %s %s && %s library generate --preset humanoid --seed 3 -o %s 2>&1 && "
              "diff -r %s %s 2>&1 && echo IDENTICAL", bin, lib, lib, copy, bin, lib, lib, copy);
-    int rc = run(cmd, out, sizeof out);
+    int rc = av_test_run(cmd, out, sizeof out);
     CHECK(rc == 0 && strstr(out, "IDENTICAL"), "same seed, same bytes (exit %d): %s", rc, out);
     CHECK(strstr(out, "segments"), "generate reports segments: %s", out);
 
     snprintf(cmd, sizeof cmd, "%s library info --json %s", bin, lib);
-    CHECK(run(cmd, out, sizeof out) == 0, "info on the generated library");
+    CHECK(av_test_run(cmd, out, sizeof out) == 0, "info on the generated library");
     json_error_t je;
     json_t *o = json_loads(out, 0, &je);
     CHECK(o && json_integer_value(json_object_get(o, "segments")) >= 300 &&
           json_real_value(json_object_get(o, "seconds")) >= 300, "several hundred segments, 5 min");
     json_decref(o);
     snprintf(cmd, sizeof cmd, "test -f %s/gestures.json && ls %s/src | grep -c bvh", lib, lib);
-    CHECK(run(cmd, out, sizeof out) == 0 && atoi(out) >= 40, "gestures.json and clips in src/");
+    CHECK(av_test_run(cmd, out, sizeof out) == 0 && atoi(out) >= 40,
+          "gestures.json and clips in src/");
 
     snprintf(cmd, sizeof cmd, "%s library compare %s %s", bin, lib, lib);
-    CHECK(run(cmd, out, sizeof out) == 0 && strstr(out, "curvature") && strstr(out, "1.00"),
+    CHECK(av_test_run(cmd, out, sizeof out) == 0 && strstr(out, "curvature") && strstr(out, "1.00"),
           "compare against itself: full coverage: %s", out);
 
     snprintf(cmd, sizeof cmd, "%s library generate --preset tentacles --minutes 0 -o %s 2>&1 && "
              "%s library info --json %s", bin, tent, bin, tent);
-    CHECK(run(cmd, out, sizeof out) == 0 && strstr(out, "\"segments\""), "tentacles: %s", out);
+    CHECK(av_test_run(cmd, out, sizeof out) == 0 && strstr(out, "\"segments\""), "tentacles: %s",
+          out);
 
     snprintf(cmd, sizeof cmd, "%s render -o %s --frames 0:60:20 %s/src/wave_right_01.bvh 2>&1 && "
              "head -c 8 %s | od -An -c", bin, png, lib, png);
-    CHECK(run(cmd, out, sizeof out) == 0 && strstr(out, "P   N   G"), "render writes a PNG: %s", out);
+    CHECK(av_test_run(cmd, out, sizeof out) == 0 && strstr(out, "P   N   G"),
+          "render writes a PNG: %s", out);
     snprintf(cmd, sizeof cmd, "%s render -o %s --frame 99999 %s/src/wave_right_01.bvh 2>&1", bin,
              png, lib);
-    CHECK(run(cmd, out, sizeof out) == 1 && strstr(out, "is not in 0.."), "frame past the end: %s", out);
+    CHECK(av_test_run(cmd, out, sizeof out) == 1 && strstr(out, "is not in 0.."),
+          "frame past the end: %s", out);
     snprintf(cmd, sizeof cmd, "%s render --frame 1 --frames 0:3 -o %s x.bvh 2>&1", bin, png);
-    CHECK(run(cmd, out, sizeof out) == 2, "--frame and --frames together: %s", out);
+    CHECK(av_test_run(cmd, out, sizeof out) == 2, "--frame and --frames together: %s", out);
     return av_test_end();
 }

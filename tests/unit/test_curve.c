@@ -60,9 +60,11 @@ static void test_no_overshoot(void)
     late[0] = NAN;
     CHECK(av_curve_key(&c, t + 1, late, AV_KEY_EASE, &err) == -1, "a NaN key is refused");
     av_curve_free(&c);
-    CHECK(av_ease_smooth(0) == 0 && av_ease_smooth(1) == 1 && fabs(av_ease_smooth(0.5) - 0.5) < 1e-12,
+    CHECK(av_ease_smooth(0) == 0 && av_ease_smooth(1) == 1
+          && fabs(av_ease_smooth(0.5) - 0.5) < 1e-12,
           "smoothstep ends and middle");
-    CHECK(fabs(av_ease_smoother(0.25) + av_ease_smoother(0.75) - 1) < 1e-12, "smootherstep symmetric");
+    CHECK(fabs(av_ease_smoother(0.25) + av_ease_smoother(0.75) - 1) < 1e-12,
+          "smootherstep symmetric");
 }
 
 static void test_rng(void)
@@ -124,7 +126,8 @@ static void test_ik(void)
             hit += d < 0.05;
             worst = fmax(worst, d);
         }
-        CHECK(p.arm[side][AV_ARM_ELBOW] >= 15 - 1e-6, "elbow kept bent (%g)", p.arm[side][AV_ARM_ELBOW]);
+        CHECK(p.arm[side][AV_ARM_ELBOW] >= 15 - 1e-6, "elbow kept bent (%g)",
+              p.arm[side][AV_ARM_ELBOW]);
     }
     CHECK(tried > 100 && hit == tried, "IK reaches %d of %d reachable targets (worst miss %.3f cm)",
           hit, tried, worst);

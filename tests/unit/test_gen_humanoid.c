@@ -59,7 +59,8 @@ static void test_determinism(const av_gen_set *one, const av_gen_set *again)
     int differing = 0;
     for (int i = 0; i < one->nclips && i < other.nclips; i++) {
         size_t la, lb;
-        char *ta = av_bvh_format(&one->clips[i].bvh, &la), *tb = av_bvh_format(&other.clips[i].bvh, &lb);
+        char *ta = av_bvh_format(&one->clips[i].bvh, &la), *tb = av_bvh_format(&other.clips[i].bvh,
+                                                                               &lb);
         differing += !(la == lb && memcmp(ta, tb, la) == 0);
         free(ta);
         free(tb);
@@ -112,7 +113,8 @@ static void measure(const av_gen_clip *c, worst *w)
                         snprintf(w->where, sizeof w->where, "%s frame %d %s", c->name, f, jt->name);
                     }
                     if (f > 0)
-                        w->step = fmax(w->step, fabs(v - b->motion[(size_t)(f - 1) * b->nchannels + col]));
+                        w->step = fmax(w->step,
+                                       fabs(v - b->motion[(size_t)(f - 1) * b->nchannels + col]));
                 }
             }
         }
@@ -164,7 +166,8 @@ static void test_looks_human(const av_gen_set *set)
     CHECK(passed == set->nclips, "%d of %d clips pass the humanoid check", passed, set->nclips);
     CHECK(w.limit <= 1e-6, "joint limits: worst excess %.3f deg at %s", w.limit, w.where);
     CHECK(w.step <= AV_HUMANOID_MAX_STEP_DEG, "largest channel step %.2f deg/frame", w.step);
-    CHECK(w.hand_step <= AV_HUMANOID_MAX_HAND_STEP_CM, "largest hand step %.2f cm/frame", w.hand_step);
+    CHECK(w.hand_step <= AV_HUMANOID_MAX_HAND_STEP_CM, "largest hand step %.2f cm/frame",
+          w.hand_step);
     CHECK(w.hand_accel <= AV_HUMANOID_MAX_HAND_ACCEL_CM, "largest hand 2nd difference %.2f cm",
           w.hand_accel);
     CHECK(w.clearance >= AV_HUMANOID_TORSO_RADIUS_CM, "hands and forearms %.1f cm from the spine "
@@ -229,7 +232,8 @@ static void test_index(const av_gen_set *set)
     CHECK(o != NULL, "gestures.json parses: %s", je.text);
     if (!o)
         return;
-    CHECK(strcmp(json_string_value(json_object_get(o, "format")), "avatar-gestures") == 0, "format");
+    CHECK(strcmp(json_string_value(json_object_get(o, "format")), "avatar-gestures") == 0,
+          "format");
     json_t *g = json_object_get(o, "gestures");
     CHECK(json_object_size(g) == (size_t)set->nclips, "one entry per clip");
     static const char *const kinds[] = {"idle", "beat", "present", "spread", "point", "wave",
@@ -282,7 +286,8 @@ static void test_index(const av_gen_set *set)
         CHECK(kind_count[k] >= 1, "at least one %s clip", kinds[k]);
     for (int k = 0; k < 3; k++)
         CHECK(beat_hands[k] >= 6 && amps[k] >= 6 && heights[k] >= 4,
-              "beat variety: hands %d, amplitudes %d, heights %d", beat_hands[k], amps[k], heights[k]);
+              "beat variety: hands %d, amplitudes %d, heights %d", beat_hands[k], amps[k],
+              heights[k]);
     CHECK(speeds[0] >= 9 && speeds[1] >= 9, "slow %d and fast %d beats", speeds[0], speeds[1]);
     json_decref(o);
 }
@@ -340,7 +345,8 @@ static void test_library(const av_gen_set *set, const av_gen_set *again)
             char *after;
             size_t len;
             CHECK(read_file(dir, files[k], &after, &len) == 0 && len == len_before[k] &&
-                  memcmp(after, before[k], len) == 0, "%s byte-identical when regenerated", files[k]);
+                  memcmp(after, before[k],
+                         len) == 0, "%s byte-identical when regenerated", files[k]);
             free(after);
         }
         av_library_free(&lib);

@@ -65,7 +65,8 @@ static void test_skeleton_and_motion(const av_gen_set *set)
                                                  pow(pos[j][1] - prev[j][1], 2) +
                                                  pow(pos[j][2] - prev[j][2], 2)));
                 /* relative to the body: how far the tip rises above its rest height */
-                max_excursion = fmax(max_excursion, (pos[j][1] - pos[0][1]) - (rest[j][1] - rest[0][1]));
+                max_excursion = fmax(max_excursion,
+                                     (pos[j][1] - pos[0][1]) - (rest[j][1] - rest[0][1]));
             }
             memcpy(prev, pos, (size_t)c->njoints * sizeof *pos);
         }

@@ -166,7 +166,8 @@ static void test_render(void)
     CHECK(av_render_sheet(b, &frame, 1, &ro, &one, &err) == 0, "render: %s", err.msg);
     CHECK(one.w == 2 * 200 + 8 && one.h == 200 + 8, "one frame, two views: %d x %d", one.w, one.h);
     ink front = count_ink(&one, 0, one.w / 2), side = count_ink(&one, one.w / 2, one.w);
-    CHECK(front.any > 800 && side.any > 800, "both views drawn (%ld, %ld pixels)", front.any, side.any);
+    CHECK(front.any > 800 && side.any > 800, "both views drawn (%ld, %ld pixels)", front.any,
+          side.any);
     CHECK(front.blue > 50 && front.red > 50, "left and right sides in the front view (%ld, %ld)",
           front.blue, front.red);
     CHECK(front.any < (long)one.w * one.h / 4, "a figure, not a filled image");

@@ -5,6 +5,8 @@
  * model trained twice from the same files is the same model. The C library's
  * rand() is neither portable nor reentrant; this is SplitMix64 (Steele, Lea,
  * Flood 2014), one 64-bit word of state, good enough for sampling and fast.
+ * The motion generators (av_gen_*) use it too, so a generated library is
+ * byte-identical for the same seed on every machine.
  */
 #ifndef AV_RNG_H
 #define AV_RNG_H
@@ -36,6 +38,18 @@ static inline double av_rng_uniform(av_rng *r)
 static inline int av_rng_int(av_rng *r, int n)
 {
     return (int)(av_rng_uniform(r) * n);
+}
+
+/* Uniform in [lo, hi). */
+static inline double av_rng_range(av_rng *r, double lo, double hi)
+{
+    return lo + (hi - lo) * av_rng_uniform(r);
+}
+
+/* 1 with probability p. */
+static inline int av_rng_chance(av_rng *r, double p)
+{
+    return av_rng_uniform(r) < p;
 }
 
 /* Standard normal (Box-Muller; one of the pair is dropped for simplicity). */

@@ -37,6 +37,14 @@ lib_sources = files(
   'av_prosody.c',
   'av_textgrid.c',
   'av_opus.c',
+  'av_curve.c',
+  'av_humanoid.c',
+  'av_gen.c',
+  'av_gen_humanoid.c',
+  'av_gen_tentacles.c',
+  'av_libcompare.c',
+  'av_png.c',
+  'av_render.c',
 )
 
 libcrypto_dep = dependency('libcrypto')

@@ -21,6 +21,8 @@ static const struct command {
     {"token", cmd_token, "mint an access token for avatard (auth enabled)"},
     {"synth", cmd_synth, "animate a recording with a controller (offline or online) as BVH"},
     {"prosody", cmd_prosody, "syllables, pitch and intensity of a recording"},
+    {"library", cmd_library, "build, generate and inspect motion libraries (BVH clips -> segments)"},
+    {"render", cmd_render, "draw BVH frames as stick figures into a PNG"},
 };
 
 #define NCOMMANDS (int)(sizeof COMMANDS / sizeof COMMANDS[0])

@@ -29,5 +29,6 @@ int cmd_controller(int argc, char **argv);
 int cmd_synth(int argc, char **argv);
 int cmd_token(int argc, char **argv);
 int cmd_prosody(int argc, char **argv);
+int cmd_render(int argc, char **argv);
 
 #endif

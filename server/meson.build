@@ -7,6 +7,7 @@ avatar_cli_sources = files(
   'cmd_synth.c',
   'cmd_token.c',
   'cmd_prosody.c',
+  'cmd_render.c',
 )
 
 avatar_exe = executable('avatar', avatar_cli_sources,

@@ -35,6 +35,11 @@ unit_tests = {
   'audio_file' : [sndfile_dep],
   'textgrid' : [],
   'prosody_realdata' : [],
+  'curve' : [],
+  'gen_humanoid' : [jansson_dep],
+  'gen_tentacles' : [jansson_dep],
+  'render' : [],
+  'gen_realdata' : [],
 }
 
 foreach name, extra_deps : unit_tests
@@ -49,6 +54,7 @@ endforeach
 integration_tests = {
   'cli_library' : [jansson_dep, m_dep],
   'daemon_http' : [],
+  'cli_generate' : [jansson_dep],
 }
 foreach name, extra_deps : integration_tests
   exe = executable('test_' + name, 'integration' / 'test_' + name + '.c',

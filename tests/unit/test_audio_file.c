@@ -13,7 +13,7 @@
 #include <math.h>
 #include <sndfile.h>
 
-static av_rng rng = {3};
+static av_rng rng; /* seeded at the start of main */
 
 /* ==== Resampling ==== */
 
@@ -278,6 +278,7 @@ static void test_bad_files(const char *dir)
 
 int main(void)
 {
+    av_rng_seed(&rng, 3);
     const char *dir = av_test_tmpdir();
     test_resampler_accuracy();
     test_resampler_streaming();

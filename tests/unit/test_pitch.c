@@ -9,7 +9,7 @@
 
 #include <math.h>
 
-static av_rng rng = {2};
+static av_rng rng; /* seeded at the start of main */
 
 #define RATE 16000
 #define HOP 160
@@ -194,6 +194,7 @@ static void test_bad_options(void)
 
 int main(void)
 {
+    av_rng_seed(&rng, 2);
     test_synthetic();
     test_fine_accuracy();
     test_unvoiced();

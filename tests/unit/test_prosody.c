@@ -13,7 +13,7 @@
 #include <math.h>
 #include <opus.h>
 
-static av_rng rng = {1};
+static av_rng rng; /* seeded at the start of main */
 
 #define RATE 16000
 
@@ -319,6 +319,7 @@ static void test_misuse(void)
 
 int main(void)
 {
+    av_rng_seed(&rng, 1);
     test_syllables_and_chunking();
     test_opus_path();
     test_silence_clicks_bursts();

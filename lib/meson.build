@@ -35,6 +35,7 @@ lib_sources = files(
   'av_prosody.c',
   'av_textgrid.c',
   'av_opus.c',
+  'av_corpus.c',
 )
 
 libcrypto_dep = dependency('libcrypto')

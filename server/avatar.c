@@ -17,6 +17,7 @@ static const struct command {
     const char *summary;
 } COMMANDS[] = {
     {"library", cmd_library, "build and inspect motion libraries (BVH clips -> segments)"},
+    {"model", cmd_model, "train, evaluate and inspect inference models (motion x speech)"},
     {"controller", cmd_controller, "build and inspect gesture controllers (library x model)"},
     {"prosody", cmd_prosody, "syllables, pitch and intensity of a recording"},
 };

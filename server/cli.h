@@ -27,5 +27,6 @@ int cli_usage_error(const char *cmd, const char *fmt, ...) __attribute__((format
 int cmd_library(int argc, char **argv);
 int cmd_controller(int argc, char **argv);
 int cmd_prosody(int argc, char **argv);
+int cmd_model(int argc, char **argv);
 
 #endif

@@ -5,6 +5,7 @@ avatar_cli_sources = files(
   'cmd_library.c',
   'cmd_controller.c',
   'cmd_prosody.c',
+  'cmd_model.c',
 )
 
 avatar_exe = executable('avatar', avatar_cli_sources,

@@ -306,6 +306,14 @@ static int add_sources(av_model *m, const pair_list *pairs, av_error *err)
 
 static json_t *model_json(const av_model *m);
 
+static int syllables(const av_corpus *c)
+{
+    int n = 0;
+    for (int i = 0; i < c->npairs; i++)
+        n += c->pairs[i].nsyllables;
+    return n;
+}
+
 static int train_run(const train_args *a, const pair_list *pairs)
 {
     double t0 = now();
@@ -337,14 +345,16 @@ static int train_run(const train_args *a, const pair_list *pairs)
         rc = add_sources(&m, pairs, &err);
     if (rc == 0)
         rc = av_train_model(&m, seqs, nseq, &to, train_progress, NULL, &err);
+    double train_s = m.info.train_seconds;
     if (rc == 0 && a->reproducible)
         m.info.train_seconds = 0;
     if (rc == 0)
         rc = av_model_save(&m, a->out, &err);
     if (rc == 0) {
         fprintf(stderr, "%s: %d states, %d clusters, window %d; %d training steps from %d "
-                "pair(s); training %.2f s, in all %.2f s\n", a->out, m.K, m.C, m.W,
-                m.info.train_steps, corpus.npairs, m.info.train_seconds, now() - t0);
+                "pair(s), %d syllables; training %.2f s, in all %.2f s\n", a->out, m.K, m.C,
+                m.W, m.info.train_steps, corpus.npairs, syllables(&corpus), train_s,
+                now() - t0);
         if (a->json) {
             json_t *o = model_json(&m);
             print_json(o);
@@ -598,7 +608,9 @@ static json_t *model_json(const av_model *m)
     }
     json_t *tr = json_object();
     json_object_set_new(tr, "steps", json_integer(in->train_steps));
-    json_object_set_new(tr, "seconds", num(in->train_seconds));
+    /* 0: not recorded (--reproducible). */
+    json_object_set_new(tr, "seconds", in->train_seconds > 0 ? num(in->train_seconds)
+                                                              : json_null());
     json_object_set_new(tr, "hmm_loglik_per_step", num(in->hmm_loglik));
     json_object_set_new(tr, "gmm_loglik_per_step", num(in->gmm_loglik));
     json_object_set_new(tr, "crf_expected_ll_per_step", num(in->crf_expected_ll));
@@ -630,8 +642,12 @@ static void print_info_text(const av_model *m)
     const av_model_info *in = &m->info;
     printf("model: %d states, %d prosody clusters, CRF window %d, step %.4f s\n", m->K, m->C,
            m->W, m->grid.dt);
-    printf("trained on %d steps (holdout %.2f of each pair) in %.2f s; seed %llu\n",
-           in->train_steps, in->holdout, in->train_seconds, (unsigned long long)in->seed);
+    printf("trained on %d steps (holdout %.2f of each pair); seed %llu; ", in->train_steps,
+           in->holdout, (unsigned long long)in->seed);
+    if (in->train_seconds > 0)
+        printf("training took %.2f s\n", in->train_seconds);
+    else
+        printf("training time not recorded\n");
     printf("per step: HMM log-lik %.4f, GMM log-lik %.4f, CRF E[log P] %.4f\n",
            in->hmm_loglik, in->gmm_loglik, in->crf_expected_ll);
     printf("evaluation windows 1..%d%s\n", m->remap.W,

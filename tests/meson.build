@@ -7,6 +7,7 @@ test_env = environment()
 test_env.set('AVATAR_SHARED_DATA', shared_data)
 test_env.set('AVATAR_TEST_TMP', meson.current_build_dir() / 'tmp')
 test_env.set('AVATAR_BIN', meson.project_build_root() / 'server')
+test_env.set('AVATAR_SOURCE_ROOT', meson.project_source_root())
 test_env.set('AVATAR_PROTO_VECTORS', meson.project_source_root() / 'proto' / 'vectors' / 'vectors.json')
 test_inc = include_directories('.')
 
@@ -43,6 +44,8 @@ endforeach
 # Integration: the built binaries, run as a user would.
 integration_tests = {
   'cli_library' : [jansson_dep, m_dep],
+  'cli_model' : [jansson_dep, sndfile_dep, m_dep],
+  'model_realdata' : [jansson_dep, m_dep],
   'daemon_http' : [],
 }
 foreach name, extra_deps : integration_tests

@@ -2,24 +2,10 @@
  * `library build` on clips the test writes, `library info --json` keys, and
  * the exit codes and messages of bad usage and bad files. */
 #include "av_test.h"
+#include "cli_run.h"
 
 #include <jansson.h>
 #include <math.h>
-#include <sys/wait.h>
-
-static char bin[4096];
-
-/* Runs a shell command, captures stdout+stderr; returns the exit status. */
-static int run(const char *cmd, char *out, size_t cap)
-{
-    FILE *p = popen(cmd, "r");
-    if (!p)
-        return -1;
-    size_t n = fread(out, 1, cap - 1, p);
-    out[n] = '\0';
-    int st = pclose(p);
-    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
 
 static void write_clip(const char *path)
 {
@@ -44,31 +30,30 @@ static void write_clip(const char *path)
 
 int main(void)
 {
-    const char *b = getenv("AVATAR_BIN");
-    snprintf(bin, sizeof bin, "%s/avatar", b ? b : "build/server");
+    const char *bin = cli_bin();
     const char *dir = av_test_tmpdir();
     char cmd[16384], out[65536], clip[4200], lib[4200];
 
     snprintf(cmd, sizeof cmd, "%s --help 2>&1", bin);
-    CHECK(run(cmd, out, sizeof out) == 0 && strstr(out, "library"), "avatar --help lists library");
+    CHECK(cli_run(cmd, out, sizeof out) == 0 && strstr(out, "library"), "avatar --help lists library");
     snprintf(cmd, sizeof cmd, "%s library build --help 2>&1", bin);
-    CHECK(run(cmd, out, sizeof out) == 0 && strstr(out, "--hands"), "build --help documents --hands");
+    CHECK(cli_run(cmd, out, sizeof out) == 0 && strstr(out, "--hands"), "build --help documents --hands");
     snprintf(cmd, sizeof cmd, "%s library info --help 2>&1", bin);
-    CHECK(run(cmd, out, sizeof out) == 0 && strstr(out, "--json"), "info --help");
+    CHECK(cli_run(cmd, out, sizeof out) == 0 && strstr(out, "--json"), "info --help");
     snprintf(cmd, sizeof cmd, "%s frobnicate 2>&1", bin);
-    CHECK(run(cmd, out, sizeof out) == 2 && strstr(out, "unknown command 'frobnicate'"),
+    CHECK(cli_run(cmd, out, sizeof out) == 2 && strstr(out, "unknown command 'frobnicate'"),
           "unknown command: exit 2 and a message, got: %s", out);
     snprintf(cmd, sizeof cmd, "%s library build x.bvh 2>&1", bin);
-    CHECK(run(cmd, out, sizeof out) == 2 && strstr(out, "-o DIR is required"), "missing -o");
+    CHECK(cli_run(cmd, out, sizeof out) == 2 && strstr(out, "-o DIR is required"), "missing -o");
 
     snprintf(clip, sizeof clip, "%s/wave.bvh", dir);
     snprintf(lib, sizeof lib, "%s/lib", dir);
     write_clip(clip);
     snprintf(cmd, sizeof cmd, "%s library build -o %s %s 2>&1", bin, lib, clip);
-    int rc = run(cmd, out, sizeof out);
+    int rc = cli_run(cmd, out, sizeof out);
     CHECK(rc == 0, "library build exit %d: %s", rc, out);
     snprintf(cmd, sizeof cmd, "%s library info --json %s", bin, lib);
-    rc = run(cmd, out, sizeof out);
+    rc = cli_run(cmd, out, sizeof out);
     CHECK(rc == 0, "library info exit %d", rc);
     json_error_t jerr;
     json_t *o = json_loads(out, 0, &jerr);
@@ -92,15 +77,15 @@ int main(void)
     /* Explicit hands, and a wrong one. */
     snprintf(cmd, sizeof cmd, "%s library build -o %s/lib2 --hands L_Wrist,R_Wrist --units cm %s 2>&1",
              bin, dir, clip);
-    CHECK(run(cmd, out, sizeof out) == 0, "explicit --hands: %s", out);
+    CHECK(cli_run(cmd, out, sizeof out) == 0, "explicit --hands: %s", out);
     snprintf(cmd, sizeof cmd, "%s library build -o %s/lib3 --hands L_Wrist,Tail %s 2>&1", bin,
              dir, clip);
-    CHECK(run(cmd, out, sizeof out) == 1 && strstr(out, "no joint named 'Tail'"),
+    CHECK(cli_run(cmd, out, sizeof out) == 1 && strstr(out, "no joint named 'Tail'"),
           "bad --hands: exit 1 with the joint named: %s", out);
     /* A damaged library file fails info with exit 1 and the file named. */
     snprintf(cmd, sizeof cmd, "truncate -s 100 %s/library.avl && %s library info %s 2>&1", lib,
              bin, lib);
-    CHECK(run(cmd, out, sizeof out) == 1 && strstr(out, "library.avl") && strstr(out, "truncated"),
+    CHECK(cli_run(cmd, out, sizeof out) == 1 && strstr(out, "library.avl") && strstr(out, "truncated"),
           "truncated library: %s", out);
     return av_test_end();
 }

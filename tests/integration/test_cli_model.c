@@ -1,0 +1,259 @@
+/* test_cli_model: `avatar model train/eval/info` as a user runs them, on a
+ * synthetic pair the test writes itself: a BVH take whose arms beat hard in
+ * some phrases and drift in others, and a WAV of syllable-like harmonic tone
+ * bursts (loud, quick and high while the arms beat; quiet, slow and low
+ * otherwise) with a few noise bursts (unvoiced syllables). It checks the
+ * info keys, the eval shape (5 finite numbers per model, the online CRF
+ * equal to the CRF with its window, and above the prosody-blind one: the
+ * speech was made to predict the motion), the manifest route, and the
+ * messages and exit codes of bad inputs. */
+#include "av_test.h"
+#include "cli_run.h"
+
+#include <jansson.h>
+#include <math.h>
+#include <sndfile.h>
+
+#define FPS 30
+#define SECONDS 24
+#define RATE 16000
+#define PHRASE_S 3.0
+
+/* Phrase p is "busy" (beats, loud speech) when p is even. */
+static int busy(double t)
+{
+    return ((int)(t / PHRASE_S)) % 2 == 0;
+}
+
+static void write_bvh(const char *path, int seconds)
+{
+    FILE *f = fopen(path, "w");
+    fprintf(f, "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition "
+               "Zposition Zrotation Xrotation Yrotation\n"
+               " JOINT L_Shoulder\n {\n  OFFSET 20 50 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
+               "  JOINT L_Wrist\n  {\n   OFFSET 50 0 0\n   CHANNELS 0\n"
+               "   End Site\n   {\n    OFFSET 5 0 0\n   }\n  }\n }\n"
+               " JOINT R_Shoulder\n {\n  OFFSET -20 50 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
+               "  JOINT R_Wrist\n  {\n   OFFSET -50 0 0\n   CHANNELS 0\n"
+               "   End Site\n   {\n    OFFSET -5 0 0\n   }\n  }\n }\n"
+               " JOINT Leg\n {\n  OFFSET 0 -90 0\n  CHANNELS 0\n  End Site\n  {\n   OFFSET 0 -10 0\n  }\n }\n"
+               "}\nMOTION\nFrames: %d\nFrame Time: %.7f\n", seconds * FPS, 1.0 / FPS);
+    for (int i = 0; i < seconds * FPS; i++) {
+        double t = (double)i / FPS;
+        /* Busy: a 0.5 s beat of 35 degrees with 0.2 s still; calm: a slow
+         * 8 degree sway with a period of 2 s. */
+        double a = busy(t) ? (fmod(t, 0.7) < 0.5 ? 35 * sin(M_PI * fmod(t, 0.7) / 0.5) : 0)
+                           : 8 * sin(2 * M_PI * t / 2.0);
+        fprintf(f, "0 100 0 0 0 0 %g 0 %g %g 0 %g\n", -60 + a, 0.3 * a, 60 - a, -0.3 * a);
+    }
+    fclose(f);
+}
+
+/* One burst: raised-cosine envelope over `len` s from t0, harmonic tone at
+ * f0 Hz (or noise when f0 = 0), peak amplitude amp. */
+static void burst(float *pcm, long n, double t0, double len, double f0, double amp,
+                  unsigned *rng)
+{
+    long a = (long)(t0 * RATE), b = (long)((t0 + len) * RATE);
+    for (long i = a; i < b && i < n; i++) {
+        double u = (double)(i - a) / (b - a), env = 0.5 - 0.5 * cos(2 * M_PI * u);
+        double s = 0;
+        if (f0 > 0) {
+            for (int h = 1; h <= 12; h++)
+                s += sin(2 * M_PI * f0 * h * i / RATE) / h;
+            s *= 0.5;
+        } else {
+            *rng = *rng * 1103515245u + 12345u;
+            s = ((*rng >> 8) & 0xffff) / 32768.0 - 1.0;
+        }
+        pcm[i] += (float)(amp * env * s);
+    }
+}
+
+static void write_wav(const char *path, int seconds)
+{
+    long n = (long)seconds * RATE;
+    float *pcm = calloc((size_t)n, sizeof *pcm);
+    unsigned rng = 7;
+    int k = 0;
+    for (double t = 0.1; t < seconds - 0.5; k++) {
+        int b = busy(t);
+        double len = b ? 0.16 : 0.32, gap = b ? 0.08 : 0.25;
+        double f0 = k % 7 == 3 ? 0 : (b ? 190 + 20 * (k % 3) : 110 + 10 * (k % 2));
+        burst(pcm, n, t, len, f0, b ? 0.5 : 0.08, &rng);
+        t += len + gap;
+    }
+    /* A faint noise floor, so silence is not digital zero. */
+    for (long i = 0; i < n; i++) {
+        rng = rng * 1103515245u + 12345u;
+        pcm[i] += (float)(1e-4 * (((rng >> 8) & 0xffff) / 32768.0 - 1.0));
+    }
+    SF_INFO info = {.samplerate = RATE, .channels = 1, .format = SF_FORMAT_WAV | SF_FORMAT_FLOAT};
+    SNDFILE *f = sf_open(path, SFM_WRITE, &info);
+    if (!f || sf_writef_float(f, pcm, n) != n) {
+        fprintf(stderr, "%s: %s\n", path, sf_strerror(f));
+        exit(1);
+    }
+    sf_close(f);
+    free(pcm);
+}
+
+/* ==== Checks ==== */
+
+static char cmd[32768], out[1 << 17];
+
+static json_t *run_json(const char *what)
+{
+    int rc = cli_run(cmd, out, sizeof out);
+    CHECK(rc == 0, "%s: exit %d: %s", what, rc, out);
+    json_error_t je;
+    json_t *o = json_loads(out, 0, &je);
+    CHECK(o != NULL, "%s: JSON on stdout: %s (%s)", what, je.text, out);
+    return o;
+}
+
+/* Returns the training steps. */
+static int check_info(json_t *o, int K, int C)
+{
+    const char *keys[] = {"K", "C", "W", "step", "holdout", "silence_db", "eval_windows",
+                          "sources", "training"};
+    for (int i = 0; i < 9; i++)
+        CHECK(json_object_get(o, keys[i]) != NULL, "info key %s", keys[i]);
+    CHECK(json_integer_value(json_object_get(o, "K")) == K, "K = %d", K);
+    CHECK(json_integer_value(json_object_get(o, "C")) == C, "C = %d", C);
+    CHECK(json_integer_value(json_object_get(o, "W")) == 4, "W = 4 by default");
+    CHECK(fabs(json_real_value(json_object_get(o, "step")) - 1.0 / 15) < 1e-7, "step 1/15");
+    CHECK(json_real_value(json_object_get(o, "holdout")) == 0.25, "holdout 0.25");
+    json_t *src = json_object_get(o, "sources");
+    CHECK(json_array_size(src) == 2, "two sources");
+    const char *roles[] = {"motion", "audio"};
+    for (size_t i = 0; i < json_array_size(src) && i < 2; i++) {
+        json_t *s = json_array_get(src, i);
+        CHECK(strcmp(json_string_value(json_object_get(s, "role")), roles[i]) == 0, "role");
+        const char *h = json_string_value(json_object_get(s, "sha256"));
+        CHECK(h && strlen(h) == 64, "a SHA-256 per source");
+        CHECK(json_integer_value(json_object_get(s, "bytes")) > 0, "source bytes");
+    }
+    json_t *tr = json_object_get(o, "training");
+    int steps = (int)json_integer_value(json_object_get(tr, "steps"));
+    CHECK(steps > 0.7 * SECONDS * 15 && steps < 0.76 * SECONDS * 15,
+          "three quarters of %d s at 15 steps/s: %d", SECONDS, steps);
+    CHECK(isfinite(json_real_value(json_object_get(tr, "hmm_loglik_per_step"))), "hmm ll");
+    CHECK(isfinite(json_real_value(json_object_get(tr, "crf_expected_ll_per_step"))), "crf ll");
+    return steps;
+}
+
+static void check_eval(json_t *o, int train_steps)
+{
+    const char *lists[] = {"crf", "hmm"};
+    for (int k = 0; k < 2; k++) {
+        json_t *a = json_object_get(o, lists[k]);
+        CHECK(json_array_size(a) == 5, "%s: 5 numbers", lists[k]);
+        for (size_t w = 0; w < json_array_size(a); w++)
+            CHECK(json_is_real(json_array_get(a, w)) &&
+                  isfinite(json_real_value(json_array_get(a, w))), "%s[%zu] finite",
+                  lists[k], w);
+    }
+    CHECK(json_is_real(json_object_get(o, "blind")), "blind present");
+    CHECK(json_is_real(json_object_get(o, "online")), "online present");
+    int held = (int)json_integer_value(json_object_get(o, "steps")), all = held + train_steps;
+    CHECK(held == (int)floor(0.25 * all + 0.5), "held out: the last quarter of %d steps, "
+          "the part training left out (%d)", all, held);
+    double online = json_real_value(json_object_get(o, "online"));
+    double blind = json_real_value(json_object_get(o, "blind"));
+    CHECK(online == json_real_value(json_array_get(json_object_get(o, "crf"), 3)),
+          "the online CRF is the W = 4 CRF");
+    /* The speech was made to tell busy phrases from calm ones: a CRF that
+     * hears it must beat one that does not (unless the streams are misaligned). */
+    CHECK(online > blind + 0.1, "prosody helps on the planted pair: CRF %.3f, blind %.3f",
+          online, blind);
+}
+
+static void expect_fail(int want, const char *fragment, const char *what)
+{
+    int rc = cli_run(cmd, out, sizeof out);
+    CHECK(rc == want && strstr(out, fragment), "%s: want exit %d and '%s', got %d: %s", what,
+          want, fragment, rc, out);
+}
+
+int main(void)
+{
+    const char *bin = cli_bin(), *dir = av_test_tmpdir();
+    char bvh[4200], wav[4200], model[4200], shortwav[4200], man[4200];
+    snprintf(bvh, sizeof bvh, "%s/take.bvh", dir);
+    snprintf(wav, sizeof wav, "%s/take.wav", dir);
+    snprintf(shortwav, sizeof shortwav, "%s/short.wav", dir);
+    snprintf(model, sizeof model, "%s/m.avm", dir);
+    write_bvh(bvh, SECONDS);
+    write_wav(wav, SECONDS);
+    write_wav(shortwav, 6);
+
+    snprintf(cmd, sizeof cmd, "%s model --help 2>&1", bin);
+    CHECK(cli_run(cmd, out, sizeof out) == 0 && strstr(out, "train") && strstr(out, "eval"),
+          "model --help lists its subcommands");
+    snprintf(cmd, sizeof cmd, "%s model train --help", bin);
+    CHECK(cli_run(cmd, out, sizeof out) == 0 && strstr(out, "--manifest"), "train --help");
+
+    /* Train, describe, evaluate. */
+    snprintf(cmd, sizeof cmd, "%s model train -o %s --states 2 --clusters 2 --pair %s %s 2>&1",
+             bin, model, bvh, wav);
+    int rc = cli_run(cmd, out, sizeof out);
+    CHECK(rc == 0, "train: exit %d: %s", rc, out);
+    snprintf(cmd, sizeof cmd, "%s model info --json %s", bin, model);
+    json_t *info = run_json("info");
+    int train_steps = info ? check_info(info, 2, 2) : 0;
+    json_decref(info);
+    snprintf(cmd, sizeof cmd, "%s model eval --json %s --pair %s %s", bin, model, bvh, wav);
+    json_t *ev = run_json("eval");
+    if (ev)
+        check_eval(ev, train_steps);
+    /* Without pairs, eval uses the model's own (hash-checked) sources. */
+    snprintf(cmd, sizeof cmd, "%s model eval --json %s", bin, model);
+    json_t *ev2 = run_json("eval on recorded sources");
+    CHECK(ev && ev2 && json_equal(ev, ev2), "same figures from the recorded sources");
+    json_decref(ev);
+    json_decref(ev2);
+
+    /* The same through a manifest with relative paths and settings. */
+    snprintf(man, sizeof man, "%s/corpus.json", dir);
+    av_test_write(man, "{\"pairs\": [{\"motion\": \"take.bvh\", \"audio\": \"take.wav\"}],"
+                       " \"states\": 3, \"clusters\": 2}");
+    snprintf(cmd, sizeof cmd, "%s model train -o %s/m3.avm --manifest %s --json 2>/dev/null",
+             bin, dir, man);
+    info = run_json("train --manifest --json");
+    if (info)
+        check_info(info, 3, 2);
+    json_decref(info);
+
+    /* Bad inputs: the file named, exit 1; bad usage, exit 2. */
+    snprintf(cmd, sizeof cmd, "%s model train -o %s/x.avm --pair %s/none.bvh %s 2>&1", bin, dir,
+             dir, wav);
+    expect_fail(1, "none.bvh: No such file", "missing motion file");
+    snprintf(cmd, sizeof cmd, "%s model train -o %s/x.avm --pair %s %s 2>&1", bin, dir, bvh,
+             shortwav);
+    expect_fail(1, "short.wav", "mismatched pair (24 s of motion, 6 s of audio)");
+    CHECK(strstr(out, "not the same take"), "the mismatch explained: %s", out);
+    snprintf(cmd, sizeof cmd, "%s model train -o %s/x.avm --pair %s %s 2>&1", bin, dir, wav,
+             bvh);
+    expect_fail(1, "take.wav", "swapped pair: the audio read as BVH is named");
+    snprintf(cmd, sizeof cmd, "%s model train -o %s/x.avm --pair %s 2>&1", bin, dir, bvh);
+    expect_fail(2, "--pair takes two files", "--pair with one file");
+    snprintf(cmd, sizeof cmd, "%s model train --pair %s %s 2>&1", bin, bvh, wav);
+    expect_fail(2, "-o MODEL is required", "no -o");
+    snprintf(cmd, sizeof cmd, "%s model train -o %s/x.avm --holdout 1.5 --pair %s %s 2>&1", bin,
+             dir, bvh, wav);
+    expect_fail(2, "--holdout", "holdout out of range");
+    av_test_write(man, "{\"pairs\": [{\"motion\": \"take.bvh\"}]}");
+    snprintf(cmd, sizeof cmd, "%s model train -o %s/x.avm --manifest %s 2>&1", bin, dir, man);
+    expect_fail(1, "corpus.json: pairs[0] needs", "manifest pair without audio");
+    av_test_write(man, "{\"pairs\": [}");
+    expect_fail(1, "corpus.json:1:", "manifest that is not JSON");
+    av_test_write(man, "{\"pairs\": [{\"motion\": \"take.bvh\", \"audio\": \"take.wav\"}], "
+                       "\"states\": \"many\"}");
+    expect_fail(1, "\"states\" must be", "manifest with a bad setting");
+    snprintf(cmd, sizeof cmd, "%s model info %s/none.avm 2>&1", bin, dir);
+    expect_fail(1, "none.avm", "info on a missing model");
+    snprintf(cmd, sizeof cmd, "truncate -s 200 %s && %s model eval %s 2>&1", model, bin, model);
+    expect_fail(1, "m.avm", "eval on a truncated model");
+    return av_test_end();
+}

@@ -14,27 +14,6 @@
 
 /* ==== Syllables of a recording ==== */
 
-typedef struct syl_list {
-    av_syllable *v;
-    int n, cap, failed;
-} syl_list;
-
-static void on_syllable(void *user, const av_syllable *s)
-{
-    syl_list *l = user;
-    if (l->n == l->cap) {
-        int cap = l->cap ? 2 * l->cap : 256;
-        av_syllable *v = realloc(l->v, (size_t)cap * sizeof *v);
-        if (!v) {
-            l->failed = 1;
-            return;
-        }
-        l->v = v;
-        l->cap = cap;
-    }
-    l->v[l->n++] = *s;
-}
-
 int av_corpus_syllables(const char *audio, const av_prosody_options *opt, av_syllable **syl,
                         int *nsyl, double *seconds, av_error *err)
 {
@@ -44,8 +23,8 @@ int av_corpus_syllables(const char *audio, const av_prosody_options *opt, av_syl
     av_audio_file *f = av_audio_open(audio, opt->rate, err);
     if (!f)
         return -1;
-    syl_list l = {0};
-    av_prosody *p = av_prosody_new(opt, on_syllable, &l, err);
+    av_syllable_list l = {0};
+    av_prosody *p = av_prosody_new(opt, av_syllable_list_add, &l, err);
     float *buf = malloc(AUDIO_CHUNK * sizeof *buf);
     long long total = 0;
     int rc = p && buf ? 0 : -1;

@@ -509,6 +509,22 @@ int av_prosody_feed_opus(av_prosody *p, const unsigned char *data, int len, av_e
     return 0;
 }
 
+void av_syllable_list_add(void *list, const av_syllable *syl)
+{
+    av_syllable_list *l = list;
+    if (l->n == l->cap) {
+        int cap = l->cap ? 2 * l->cap : 256;
+        av_syllable *v = realloc(l->v, (size_t)cap * sizeof *v);
+        if (!v) {
+            l->failed = 1;
+            return;
+        }
+        l->v = v;
+        l->cap = cap;
+    }
+    l->v[l->n++] = *syl;
+}
+
 void av_prosody_flush(av_prosody *p)
 {
     if (p->finished)

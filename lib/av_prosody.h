@@ -93,6 +93,16 @@ int av_prosody_feed_opus(av_prosody *p, const unsigned char *data, int len, av_e
 /* End of stream: finishes the last hops and emits the last syllable. */
 void av_prosody_flush(av_prosody *p);
 
+/* A growing array of syllables: pass av_syllable_list_add as the callback
+ * and a zeroed list as its user pointer; free(list.v) after. `failed` is set
+ * (and the syllable dropped) when memory runs out. */
+typedef struct av_syllable_list {
+    av_syllable *v;
+    int n, cap, failed;
+} av_syllable_list;
+
+void av_syllable_list_add(void *list, const av_syllable *syl);
+
 /* Hops seen so far; bytes of state of this stream (everything it allocated). */
 long long av_prosody_hops(const av_prosody *p);
 size_t av_prosody_state_bytes(const av_prosody *p);

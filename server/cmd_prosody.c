@@ -23,27 +23,6 @@
 #define RATE 16000
 #define CHUNK 4096
 
-typedef struct syl_list {
-    av_syllable *v;
-    int n, cap, failed;
-} syl_list;
-
-static void on_syllable(void *user, const av_syllable *s)
-{
-    syl_list *l = user;
-    if (l->n == l->cap) {
-        int cap = l->cap ? 2 * l->cap : 256;
-        av_syllable *v = realloc(l->v, (size_t)cap * sizeof *v);
-        if (!v) {
-            l->failed = 1;
-            return;
-        }
-        l->v = v;
-        l->cap = cap;
-    }
-    l->v[l->n++] = *s;
-}
-
 static void usage(FILE *out)
 {
     fprintf(out,
@@ -89,7 +68,7 @@ static int feed_opus(const av_opus_stream *s, av_prosody *p, av_error *err)
     return 0;
 }
 
-static int analyse(const char *path, av_prosody_options *o, syl_list *out, double *seconds,
+static int analyse(const char *path, av_prosody_options *o, av_syllable_list *out, double *seconds,
                    av_error *err)
 {
     float *pcm;
@@ -105,7 +84,7 @@ static int analyse(const char *path, av_prosody_options *o, syl_list *out, doubl
         rc = av_opus_encode(pcm, n, &oo, &s, err);
         o->time_offset_s = (double)s.lookahead / RATE;  /* times as in the file */
     }
-    av_prosody *p = rc == 0 ? av_prosody_new(o, on_syllable, out, err) : NULL;
+    av_prosody *p = rc == 0 ? av_prosody_new(o, av_syllable_list_add, out, err) : NULL;
     if (!p)
         rc = -1;
     if (rc == 0)
@@ -128,7 +107,7 @@ static int cmp_double(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-static json_t *summary(const syl_list *l, double seconds)
+static json_t *summary(const av_syllable_list *l, double seconds)
 {
     double *f0 = malloc(((size_t)l->n + 1) * sizeof *f0);
     int nv = 0;
@@ -163,7 +142,7 @@ static json_t *summary(const syl_list *l, double seconds)
     return o;
 }
 
-static void print_text(const syl_list *l, json_t *o)
+static void print_text(const av_syllable_list *l, json_t *o)
 {
     printf("%8s %8s %8s %8s %8s %7s\n", "start", "end", "peak", "f0_hz", "dB", "length");
     for (int i = 0; i < l->n; i++) {
@@ -235,7 +214,7 @@ int cmd_prosody(int argc, char **argv)
     }
     if (optind + 1 != argc)
         return cli_usage_error(cmd, "give exactly one audio file");
-    syl_list l = {0};
+    av_syllable_list l = {0};
     double seconds = 0;
     av_error err;
     if (analyse(argv[optind], &o, &l, &seconds, &err) != 0) {

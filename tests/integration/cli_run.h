@@ -2,7 +2,8 @@
  *
  * The integration tests drive the tools as a user does, through a shell:
  * this is the one place that finds the binary ($AVATAR_BIN, set by meson)
- * and captures a command's output and exit status.
+ * and captures a command's output and exit status, and it holds the small
+ * two-armed skeleton the tests write their BVH clips with.
  */
 #ifndef AV_CLI_RUN_H
 #define AV_CLI_RUN_H
@@ -31,6 +32,24 @@ static inline int cli_run(const char *cmd, char *out, size_t cap)
     out[n] = '\0';
     int st = pclose(p);
     return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+/* Writes the HIERARCHY of a two-armed skeleton (hands L_Wrist, R_Wrist, in
+ * cm) and the MOTION header; the caller then writes `frames` lines of 12
+ * channels: root position (3) and rotation (3 ZXY), then each shoulder's
+ * Z, X, Y rotation in degrees. */
+static inline void cli_bvh_header(FILE *f, int frames, double frame_time)
+{
+    fprintf(f, "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition "
+               "Zposition Zrotation Xrotation Yrotation\n"
+               " JOINT L_Shoulder\n {\n  OFFSET 20 50 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
+               "  JOINT L_Wrist\n  {\n   OFFSET 50 0 0\n   CHANNELS 0\n"
+               "   End Site\n   {\n    OFFSET 5 0 0\n   }\n  }\n }\n"
+               " JOINT R_Shoulder\n {\n  OFFSET -20 50 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
+               "  JOINT R_Wrist\n  {\n   OFFSET -50 0 0\n   CHANNELS 0\n"
+               "   End Site\n   {\n    OFFSET -5 0 0\n   }\n  }\n }\n"
+               " JOINT Leg\n {\n  OFFSET 0 -90 0\n  CHANNELS 0\n  End Site\n  {\n   OFFSET 0 -10 0\n  }\n }\n"
+               "}\nMOTION\nFrames: %d\nFrame Time: %.7f\n", frames, frame_time);
 }
 
 #endif

@@ -10,16 +10,7 @@
 static void write_clip(const char *path)
 {
     FILE *f = fopen(path, "w");
-    fprintf(f, "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition "
-               "Zposition Zrotation Xrotation Yrotation\n"
-               " JOINT L_Shoulder\n {\n  OFFSET 20 50 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
-               "  JOINT L_Wrist\n  {\n   OFFSET 50 0 0\n   CHANNELS 0\n"
-               "   End Site\n   {\n    OFFSET 5 0 0\n   }\n  }\n }\n"
-               " JOINT R_Shoulder\n {\n  OFFSET -20 50 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
-               "  JOINT R_Wrist\n  {\n   OFFSET -50 0 0\n   CHANNELS 0\n"
-               "   End Site\n   {\n    OFFSET -5 0 0\n   }\n  }\n }\n"
-               " JOINT Leg\n {\n  OFFSET 0 -90 0\n  CHANNELS 0\n  End Site\n  {\n   OFFSET 0 -10 0\n  }\n }\n"
-               "}\nMOTION\nFrames: 240\nFrame Time: 0.0333333\n");
+    cli_bvh_header(f, 240, 1.0 / 30);
     /* A 0.5 s beat of both arms every 1.33 s, still in between. */
     for (int i = 0; i < 240; i++) {
         double a = (i % 40) < 15 ? 30.0 * sin(M_PI * (i % 40) / 15.0) : 0;

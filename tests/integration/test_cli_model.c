@@ -28,16 +28,7 @@ static int busy(double t)
 static void write_bvh(const char *path, int seconds)
 {
     FILE *f = fopen(path, "w");
-    fprintf(f, "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition "
-               "Zposition Zrotation Xrotation Yrotation\n"
-               " JOINT L_Shoulder\n {\n  OFFSET 20 50 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
-               "  JOINT L_Wrist\n  {\n   OFFSET 50 0 0\n   CHANNELS 0\n"
-               "   End Site\n   {\n    OFFSET 5 0 0\n   }\n  }\n }\n"
-               " JOINT R_Shoulder\n {\n  OFFSET -20 50 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
-               "  JOINT R_Wrist\n  {\n   OFFSET -50 0 0\n   CHANNELS 0\n"
-               "   End Site\n   {\n    OFFSET -5 0 0\n   }\n  }\n }\n"
-               " JOINT Leg\n {\n  OFFSET 0 -90 0\n  CHANNELS 0\n  End Site\n  {\n   OFFSET 0 -10 0\n  }\n }\n"
-               "}\nMOTION\nFrames: %d\nFrame Time: %.7f\n", seconds * FPS, 1.0 / FPS);
+    cli_bvh_header(f, seconds * FPS, 1.0 / FPS);
     for (int i = 0; i < seconds * FPS; i++) {
         double t = (double)i / FPS;
         /* Busy: a 0.5 s beat of 35 degrees with 0.2 s still; calm: a slow

@@ -45,6 +45,7 @@ lib_sources = files(
   'av_libcompare.c',
   'av_png.c',
   'av_render.c',
+  'av_corpus.c',
 )
 
 libcrypto_dep = dependency('libcrypto')

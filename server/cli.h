@@ -30,5 +30,6 @@ int cmd_synth(int argc, char **argv);
 int cmd_token(int argc, char **argv);
 int cmd_prosody(int argc, char **argv);
 int cmd_render(int argc, char **argv);
+int cmd_model(int argc, char **argv);
 
 #endif

@@ -8,6 +8,7 @@ avatar_cli_sources = files(
   'cmd_token.c',
   'cmd_prosody.c',
   'cmd_render.c',
+  'cmd_model.c',
 )
 
 avatar_exe = executable('avatar', avatar_cli_sources,

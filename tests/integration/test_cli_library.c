@@ -2,25 +2,15 @@
  * `library build` on clips the test writes, `library info --json` keys, and
  * the exit codes and messages of bad usage and bad files. */
 #include "av_test.h"
+#include "cli_run.h"
 
 #include <jansson.h>
 #include <math.h>
 
-static char bin[4096];
-
 static void write_clip(const char *path)
 {
     FILE *f = fopen(path, "w");
-    fprintf(f, "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition "
-               "Zposition Zrotation Xrotation Yrotation\n"
-               " JOINT L_Shoulder\n {\n  OFFSET 20 50 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
-               "  JOINT L_Wrist\n  {\n   OFFSET 50 0 0\n   CHANNELS 0\n"
-               "   End Site\n   {\n    OFFSET 5 0 0\n   }\n  }\n }\n"
-               " JOINT R_Shoulder\n {\n  OFFSET -20 50 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n"
-               "  JOINT R_Wrist\n  {\n   OFFSET -50 0 0\n   CHANNELS 0\n"
-               "   End Site\n   {\n    OFFSET -5 0 0\n   }\n  }\n }\n"
-               " JOINT Leg\n {\n  OFFSET 0 -90 0\n  CHANNELS 0\n  End Site\n  {\n   OFFSET 0 -10 0\n  }\n }\n"
-               "}\nMOTION\nFrames: 240\nFrame Time: 0.0333333\n");
+    cli_bvh_header(f, 240, 1.0 / 30);
     /* A 0.5 s beat of both arms every 1.33 s, still in between. */
     for (int i = 0; i < 240; i++) {
         double a = (i % 40) < 15 ? 30.0 * sin(M_PI * (i % 40) / 15.0) : 0;
@@ -31,25 +21,21 @@ static void write_clip(const char *path)
 
 int main(void)
 {
-    const char *b = getenv("AVATAR_BIN");
-    snprintf(bin, sizeof bin, "%s/avatar", b ? b : "build/server");
+    const char *bin = cli_bin();
     const char *dir = av_test_tmpdir();
     char cmd[16384], out[65536], clip[4200], lib[4200];
 
     snprintf(cmd, sizeof cmd, "%s --help 2>&1", bin);
-    CHECK(av_test_run(cmd, out, sizeof out) == 0 && strstr(out, "library"),
-          "avatar --help lists library");
+    CHECK(av_test_run(cmd, out, sizeof out) == 0 && strstr(out, "library"), "avatar --help lists library");
     snprintf(cmd, sizeof cmd, "%s library build --help 2>&1", bin);
-    CHECK(av_test_run(cmd, out, sizeof out) == 0 && strstr(out, "--hands"),
-          "build --help documents --hands");
+    CHECK(av_test_run(cmd, out, sizeof out) == 0 && strstr(out, "--hands"), "build --help documents --hands");
     snprintf(cmd, sizeof cmd, "%s library info --help 2>&1", bin);
     CHECK(av_test_run(cmd, out, sizeof out) == 0 && strstr(out, "--json"), "info --help");
     snprintf(cmd, sizeof cmd, "%s frobnicate 2>&1", bin);
     CHECK(av_test_run(cmd, out, sizeof out) == 2 && strstr(out, "unknown command 'frobnicate'"),
           "unknown command: exit 2 and a message, got: %s", out);
     snprintf(cmd, sizeof cmd, "%s library build x.bvh 2>&1", bin);
-    CHECK(av_test_run(cmd, out, sizeof out) == 2 && strstr(out, "-o DIR is required"),
-          "missing -o");
+    CHECK(av_test_run(cmd, out, sizeof out) == 2 && strstr(out, "-o DIR is required"), "missing -o");
 
     snprintf(clip, sizeof clip, "%s/wave.bvh", dir);
     snprintf(lib, sizeof lib, "%s/lib", dir);
@@ -80,8 +66,7 @@ int main(void)
         json_decref(o);
     }
     /* Explicit hands, and a wrong one. */
-    snprintf(cmd, sizeof cmd,
-             "%s library build -o %s/lib2 --hands L_Wrist,R_Wrist --units cm %s 2>&1",
+    snprintf(cmd, sizeof cmd, "%s library build -o %s/lib2 --hands L_Wrist,R_Wrist --units cm %s 2>&1",
              bin, dir, clip);
     CHECK(av_test_run(cmd, out, sizeof out) == 0, "explicit --hands: %s", out);
     snprintf(cmd, sizeof cmd, "%s library build -o %s/lib3 --hands L_Wrist,Tail %s 2>&1", bin,
@@ -91,8 +76,7 @@ int main(void)
     /* A damaged library file fails info with exit 1 and the file named. */
     snprintf(cmd, sizeof cmd, "truncate -s 100 %s/library.avl && %s library info %s 2>&1", lib,
              bin, lib);
-    CHECK(av_test_run(cmd, out, sizeof out) == 1 && strstr(out, "library.avl") &&
-              strstr(out, "truncated"),
+    CHECK(av_test_run(cmd, out, sizeof out) == 1 && strstr(out, "library.avl") && strstr(out, "truncated"),
           "truncated library: %s", out);
     return av_test_end();
 }

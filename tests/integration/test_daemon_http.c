@@ -9,11 +9,7 @@ static int run_status(const char *args, char *out, size_t cap)
     const char *bin = getenv("AVATAR_BIN");
     char cmd[8192];
     snprintf(cmd, sizeof cmd, "%s/avatard %s 2>&1", bin ? bin : "build/server", args);
-    FILE *p = popen(cmd, "r");
-    size_t n = p ? fread(out, 1, cap - 1, p) : 0;
-    out[n] = '\0';
-    int st = p ? pclose(p) : -1;
-    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    return av_test_run(cmd, out, cap);
 }
 
 int main(void)

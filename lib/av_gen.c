@@ -172,7 +172,8 @@ void av_gen_library_options(const av_gen_set *set, av_library_options *opt)
 }
 
 int av_gen_build(const av_gen_set *set, const char *dir, const char *name,
-                 av_progress_fn progress, void *ud, av_library *lib, av_error *err)
+                 const av_norm *norm, av_progress_fn progress, void *ud, av_library *lib,
+                 av_error *err)
 {
     memset(lib, 0, sizeof *lib);
     if (av_gen_write(set, dir, err) != 0)
@@ -181,6 +182,7 @@ int av_gen_build(const av_gen_set *set, const char *dir, const char *name,
     av_gen_library_options(set, &opt);
     char *src = av_path_join(dir, "src");
     opt.name = name ? name : "library";
+    opt.norm = norm;
     const char *inputs[1] = {src};
     int rc = src ? av_library_build(inputs, 1, &opt, progress, ud, lib, err)
                              : av_error_set(err, "%s: out of memory", dir);

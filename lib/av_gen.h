@@ -71,11 +71,13 @@ void av_gen_library_options(const av_gen_set *set, av_library_options *opt);
 
 /* Writes the set (av_gen_write), builds its library from DIR/src with
  * av_gen_library_options, and saves it into DIR (av_library_save), keeping it
- * in *lib. `name` NULL: "library". Everything but library.avl is the same
+ * in *lib. `name` NULL: "library". `norm` NULL: W, B fitted on the library
+ * itself; else those (a model's, to build a controller for it). Everything but library.avl is the same
  * wherever DIR is; library.avl records the clips' paths (DIR/src/NAME.bvh) as
  * their provenance, so it is byte-identical when regenerated into the same DIR. */
 int av_gen_build(const av_gen_set *set, const char *dir, const char *name,
-                 av_progress_fn progress, void *ud, av_library *lib, av_error *err);
+                 const av_norm *norm, av_progress_fn progress, void *ud, av_library *lib,
+                 av_error *err);
 
 /* The gestures.json document, for av_gen_write and the tests. */
 char *av_gen_index_json(const av_gen_set *set);

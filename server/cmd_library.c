@@ -369,6 +369,9 @@ static void generate_usage(FILE *out)
         "  -o, --output DIR  library directory to write (required)\n"
         "  --seed N          random seed (default %d)\n"
         "  --minutes M       at least this much motion (default %g)\n"
+        "  --normalise-from MODEL|LIB  normalise with that model's (or library's)\n"
+        "                    W, B instead of the library's own, to build a\n"
+        "                    controller for MODEL\n"
         "  -h, --help        this text\n",
         AV_GEN_DEFAULT_SEED, AV_GEN_DEFAULT_MINUTES);
 }
@@ -380,9 +383,10 @@ static int library_generate(int argc, char **argv)
         {"output", required_argument, 0, 'o'},
         {"seed", required_argument, 0, 's'},
         {"minutes", required_argument, 0, 'm'},
+        {"normalise-from", required_argument, 0, 'N'},
         {"help", no_argument, 0, 'h'},
         {0, 0, 0, 0}};
-    const char *cmd = "library generate", *out = NULL, *preset = NULL;
+    const char *cmd = "library generate", *out = NULL, *preset = NULL, *norm_from = NULL;
     av_gen_options gopt = {AV_GEN_DEFAULT_SEED, AV_GEN_DEFAULT_MINUTES};
     int c;
     optind = 1;
@@ -404,10 +408,14 @@ static int library_generate(int argc, char **argv)
             if (cli_parse_double(cmd, "--minutes", optarg, &gopt.minutes) != 0)
                 return CLI_USAGE;
             break;
+        case 'N': norm_from = optarg; break;
         case 'h': generate_usage(stdout); return CLI_OK;
         default: return cli_usage_error(cmd, "unknown option");
         }
     }
+    av_norm norm;
+    if (norm_from && load_norm(norm_from, &norm) != 0)
+        return CLI_FAIL;
     if (!preset)
         return cli_usage_error(cmd, "--preset humanoid|tentacles is required");
     if (!out)
@@ -424,7 +432,8 @@ static int library_generate(int argc, char **argv)
     }
     av_library lib;
     char *name = last_component(out);
-    int rc = name ? av_gen_build(&set, out, name, cli_progress, "building", &lib, &err)
+    int rc = name ? av_gen_build(&set, out, name, norm_from ? &norm : NULL, cli_progress,
+                                 "building", &lib, &err)
                   : av_error_set(&err, "out of memory");
     if (rc == 0) {
         fprintf(stderr, "%s: %s preset, seed %llu: %d clips, %d segments, %.1f s of motion\n",

@@ -30,7 +30,7 @@ void avd_config_default(avd_config *cfg)
     cfg->max_speakers_per_room = 1024;
     cfg->max_message_bytes = 64 * 1024;
     cfg->send_queue_bytes = 1 << 20;
-    cfg->default_room.controller = strdup(AV_BUILD_ROOT "/default/controller.avc");
+    cfg->default_room.controller = strdup(AV_BUILD_ROOT "/configs/default-controller.avc");
     cfg->default_room.model = strdup(AV_SOURCE_ROOT "/configs/default/model.avm");
     cfg->default_room.voice_relay = 1;
     cfg->nrooms = 1;

@@ -402,8 +402,10 @@ static void test_slow_listener(void)
           "the stalled listener was cut (%d packets of 3.5 kB sent)", sent);
     CHECK(metric("avatar_coalesced_total") >= 0, "coalescing counted");
     int before = ok.nmsgs;
+    talk(&S, sent, 25); /* half a second of ordinary speech */
     wsc_wait(&world, 0.5, NULL, NULL);
-    CHECK(!ok.closed && ok.nmsgs > before, "the other listener keeps receiving");
+    CHECK(!ok.closed && ok.nmsgs >= before + 20, "the other listener keeps receiving (%d new "
+          "messages)", ok.nmsgs - before);
     lws_rx_flow_control(slow.wsi, 1);
     wsc_close(&slow);
     wsc_close(&ok);

@@ -305,7 +305,7 @@ static int read_file(const char *dir, const char *rel, char **data, size_t *len)
 static int build(const av_gen_set *set, const char *dir, av_library *lib)
 {
     av_error err;
-    if (av_gen_build(set, dir, "default", NULL, NULL, lib, &err) != 0) {
+    if (av_gen_build(set, dir, "default", NULL, NULL, NULL, lib, &err) != 0) {
         CHECK(0, "write and build: %s", err.msg);
         return -1;
     }

@@ -21,7 +21,7 @@ int main(void)
     const char *dir = av_test_tmpdir();
     av_library gen, ref;
     const char *rin[1] = {real};
-    int ok = av_gen_build(&set, dir, NULL, NULL, NULL, &gen, &err) == 0;
+    int ok = av_gen_build(&set, dir, NULL, NULL, NULL, NULL, &gen, &err) == 0;
     CHECK(ok, "generated library: %s", err.msg);
     av_library_options ropt = {0};
     ropt.seg = (av_seg_options)AV_SEG_OPTIONS_DEFAULT;

@@ -88,7 +88,7 @@ static void test_library(const av_gen_set *set)
     av_gen_library_options(set, &opt);
     CHECK(opt.traj.effectors && strstr(opt.traj.effectors, "Tentacle8_Tip"), "tips as effectors");
     av_library lib;
-    if (av_gen_build(set, dir, NULL, NULL, NULL, &lib, &err) != 0) {
+    if (av_gen_build(set, dir, NULL, NULL, NULL, NULL, &lib, &err) != 0) {
         CHECK(0, "build: %s", err.msg);
         return;
     }

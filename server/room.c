@@ -54,6 +54,14 @@ void avd_room_join(avd_room *r, avd_session *s)
         r->members->prev = s;
     r->members = s;
     r->nmembers++;
+    if (s->role & AVP_ROLE_LISTENER) {
+        s->lprev = NULL;
+        s->lnext = r->listeners;
+        if (r->listeners)
+            r->listeners->lprev = s;
+        r->listeners = s;
+        r->nlisteners++;
+    }
 }
 
 void avd_room_leave(avd_room *r, avd_session *s)
@@ -65,6 +73,16 @@ void avd_room_leave(avd_room *r, avd_session *s)
     if (s->next)
         s->next->prev = s->prev;
     s->prev = s->next = NULL;
+    if (s->role & AVP_ROLE_LISTENER) {
+        if (s->lprev)
+            s->lprev->lnext = s->lnext;
+        else if (r->listeners == s)
+            r->listeners = s->lnext;
+        if (s->lnext)
+            s->lnext->lprev = s->lprev;
+        s->lprev = s->lnext = NULL;
+        r->nlisteners--;
+    }
     s->room = NULL;
     r->nmembers--;
 }
@@ -156,11 +174,8 @@ void avd_room_flush(avd_room *r)
         uint8_t *buf = encode_events(r->pending + off, n, &len);
         if (!buf)
             continue;
-        int listeners = 0;
-        for (avd_session *s = r->members; s; s = s->next)
-            listeners += avd_session_listens(s);
         avd_room_broadcast(r, buf, len, 1, 1, NULL);
-        atomic_fetch_add(&avd_stats.events_out, (unsigned long long)n * (unsigned long long)listeners);
+        atomic_fetch_add(&avd_stats.events_out, (unsigned long long)n * (unsigned long long)r->nlisteners);
         free(buf);
     }
     r->npending = 0;
@@ -188,7 +203,7 @@ uint8_t *avd_room_snapshot(const avd_room *r, size_t *len)
 void avd_room_broadcast(avd_room *r, const void *data, size_t len, int binary, int is_events,
                         const avd_session *except)
 {
-    for (avd_session *s = r->members; s; s = s->next)
+    for (avd_session *s = r->listeners; s; s = s->lnext)
         if (s != except && avd_session_listens(s))
             avd_session_send(s, data, len, binary, is_events);
 }

@@ -33,6 +33,8 @@ typedef struct avd_room {
     int voice_relay;
     avd_session *members;     /* doubly linked through avd_session.prev/next */
     int nmembers;
+    avd_session *listeners;   /* the members that receive the room (lprev/lnext): */
+    int nlisteners;           /* broadcasts walk these only, never the speakers */
     avd_avatar **avatars;
     int navatars, cap;
     /* events decided since the last flush, sent as one frame */

@@ -157,7 +157,7 @@ static void send_telemetry(avd_session *s, const avd_result *r)
     avp_error e;
     if (avp_telemetry_encode(&t, buf, sizeof buf, &e) != size)
         return;
-    for (avd_session *m = s->room->members; m; m = m->next)
+    for (avd_session *m = s->room->listeners; m; m = m->lnext)
         if (m->telemetry && avd_session_listens(m))
             avd_session_send(m, buf, size, 1, 0);
 }

@@ -352,7 +352,7 @@ static void relay_audio(avd_session *s, const avp_audio *a, uint64_t stamp)
     avp_error e;
     if (buf && avp_relay_encode(&rl, buf, size, &e) == size) {
         int n = 0;
-        for (avd_session *m = s->room->members; m; m = m->next)
+        for (avd_session *m = s->room->listeners; m; m = m->lnext)
             if (m != s && avd_session_listens(m)) {
                 avd_session_send(m, buf, size, 1, 0);
                 n++;
@@ -388,7 +388,7 @@ static void on_audio(avd_session *s, const uint8_t *buf, size_t len)
     s->avatar->last_audio_us = now;
     if (!s->avatar->speaking && !eot)
         broadcast_speaking(s, 1, stamp);
-    if (s->room->voice_relay)
+    if (s->room->voice_relay && s->room->nlisteners > (s->role & AVP_ROLE_LISTENER ? 1 : 0))
         relay_audio(s, &a, stamp);
     avd_workers_audio(s->srv->workers, s->speaker, a.opus, a.opus_len, stamp, now, a.seq, eot);
     if (eot) {

@@ -31,6 +31,7 @@ struct avd_session {
     struct lws *wsi;
     struct avd_server *srv;
     avd_session *prev, *next;     /* room members */
+    avd_session *lprev, *lnext;   /* room listeners */
     avd_session *map_next;        /* the server's speaker-key table */
     int all_index;                /* in the server's list of open sessions */
     avd_room *room;

@@ -202,8 +202,9 @@ static void worker_main(void *arg)
     worker *w = arg;
     uv_mutex_lock(&w->mutex);
     while (!w->stop) {
-        if (!w->head && !w->nincoming)
-            uv_cond_timedwait(&w->cond, &w->mutex, TICK_NS);
+        uint64_t next_tick = uv_hrtime() + TICK_NS;
+        while (!w->stop && uv_hrtime() < next_tick)
+            uv_cond_timedwait(&w->cond, &w->mutex, next_tick - uv_hrtime());
         cmd *list = w->head;
         w->head = w->tail = NULL;
         avd_speaker *in[256];
@@ -233,6 +234,9 @@ static void worker_main(void *arg)
 
 /* ==== Loop-thread side ==== */
 
+/* Commands wait for the worker's next 10 ms tick: nothing needs an audio
+ * packet sooner (decisions are scheduled, not triggered by packets), and not
+ * waking the thread per packet saves a futex round trip each time. */
 static void enqueue(worker *w, cmd *c)
 {
     c->next = NULL;
@@ -242,7 +246,6 @@ static void enqueue(worker *w, cmd *c)
     else
         w->head = c;
     w->tail = c;
-    uv_cond_signal(&w->cond);
     uv_mutex_unlock(&w->mutex);
 }
 

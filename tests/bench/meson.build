@@ -24,3 +24,9 @@ bench_quality = executable('bench_quality', 'bench_quality.c',
   include_directories : [test_inc, config_inc],
   dependencies : [libavatar_dep])
 benchmark('quality', bench_quality, env : test_env, timeout : 600)
+
+bench_daemon = executable('bench_daemon', 'bench_daemon.c',
+  include_directories : [test_inc, config_inc],
+  dependencies : [libavatar_dep, avproto_dep, lws_dep, opus_dep])
+benchmark('daemon', bench_daemon, env : test_env, timeout : 600,
+  depends : [avatard_exe, default_controller])

@@ -124,5 +124,9 @@ int main(void)
     av_grid_free(&g);
     free(syl);
     av_library_free(&lib);
+    free((void *)bvh);
+    free((void *)wav);
+    free((void *)ami);
+    free((void *)dir);
     return av_test_end();
 }

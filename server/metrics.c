@@ -21,10 +21,10 @@ static void hist_init(avd_hist *h, const char *name, const char *help)
 void avd_metrics_init(void)
 {
     memset(&avd_stats, 0, sizeof avd_stats);
-    hist_init(&avd_stats.decode, "avatar_stage_decode_seconds", "Opus decode per packet");
-    hist_init(&avd_stats.prosody, "avatar_stage_prosody_seconds", "prosody per packet");
-    hist_init(&avd_stats.inference, "avatar_stage_inference_seconds", "CRF filter per step");
-    hist_init(&avd_stats.decision, "avatar_stage_decision_seconds", "policy per decision");
+    hist_init(&avd_stats.audio, "avatar_stage_audio_seconds",
+              "worker time per audio packet: Opus decode and prosody");
+    hist_init(&avd_stats.decision, "avatar_stage_decision_seconds",
+              "worker time per decision: pending CRF steps and the policy");
     hist_init(&avd_stats.packet_to_event, "avatar_packet_to_event_seconds",
               "audio packet arrival to gesture event ready");
 }
@@ -106,9 +106,7 @@ char *avd_metrics_render(size_t *len)
     metric(&o, "avatar_slow_disconnects_total", "counter", "clients cut for staying over their send queue", (long long)atomic_load(&m->slow_disconnects));
     metric(&o, "avatar_relayed_frames_total", "counter", "voice frames relayed to listeners", (long long)atomic_load(&m->relayed_frames));
     metric(&o, "avatar_errors_sent_total", "counter", "error messages sent", (long long)atomic_load(&m->errors_sent));
-    hist(&o, &m->decode);
-    hist(&o, &m->prosody);
-    hist(&o, &m->inference);
+    hist(&o, &m->audio);
     hist(&o, &m->decision);
     hist(&o, &m->packet_to_event);
     if (len)

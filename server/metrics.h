@@ -27,7 +27,7 @@ typedef struct avd_metrics {
     atomic_ullong audio_frames_in, bad_frames, events_out, decisions;
     atomic_ullong queue_drops, coalesced, slow_disconnects, relayed_frames;
     atomic_ullong errors_sent;
-    avd_hist decode, prosody, inference, decision, packet_to_event;
+    avd_hist audio, decision, packet_to_event;
 } avd_metrics;
 
 extern avd_metrics avd_stats;

@@ -118,7 +118,7 @@ static void handle_audio(worker *w, cmd *c)
             post(w->pool, r);
         }
     } else {
-        avd_hist_record(&avd_stats.prosody, avd_mono_s() - t0);
+        avd_hist_record(&avd_stats.audio, avd_mono_s() - t0);
     }
     s->last_arrival_us = c->arrival_us;
     s->last_seq = c->seq;

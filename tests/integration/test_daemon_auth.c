@@ -1,0 +1,110 @@
+/* test_daemon_auth: a daemon with auth enabled: a join needs a token minted
+ * with the configured secret for that room, avatar and role, before it
+ * expires; every other case gets its error and the session is closed, while a
+ * session with a good token carries on. */
+#include "av_test.h"
+#include "daemon_harness.h"
+#include "ws_client.h"
+
+#include "av_token.h"
+
+#define SECRET "a-test-secret-of-32-characters!!"
+
+static wsc_world world;
+
+static int has_text(void *ud)
+{
+    wsc_client *c = ud;
+    return c->nmsgs > 0 || c->closed;
+}
+
+static int is_closed(void *ud) { return ((wsc_client *)ud)->closed; }
+
+static void mint(const char *secret, const char *room, const char *avatar, avp_role role,
+                 long ttl, char *out)
+{
+    avp_token t = {0};
+    snprintf(t.room, sizeof t.room, "%s", room);
+    snprintf(t.avatar, sizeof t.avatar, "%s", avatar);
+    t.role = role;
+    t.expires = (int64_t)time(NULL) + ttl;
+    avp_error e;
+    if (avp_token_mint(&t, secret, strlen(secret), out, AVP_TOKEN_MAX + 1, &e) != 0)
+        snprintf(out, AVP_TOKEN_MAX + 1, "unmintable");
+}
+
+/* Joins lobby as `role`/`avatar` with `token` (NULL: none); returns the
+ * client after its first reply. */
+static void join(wsc_client *c, const char *role, const char *avatar, const char *token)
+{
+    char msg[2048];
+    snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"%s\""
+             "%s%s%s%s%s%s}", role, avatar ? ",\"avatar\":\"" : "", avatar ? avatar : "",
+             avatar ? "\"" : "", token ? ",\"token\":\"" : "", token ? token : "",
+             token ? "\"" : "");
+    wsc_connect(&world, c, NULL);
+    wsc_send_text(c, msg);
+    wsc_wait(&world, 5, has_text, c);
+}
+
+static void expect_refused(const char *label, const char *role, const char *avatar,
+                           const char *token, const char *code)
+{
+    wsc_client c;
+    join(&c, role, avatar, token);
+    char needle[64];
+    snprintf(needle, sizeof needle, "\"%s\"", code);
+    CHECK(wsc_find(&c, 0, needle) >= 0, "%s: error %s (got %s)", label, code,
+          c.nmsgs ? (const char *)c.msgs[0].data : "nothing");
+    wsc_wait(&world, 3, is_closed, &c);
+    CHECK(c.closed && c.close_code >= 4000, "%s: session closed (%d)", label, c.close_code);
+    wsc_client_free(&c);
+}
+
+int main(void)
+{
+    const char *dir = av_test_tmpdir();
+    char cfg[4200], text[8192];
+    snprintf(cfg, sizeof cfg, "%s/auth.json", dir);
+    snprintf(text, sizeof text,
+             "{\"port\": 0, \"auth\": {\"enabled\": true, \"secret\": \"%s\"}, \"rooms\": "
+             "{\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"}}}", SECRET,
+             getenv("AVATAR_FIXTURE_CONTROLLER"), getenv("AVATAR_FIXTURE_MODEL"));
+    av_test_write(cfg, text);
+    daemon_proc d;
+    const char *args[] = {"--config", cfg, NULL};
+    if (daemon_start(&d, args) != 0) {
+        CHECK(0, "the daemon starts with auth enabled");
+        return av_test_end();
+    }
+    wsc_world_init(&world, d.port);
+    char tok[AVP_TOKEN_MAX + 1];
+
+    wsc_client good;
+    mint(SECRET, "lobby", "alice", AVP_ROLE_SPEAKER, 3600, tok);
+    join(&good, "speaker", "alice", tok);
+    CHECK(wsc_find(&good, 0, "\"welcome\"") >= 0, "a good speaker token is welcomed");
+
+    expect_refused("no token", "listener", NULL, NULL, "bad_token");
+    mint("another-secret-of-enough-length!", "lobby", "bob", AVP_ROLE_SPEAKER, 3600, tok);
+    expect_refused("wrong secret", "speaker", "bob", tok, "bad_token");
+    mint(SECRET, "other", "bob", AVP_ROLE_SPEAKER, 3600, tok);
+    expect_refused("token for another room", "speaker", "bob", tok, "wrong_room");
+    mint(SECRET, "lobby", "bob", AVP_ROLE_SPEAKER, 3600, tok);
+    expect_refused("bob's token used for carol", "speaker", "carol", tok, "wrong_avatar");
+    mint(SECRET, "lobby", "", AVP_ROLE_LISTENER, 3600, tok);
+    expect_refused("listener token used to speak", "speaker", "dave", tok, "wrong_role");
+    mint(SECRET, "lobby", "erin", AVP_ROLE_SPEAKER, -10, tok);
+    expect_refused("expired token", "speaker", "erin", tok, "token_expired");
+    tok[strlen(tok) - 2] ^= 1;
+    expect_refused("tampered token", "speaker", "erin", tok, "bad_token");
+
+    wsc_send_text(&good, "{\"type\":\"ping\",\"client_time\":1}");
+    wsc_wait(&world, 2, NULL, NULL);
+    CHECK(wsc_find(&good, 0, "\"pong\"") >= 0 && !good.closed, "the good session carries on");
+    double secs;
+    CHECK(daemon_stop(&d, &secs) == 0, "clean exit");
+    wsc_client_free(&good);
+    wsc_world_free(&world);
+    return av_test_end();
+}

@@ -293,3 +293,20 @@ int av_controller_check_library(const av_controller *ctl, const char *library_di
     free(file);
     return rc;
 }
+
+char *av_controller_library_dir(const av_controller *ctl, const char *ctl_path)
+{
+    if (ctl->library_path[0] == '/')
+        return strdup(ctl->library_path);
+    char *dir = strdup(ctl_path);
+    char *slash = dir ? strrchr(dir, '/') : NULL;
+    char *p;
+    if (slash) {
+        *slash = '\0';
+        p = av_path_join(dir, ctl->library_path);
+    } else {
+        p = strdup(ctl->library_path);
+    }
+    free(dir);
+    return p;
+}

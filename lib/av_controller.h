@@ -50,6 +50,11 @@ int av_controller_check_model(const av_controller *ctl, const char *model_path, 
 int av_controller_check_library(const av_controller *ctl, const char *library_dir,
                                 av_error *err);
 
+/* The library directory the controller at ctl_path refers to: its recorded
+ * path, taken relative to the controller file's directory unless absolute.
+ * malloc'd, NULL when out of memory. */
+char *av_controller_library_dir(const av_controller *ctl, const char *ctl_path);
+
 /* 1 if two normalisations are the same to rounding. */
 int av_norm_equal(const av_norm *a, const av_norm *b);
 

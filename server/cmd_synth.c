@@ -36,23 +36,6 @@ static void usage(FILE *out)
         "  -h, --help              this text\n");
 }
 
-/* The controller's library path, relative to the controller file. */
-static char *library_dir(const char *ctl_path, const av_controller *ctl)
-{
-    if (ctl->library_path[0] == '/')
-        return strdup(ctl->library_path);
-    char *d = strdup(ctl_path), *slash = strrchr(d, '/');
-    char *p;
-    if (slash) {
-        *slash = '\0';
-        p = av_path_join(d, ctl->library_path);
-    } else {
-        p = strdup(ctl->library_path);
-    }
-    free(d);
-    return p;
-}
-
 static void print_json(const av_library *lib, const av_play *plays, int n, double step,
                        const char *mode)
 {
@@ -117,7 +100,7 @@ int cmd_synth(int argc, char **argv)
         fprintf(stderr, "avatar %s: %s\n", cmd, err.msg);
         return CLI_FAIL;
     }
-    char *dir = lib_arg ? strdup(lib_arg) : library_dir(ctl_path, &ctl);
+    char *dir = lib_arg ? strdup(lib_arg) : av_controller_library_dir(&ctl, ctl_path);
     int have_model = 0, have_lib = 0;
     rc = av_controller_check_model(&ctl, model_path, &err);
     if (rc == 0 && (rc = av_model_load(&model, model_path, &err)) == 0)

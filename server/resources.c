@@ -9,26 +9,6 @@
 #define MAX_LOADED 64
 static avd_resources *loaded[MAX_LOADED];
 
-/* The controller records its library as given at build time; a relative path
- * is taken relative to the controller file's directory. */
-static char *library_dir_of(const avd_room_config *rc, const av_controller *ctl)
-{
-    if (rc->library)
-        return strdup(rc->library);
-    if (ctl->library_path[0] == '/')
-        return strdup(ctl->library_path);
-    char *dir = strdup(rc->controller);
-    char *slash = dir ? strrchr(dir, '/') : NULL;
-    if (!slash) {
-        free(dir);
-        return strdup(ctl->library_path);
-    }
-    *slash = '\0';
-    char *p = av_path_join(dir, ctl->library_path);
-    free(dir);
-    return p;
-}
-
 static int load(avd_resources *r, const avd_room_config *rc, av_error *err)
 {
     if (av_controller_load(&r->ctl, rc->controller, err) != 0)
@@ -37,7 +17,8 @@ static int load(avd_resources *r, const avd_room_config *rc, av_error *err)
         return -1;
     if (av_model_load(&r->model, rc->model, err) != 0)
         return -1;
-    r->library_dir = library_dir_of(rc, &r->ctl);
+    r->library_dir = rc->library ? strdup(rc->library)
+                                 : av_controller_library_dir(&r->ctl, rc->controller);
     if (!r->library_dir)
         return av_error_set(err, "out of memory");
     if (av_controller_check_library(&r->ctl, r->library_dir, err) != 0)

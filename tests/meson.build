@@ -52,6 +52,12 @@ foreach name, extra_deps : unit_tests
   test(name, exe, suite : 'unit', env : test_env, timeout : 300)
 endforeach
 
+# The embedded default fits together (needs the build's default controller).
+test('default_controller', executable('test_default_controller',
+    'unit' / 'test_default_controller.c',
+    include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
+  suite : 'unit', env : test_env, depends : [default_controller])
+
 
 # Integration: the built binaries, run as a user would.
 integration_tests = {

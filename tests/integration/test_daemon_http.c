@@ -46,6 +46,17 @@ int main(void)
     CHECK(rc == 0, "SIGTERM exits 0, got %d", rc);
     CHECK(secs < 2.0, "SIGTERM exit took %.2f s, limit 2 s", secs);
 
+    /* The embedded default (no config at all): every file it names exists in
+     * a fresh clone or is built by the build; the lobby's library is served. */
+    daemon_proc def;
+    const char *none[] = {NULL};
+    CHECK(daemon_start(&def, none) == 0, "the embedded default starts");
+    if (def.port > 0) {
+        CHECK(http_get(def.port, "/library/lobby/manifest.json", buf, sizeof buf) == 200 &&
+                  strstr(buf, "\"avatar-library\""), "the lobby's library manifest is served");
+        CHECK(daemon_stop(&def, NULL) == 0, "the embedded default stops cleanly");
+    }
+
     const char *dir = tmp;
     char cfg[4200];
     snprintf(cfg, sizeof cfg, "%s/bad.json", dir);

@@ -23,6 +23,28 @@ int avd_session_listens(const avd_session *s)
     return s->hello_done && (s->role & AVP_ROLE_LISTENER) && !s->close_code;
 }
 
+/* Appends a copy of the message to the session's send queue. */
+static int queue_append(avd_session *s, const void *data, size_t len, int binary, int is_events)
+{
+    avd_out *o = malloc(sizeof *o + LWS_PRE + len);
+    if (!o) {
+        atomic_fetch_add(&avd_stats.queue_drops, 1);
+        return -1;
+    }
+    o->next = NULL;
+    o->binary = binary;
+    o->is_events = is_events;
+    o->len = len;
+    memcpy(o->buf + LWS_PRE, data, len);
+    if (s->q_tail)
+        s->q_tail->next = o;
+    else
+        s->q_head = o;
+    s->q_tail = o;
+    s->q_bytes += len;
+    return 0;
+}
+
 /* Replaces every queued events frame by one snapshot of the room. */
 static void coalesce(avd_session *s)
 {
@@ -48,20 +70,7 @@ static void coalesce(avd_session *s)
     uint8_t *snap = avd_room_snapshot(s->room, &len);
     if (!snap)
         return;
-    avd_out *o = malloc(sizeof *o + LWS_PRE + len);
-    if (o) {
-        o->next = NULL;
-        o->binary = 1;
-        o->is_events = 0; /* never coalesced again: it is the latest state */
-        o->len = len;
-        memcpy(o->buf + LWS_PRE, snap, len);
-        if (s->q_tail)
-            s->q_tail->next = o;
-        else
-            s->q_head = o;
-        s->q_tail = o;
-        s->q_bytes += len;
-    }
+    queue_append(s, snap, len, 1, 0); /* never coalesced again: it is the latest state */
     free(snap);
 }
 
@@ -98,24 +107,8 @@ static void check_backlog(avd_session *s)
 
 void avd_session_send(avd_session *s, const void *data, size_t len, int binary, int is_events)
 {
-    if (s->close_code || !s->wsi)
+    if (s->close_code || !s->wsi || queue_append(s, data, len, binary, is_events) != 0)
         return;
-    avd_out *o = malloc(sizeof *o + LWS_PRE + len);
-    if (!o) {
-        atomic_fetch_add(&avd_stats.queue_drops, 1);
-        return;
-    }
-    o->next = NULL;
-    o->binary = binary;
-    o->is_events = is_events;
-    o->len = len;
-    memcpy(o->buf + LWS_PRE, data, len);
-    if (s->q_tail)
-        s->q_tail->next = o;
-    else
-        s->q_head = o;
-    s->q_tail = o;
-    s->q_bytes += len;
     check_backlog(s);
     lws_callback_on_writable(s->wsi);
 }

@@ -1,5 +1,6 @@
 /* av_delta: the δ vectors by quasi-Monte-Carlo quadrature (see av_delta.h). */
 #include "av_delta.h"
+#include "av_linalg.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -7,23 +8,11 @@
 
 /* ==== Linear algebra and the standard normal ==== */
 
-int av_cholesky(const double *A, int d, double *L)
+/* Cholesky factor L of A (lower, row-major) into L; -1 if not PD. */
+static int cholesky(const double *A, int d, double *L)
 {
-    memset(L, 0, (size_t)d * d * sizeof *L);
-    for (int i = 0; i < d; i++)
-        for (int j = 0; j <= i; j++) {
-            double s = A[i * d + j];
-            for (int k = 0; k < j; k++)
-                s -= L[i * d + k] * L[j * d + k];
-            if (i == j) {
-                if (!(s > 0))
-                    return -1;
-                L[i * d + i] = sqrt(s);
-            } else {
-                L[i * d + j] = s / L[j * d + j];
-            }
-        }
-    return 0;
+    memcpy(L, A, (size_t)d * d * sizeof *L);
+    return av_chol(L, d);
 }
 
 /* Inverse of the standard normal CDF (Acklam's rational approximation,
@@ -106,7 +95,7 @@ int av_delta_compute(const av_states *st, const double *y, int n, int npoints, d
     normal_points(d, npoints, z);
     int rc = 0;
     for (int i = 0; i < K && rc == 0; i++) {
-        if (av_cholesky(st->cov + (size_t)i * d * d, d, L) != 0) {
+        if (cholesky(st->cov + (size_t)i * d * d, d, L) != 0) {
             rc = av_error_set(err, "state %d: covariance is not positive definite", i);
             break;
         }
@@ -154,7 +143,7 @@ double av_delta_reference(const av_states *st, int state, const double *y, long 
 {
     int d = st->dim;
     double L[256], z[16];
-    if (d > 16 || av_cholesky(st->cov + (size_t)state * d * d, d, L) != 0)
+    if (d > AV_LINALG_MAXD || cholesky(st->cov + (size_t)state * d * d, d, L) != 0)
         return NAN;
     unsigned long s = seed ? seed : 88172645463325252UL;
     double acc = 0;

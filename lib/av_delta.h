@@ -36,7 +36,4 @@ int av_delta_compute(const av_states *st, const double *y, int n, int npoints, d
 double av_delta_reference(const av_states *st, int state, const double *y, long samples,
                           unsigned long seed);
 
-/* Cholesky factor L (lower, row-major) of a dim × dim matrix; -1 if not PD. */
-int av_cholesky(const double *A, int dim, double *L);
-
 #endif

@@ -106,5 +106,32 @@ int main(void)
     CHECK(daemon_stop(&d, &secs) == 0, "clean exit");
     wsc_client_free(&good);
     wsc_world_free(&world);
+
+    /* create_rooms: a room not in the config is made on first join, on the
+     * default room's controller, and serves its library. */
+    snprintf(text, sizeof text,
+             "{\"port\": 0, \"create_rooms\": true, \"rooms\": {}, \"default_room\": "
+             "{\"controller\": \"%s\", \"model\": \"%s\"}}",
+             getenv("AVATAR_FIXTURE_CONTROLLER"), getenv("AVATAR_FIXTURE_MODEL"));
+    av_test_write(cfg, text);
+    if (daemon_start(&d, args) != 0) {
+        CHECK(0, "the daemon starts with create_rooms");
+        return av_test_end();
+    }
+    wsc_world_init(&world, d.port);
+    wsc_client c;
+    wsc_connect(&world, &c, NULL);
+    wsc_send_text(&c, "{\"type\":\"hello\",\"room\":\"garden\",\"role\":\"both\","
+                      "\"avatar\":\"frank\"}");
+    wsc_wait(&world, 5, has_text, &c);
+    int w = wsc_find(&c, 0, "\"welcome\"");
+    CHECK(w >= 0 && strstr((const char *)c.msgs[w].data, "\"garden\""),
+          "room 'garden' is created on first join");
+    static char buf[1 << 16];
+    CHECK(http_get(d.port, "/library/_default/manifest.json", buf, sizeof buf) == 200,
+          "created rooms' library is served");
+    CHECK(daemon_stop(&d, &secs) == 0, "clean exit");
+    wsc_client_free(&c);
+    wsc_world_free(&world);
     return av_test_end();
 }

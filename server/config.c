@@ -30,6 +30,8 @@ void avd_config_default(avd_config *cfg)
     cfg->max_speakers_per_room = 1024;
     cfg->max_message_bytes = 64 * 1024;
     cfg->send_queue_bytes = 1 << 20;
+    cfg->hello_timeout_ms = 10000;
+    cfg->audio_burst_ms = 1000;
     cfg->default_room.controller = strdup(AV_BUILD_ROOT "/configs/default-controller.avc");
     cfg->default_room.model = strdup(AV_SOURCE_ROOT "/configs/default/model.avm");
     cfg->default_room.voice_relay = 1;
@@ -202,6 +204,10 @@ static int load_limits(loader *L, json_t *o, avd_config *cfg)
             rc = get_int(L, v, key, 256, 16 << 20, &cfg->max_message_bytes);
         else if (strcmp(k, "send_queue_bytes") == 0)
             rc = get_int(L, v, key, 4096, 1 << 30, &cfg->send_queue_bytes);
+        else if (strcmp(k, "hello_timeout_ms") == 0)
+            rc = get_int(L, v, key, 100, 600000, &cfg->hello_timeout_ms);
+        else if (strcmp(k, "audio_burst_ms") == 0)
+            rc = get_int(L, v, key, 100, 60000, &cfg->audio_burst_ms);
         else
             rc = av_error_set(L->err, "%s: unknown key '%s'", L->path, key);
         if (rc)

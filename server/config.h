@@ -36,6 +36,8 @@ typedef struct avd_config {
     int max_speakers_per_room;
     int max_message_bytes;
     int send_queue_bytes;     /* per client, before coalescing then disconnecting */
+    int hello_timeout_ms;     /* a session must say hello within this */
+    int audio_burst_ms;       /* audio accepted ahead of real time before throttling */
     int create_rooms;         /* rooms not in the config are created on first join */
     avd_room_config default_room; /* template for created rooms (name unused) */
     int nrooms;

@@ -190,11 +190,14 @@ static void on_results(void *ud, avd_result *list)
             avd_room_flush(srv->rooms[i]);
 }
 
-/* Speakers who stopped sending without an end-of-talk flag stop speaking. */
+/* Sessions that never said hello are closed; speakers who stopped sending
+ * without an end-of-talk flag stop speaking. */
 static void on_housekeeping(uv_timer_t *t)
 {
     avd_server *srv = t->data;
     uint64_t now = avd_now_us();
+    for (int i = 0; i < srv->nsessions; i++)
+        avd_session_check_timeouts(srv->sessions[i], now);
     for (int i = 0; i < srv->nrooms; i++) {
         avd_room *r = srv->rooms[i];
         for (int k = 0; k < r->navatars; k++) {

@@ -355,6 +355,32 @@ static void relay_audio(avd_session *s, const avp_audio *a, uint64_t stamp)
     free(buf);
 }
 
+/* A speaker may send audio at most audio_burst_ms ahead of real time:
+ * packets beyond that are dropped (rate_limited, said at most once a second),
+ * so a client sending 10x real time costs the workers no more than one
+ * sending in real time. */
+static int within_rate(avd_session *s, uint16_t duration, uint64_t now)
+{
+    if (s->audio_clock_us) {
+        s->audio_ahead_us -= (int64_t)(now - s->audio_clock_us);
+        if (s->audio_ahead_us < 0)
+            s->audio_ahead_us = 0;
+    }
+    s->audio_clock_us = now;
+    int64_t d = (int64_t)duration * 1000000 / 48000;
+    if (s->audio_ahead_us + d > (int64_t)s->srv->cfg->audio_burst_ms * 1000) {
+        atomic_fetch_add(&avd_stats.rate_limited, 1);
+        if (now - s->last_rate_error_us > 1000000u) {
+            s->last_rate_error_us = now;
+            avd_session_error(s, AVP_ERR_RATE_LIMITED, "audio faster than real time: packets "
+                              "beyond %d ms ahead are dropped", s->srv->cfg->audio_burst_ms);
+        }
+        return 0;
+    }
+    s->audio_ahead_us += d;
+    return 1;
+}
+
 static void on_audio(avd_session *s, const uint8_t *buf, size_t len)
 {
     avp_audio a;
@@ -369,8 +395,10 @@ static void on_audio(avd_session *s, const uint8_t *buf, size_t len)
                           avp_role_name(s->role));
         return;
     }
-    atomic_fetch_add(&avd_stats.audio_frames_in, 1);
     uint64_t now = avd_now_us();
+    if (!within_rate(s, a.duration, now))
+        return;
+    atomic_fetch_add(&avd_stats.audio_frames_in, 1);
     /* Place the packet on the server clock: it continues the talk spurt
      * unless it comes late (a new spurt) or far too early. */
     uint64_t stamp = s->next_audio_us;
@@ -490,7 +518,22 @@ static void on_established(avd_session *s, struct lws *wsi)
     memset(s, 0, sizeof *s);
     s->wsi = wsi;
     s->srv = lws_context_user(lws_get_context(wsi));
+    s->opened_us = avd_now_us();
     avd_server_session_opened(s->srv, s);
+    /* Over the limit: accepted only to be told why, then closed. */
+    if (s->srv->nsessions > s->srv->cfg->max_connections) {
+        atomic_fetch_add(&avd_stats.connections_refused, 1);
+        avd_session_error(s, AVP_ERR_SERVER_FULL, "the server has its %d sessions",
+                          s->srv->cfg->max_connections);
+    }
+}
+
+void avd_session_check_timeouts(avd_session *s, uint64_t now)
+{
+    if (!s->hello_done && !s->close_code &&
+        now - s->opened_us > (uint64_t)s->srv->cfg->hello_timeout_ms * 1000u)
+        avd_session_error(s, AVP_ERR_HELLO_TIMEOUT, "no hello within %d ms",
+                          s->srv->cfg->hello_timeout_ms);
 }
 
 static void on_closed(avd_session *s)
@@ -538,9 +581,11 @@ int avd_session_callback(struct lws *wsi, enum lws_callback_reasons reason, void
     switch (reason) {
     case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION: {
         avd_server *srv = lws_context_user(lws_get_context(wsi));
-        if (srv->stopping || srv->nsessions >= srv->cfg->max_connections) {
+        /* Far over the limit (or stopping): refuse the upgrade outright, so a
+         * flood costs no session state; just over it, accept and say why. */
+        if (srv->stopping || srv->nsessions >= 2 * srv->cfg->max_connections + 16) {
             atomic_fetch_add(&avd_stats.connections_refused, 1);
-            return 1; /* refuse the upgrade */
+            return 1;
         }
         return 0;
     }

@@ -44,6 +44,10 @@ struct avd_session {
     uint32_t key;                 /* worker speaker key, 0 if none */
     avd_speaker *speaker;
     uint64_t next_audio_us;       /* server time the next packet continues at */
+    uint64_t opened_us;           /* for the hello timeout */
+    int64_t audio_ahead_us;       /* audio received minus time elapsed (rate limit) */
+    uint64_t audio_clock_us;      /* when audio_ahead_us was last brought up to date */
+    uint64_t last_rate_error_us;
     /* receiving */
     unsigned char *rx;
     size_t rx_len, rx_cap;
@@ -69,5 +73,7 @@ void avd_session_error(avd_session *s, avp_code code, const char *fmt, ...)
 /* Closes after what is queued has gone out. */
 void avd_session_close(avd_session *s, int code, const char *reason);
 int avd_session_listens(const avd_session *s);
+/* Housekeeping: the hello timeout. */
+void avd_session_check_timeouts(avd_session *s, uint64_t now);
 
 #endif

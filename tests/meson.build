@@ -67,6 +67,7 @@ integration_tests = {
   'daemon_http' : [],
   'daemon_ws' : [libavatar_dep, avproto_dep, lws_dep, opus_dep, jansson_dep, m_dep],
   'daemon_auth' : [avproto_dep, lws_dep],
+  'daemon_limits' : [avproto_dep, lws_dep],
   'cli_generate' : [jansson_dep],
 }
 foreach name, extra_deps : integration_tests

@@ -57,6 +57,14 @@ int main(void)
         CHECK(daemon_stop(&def, NULL) == 0, "the embedded default stops cleanly");
     }
 
+    /* The reference config, as documented, loads and runs. */
+    char refcfg[4200];
+    snprintf(refcfg, sizeof refcfg, "%s/configs/avatard.json", getenv("AVATAR_SOURCE_ROOT"));
+    const char *ref[] = {"--config", refcfg, NULL};
+    CHECK(daemon_start(&def, ref) == 0, "configs/avatard.json starts the daemon");
+    if (def.port > 0)
+        CHECK(daemon_stop(&def, NULL) == 0, "and it stops cleanly");
+
     const char *dir = tmp;
     char cfg[4200];
     snprintf(cfg, sizeof cfg, "%s/bad.json", dir);

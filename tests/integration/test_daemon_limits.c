@@ -1,0 +1,121 @@
+/* test_daemon_limits: limits that hold under abuse. A client that never
+ * says hello is closed after the hello timeout; past max_connections a new
+ * session is told server_full and closed while the others carry on; a
+ * speaker sending ten times faster than real time is throttled (rate_limited)
+ * and costs the workers no more than real time. */
+#include "av_test.h"
+#include "daemon_harness.h"
+#include "ws_client.h"
+
+#include "av_proto.h"
+
+static wsc_world world;
+
+static int is_closed(void *ud) { return ((wsc_client *)ud)->closed; }
+
+static long metric(int port, const char *name)
+{
+    static char buf[1 << 16];
+    if (http_get(port, "/metrics", buf, sizeof buf) != 200)
+        return -1;
+    char key[128];
+    snprintf(key, sizeof key, "\n%s ", name);
+    const char *p = strstr(buf, key);
+    return p ? atol(p + strlen(key)) : -1;
+}
+
+static void hello(wsc_client *c, const char *role, const char *avatar)
+{
+    char msg[256];
+    snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"%s\"%s%s%s}",
+             role, avatar ? ",\"avatar\":\"" : "", avatar ? avatar : "", avatar ? "\"" : "");
+    wsc_send_text(c, msg);
+}
+
+int main(void)
+{
+    const char *dir = av_test_tmpdir();
+    char cfg[4200], text[8192];
+    snprintf(cfg, sizeof cfg, "%s/limits.json", dir);
+    snprintf(text, sizeof text,
+             "{\"port\": 0, \"limits\": {\"hello_timeout_ms\": 600, \"max_connections\": 3,"
+             " \"audio_burst_ms\": 500}, \"rooms\": {\"lobby\": {\"controller\": \"%s\","
+             " \"model\": \"%s\"}}}",
+             getenv("AVATAR_FIXTURE_CONTROLLER"), getenv("AVATAR_FIXTURE_MODEL"));
+    av_test_write(cfg, text);
+    daemon_proc d;
+    const char *args[] = {"--config", cfg, NULL};
+    if (daemon_start(&d, args) != 0) {
+        CHECK(0, "the daemon starts");
+        return av_test_end();
+    }
+    wsc_world_init(&world, d.port);
+
+    /* Hello timeout. */
+    wsc_client mute;
+    wsc_connect(&world, &mute, NULL);
+    double t0 = wsc_now();
+    wsc_wait(&world, 3, is_closed, &mute);
+    double took = wsc_now() - t0;
+    CHECK(mute.closed && mute.close_code == 4000 + AVP_ERR_HELLO_TIMEOUT,
+          "a silent client is closed with 4008 (got %d)", mute.close_code);
+    CHECK(took > 0.5 && took < 2.0, "after the 600 ms hello timeout (%.2f s)", took);
+    CHECK(wsc_find(&mute, 0, "\"hello_timeout\"") >= 0, "and told why");
+    wsc_client_free(&mute);
+
+    /* Max connections: three in, the fourth told server_full. */
+    wsc_client c[4];
+    for (int i = 0; i < 3; i++) {
+        wsc_connect(&world, &c[i], NULL);
+        hello(&c[i], "listener", NULL);
+    }
+    wsc_wait(&world, 1.0, NULL, NULL);
+    wsc_connect(&world, &c[3], NULL);
+    wsc_wait(&world, 3, is_closed, &c[3]);
+    CHECK(c[3].closed && c[3].close_code == 4000 + AVP_ERR_SERVER_FULL &&
+              wsc_find(&c[3], 0, "\"server_full\"") >= 0,
+          "the fourth session is refused with server_full (close %d)", c[3].close_code);
+    for (int i = 0; i < 3; i++)
+        wsc_send_text(&c[i], "{\"type\":\"ping\",\"client_time\":7}");
+    wsc_wait(&world, 1.0, NULL, NULL);
+    int alive = 0;
+    for (int i = 0; i < 3; i++)
+        alive += !c[i].closed && wsc_find(&c[i], 0, "\"pong\"") >= 0;
+    CHECK(alive == 3, "the three existing sessions are unaffected (%d answer)", alive);
+    for (int i = 0; i < 4; i++) {
+        wsc_close(&c[i]);
+        wsc_client_free(&c[i]);
+    }
+    wsc_wait(&world, 0.5, NULL, NULL);
+
+    /* Audio at 10x real time: 2 s of audio sent in 0.2 s. */
+    wsc_client s;
+    wsc_connect(&world, &s, NULL);
+    hello(&s, "speaker", "zed");
+    wsc_wait(&world, 1.0, NULL, NULL);
+    long before = metric(d.port, "avatar_audio_frames_in_total");
+    uint8_t pkt[3] = {0x08, 0xAA, 0x55}; /* SILK 20 ms; the content does not matter here */
+    for (int i = 0; i < 100; i++) {
+        avp_audio a = {.duration = 960, .seq = (uint32_t)i, .opus = pkt, .opus_len = sizeof pkt};
+        uint8_t buf[64];
+        avp_error e;
+        size_t n = avp_audio_encode(&a, buf, sizeof buf, &e);
+        wsc_send(&s, buf, n, 1);
+        if (i % 10 == 9)
+            wsc_wait(&world, 0.02, NULL, NULL);
+    }
+    wsc_wait(&world, 1.0, NULL, NULL);
+    long accepted = metric(d.port, "avatar_audio_frames_in_total") - before;
+    CHECK(wsc_find(&s, 0, "\"rate_limited\"") >= 0, "the flooding speaker is told rate_limited");
+    CHECK(accepted >= 20 && accepted <= 45, "only real time plus the 500 ms burst gets through: "
+          "%ld of 100 packets (0.2 s + 0.5 s of audio = 35)", accepted);
+    CHECK(!s.closed, "throttled, not cut");
+    CHECK(metric(d.port, "avatar_rate_limited_total") >= 50, "drops counted");
+    wsc_close(&s);
+    wsc_wait(&world, 0.3, NULL, NULL);
+    wsc_client_free(&s);
+    double secs;
+    CHECK(daemon_stop(&d, &secs) == 0, "clean exit");
+    wsc_world_free(&world);
+    return av_test_end();
+}

@@ -37,7 +37,8 @@ static void write_config(const char *path, const char *extra)
     char text[8192];
     snprintf(text, sizeof text,
              "{\"port\": 0, \"look_ahead_ms\": 150, \"workers\": 2,"
-             " \"limits\": {\"max_message_bytes\": 8192, \"send_queue_bytes\": 65536},"
+             " \"limits\": {\"max_message_bytes\": 8192, \"send_queue_bytes\": 65536,"
+             " \"audio_burst_ms\": 60000},"  /* the slow-listener flood must get through */
              " \"rooms\": {\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"}}%s}",
              fixture("AVATAR_FIXTURE_CONTROLLER"), fixture("AVATAR_FIXTURE_MODEL"), extra);
     av_test_write(path, text);

@@ -18,6 +18,10 @@ project('avatar', 'c',
 
 cc = meson.get_compiler('c')
 add_project_arguments('-D_GNU_SOURCE', language : 'c')
+if get_option('fuzz')
+  # Coverage for libFuzzer in everything; the harnesses link the fuzzer itself.
+  add_project_arguments('-fsanitize=fuzzer-no-link', language : 'c')
+endif
 
 m_dep       = cc.find_library('m')
 thread_dep  = dependency('threads')

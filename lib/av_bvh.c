@@ -378,7 +378,7 @@ static void sb_printf(sbuf *sb, const char *fmt, ...)
     for (;;) {
         va_list ap;
         va_start(ap, fmt);
-        int n = vsnprintf(sb->s + sb->len, sb->cap - sb->len, fmt, ap);
+        int n = vsnprintf(sb->s ? sb->s + sb->len : NULL, sb->cap - sb->len, fmt, ap);
         va_end(ap);
         if (n < 0) {
             sb->oom = 1;

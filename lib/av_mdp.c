@@ -140,7 +140,8 @@ typedef struct cand { float S; int32_t b; } cand;
 static int cmp_cand(const void *x, const void *y)
 {
     const cand *a = x, *b = y;
-    return (a->S > b->S) - (a->S < b->S) ? (a->S > b->S) - (a->S < b->S) : a->b - b->b;
+    int by_s = (a->S > b->S) - (a->S < b->S);
+    return by_s ? by_s : a->b - b->b;
 }
 
 /* Rebuilds the sorted candidate lists for a larger theta. */

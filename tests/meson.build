@@ -91,3 +91,6 @@ if node.found()
 endif
 
 subdir('bench')
+if get_option('fuzz')
+  subdir('fuzz')
+endif

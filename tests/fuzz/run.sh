@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# Runs every libFuzzer harness for SECONDS each with its seed corpus, and
+# prints executions and findings per harness. Usage: run.sh BUILD_DIR SECONDS
+# (ninja -C build-fuzz fuzz runs them for 60 s; .ci/run for 20 s).
+# Exit status 1 if any harness found a crash, leak or UB report.
+set -uo pipefail
+bin="$1"; secs="${2:-60}"
+src="$(cd "$(dirname "$0")/../.." && pwd)"
+data="${AVATAR_SHARED_DATA:-$src/../shared/data}"
+work="$bin/fuzz-work"
+mkdir -p "$work"
+seed() { # name, files...
+    local d="$work/corpus-$1"; shift
+    mkdir -p "$d"
+    for f in "$@"; do [ -f "$f" ] && cp -f "$f" "$d/" 2>/dev/null; done
+    echo "$d"
+}
+# Seeds: the protocol's test vectors (as raw frames and texts), real files.
+vec="$work/vectors"; mkdir -p "$vec/bin" "$vec/json"
+python3 - "$src/proto/vectors/vectors.json" "$vec" <<'PY' 2>/dev/null || true
+import json, sys, os
+v = json.load(open(sys.argv[1])); out = sys.argv[2]
+cases = v.get("cases", v) if isinstance(v, dict) else v
+for i, c in enumerate(cases if isinstance(cases, list) else []):
+    if "hex" in c:
+        open(os.path.join(out, "bin", "%d" % i), "wb").write(bytes.fromhex(c["hex"]))
+    if "text" in c:
+        open(os.path.join(out, "json", "%d" % i), "w").write(c["text"])
+PY
+declare -A corpus maxlen
+corpus[proto_frames]="$vec/bin";  maxlen[proto_frames]=8192
+corpus[proto_json]="$vec/json";   maxlen[proto_json]=8192
+corpus[bvh]=$(seed bvh "$data"/library/bandai-namco/dataset-1/dataset-1_bow_active_001.bvh); maxlen[bvh]=200000
+corpus[files]=$(seed files); maxlen[files]=300000
+for f in "$src/configs/default/model.avm" "$bin/../../configs/default-controller.avc"; do
+    [ -f "$f" ] && { printf '\001' | cat - "$f" > "${corpus[files]}/model-$(basename "$f")"; printf '\002' | cat - "$f" > "${corpus[files]}/ctl-$(basename "$f")"; }
+done
+lib="$bin/../../configs/default-library/library.avl"
+[ -f "$lib" ] && { printf '\000' | cat - "$lib" > "${corpus[files]}/library.avl"; }
+corpus[textgrid]=$(seed textgrid "$data"/cospeech/*.TextGrid); maxlen[textgrid]=100000
+corpus[prosody_opus]=$(seed prosody_opus); maxlen[prosody_opus]=4096
+corpus[config]=$(seed config "$src/configs/avatard.json"); maxlen[config]=8192
+status=0
+printf '%-14s %14s %10s  %s\n' harness executions exec/s result
+for h in proto_frames proto_json bvh files textgrid prosody_opus config; do
+    exe="$bin/fuzz_$h"
+    [ -x "$exe" ] || { echo "$h: not built"; status=1; continue; }
+    log="$work/$h.log"
+    ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
+        "$exe" -max_total_time="$secs" -max_len="${maxlen[$h]}" -print_final_stats=1 \
+        -artifact_prefix="$work/$h-" "${corpus[$h]}" >"$log" 2>&1
+    rc=$?
+    runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$')
+    speed=$(grep -o 'stat::average_exec_per_sec: *[0-9]*' "$log" | grep -o '[0-9]*$')
+    if [ $rc -eq 0 ]; then res="no crash, leak or UB"; else res="FOUND (see $log)"; status=1; fi
+    printf '%-14s %14s %10s  %s\n' "$h" "${runs:-?}" "${speed:-?}" "$res"
+done
+exit $status

@@ -46,6 +46,7 @@ lib_sources = files(
   'av_png.c',
   'av_render.c',
   'av_corpus.c',
+  'av_rttm.c',
 )
 
 libcrypto_dep = dependency('libcrypto')

@@ -43,6 +43,7 @@ unit_tests = {
   'gen_tentacles' : [jansson_dep],
   'render' : [],
   'gen_realdata' : [],
+  'rttm' : [],
 }
 
 foreach name, extra_deps : unit_tests

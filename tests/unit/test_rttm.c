@@ -1,0 +1,146 @@
+/* test_rttm: the RTTM reader on a file written here (several recordings,
+ * comments, other row types, unsorted rows), on the real AMI turn files,
+ * and on malformed rows, whose errors name the file and the line. */
+#include "av_test.h"
+#include "av_rttm.h"
+
+#include <math.h>
+
+static char path[4200];
+
+static int read_text(const char *text, const char *id, av_rttm *r, av_error *err)
+{
+    av_test_write(path, text);
+    return av_rttm_read(path, id, r, err);
+}
+
+static void written_file(void)
+{
+    av_rttm r;
+    av_error err;
+    int rc = read_text(";; a comment\n"
+                       "SPKR-INFO mtg 1 <NA> <NA> <NA> unknown alice <NA>\n"
+                       "SPEAKER mtg 1 2.50 1.00 <NA> <NA> bob <NA> <NA>\n"
+                       "SPEAKER other 1 0.00 9.00 <NA> <NA> carol <NA> <NA>\n"
+                       "\n"
+                       "SPEAKER\tmtg 1   0.04 0.06 <NA> <NA> alice <NA> <NA>\n"
+                       "SPEAKER mtg 1 3.00 0.50 <NA> <NA> alice <NA> <NA>\n"
+                       "SPEAKER mtg 1 4.00 0 <NA> <NA> alice <NA> <NA>\n",
+                       "mtg", &r, &err);
+    CHECK(rc == 0, "%s", err.msg);
+    if (rc)
+        return;
+    CHECK(r.nspeakers == 2, "%d speakers", r.nspeakers);
+    CHECK(r.nturns == 3, "%d turns (a zero-length one is dropped)", r.nturns);
+    CHECK(strcmp(r.speakers[0], "bob") == 0 && strcmp(r.speakers[1], "alice") == 0,
+          "names in order of appearance");
+    CHECK(fabs(r.turns[0].start - 0.04) < 1e-9 && fabs(r.turns[0].end - 0.10) < 1e-9 &&
+              r.turns[0].speaker == 1, "first turn sorted first: %g..%g", r.turns[0].start,
+          r.turns[0].end);
+    CHECK(fabs(r.turns[1].start - 2.5) < 1e-9 && r.turns[1].speaker == 0, "bob's turn second");
+    /* 20 ms frames: alice's 0.04..0.10 covers frames 2,3,4; 3.00..3.50 covers 150..174 */
+    unsigned char mask[200];
+    int n = av_rttm_mask(&r, 1, 0.02, 200, mask);
+    CHECK(n == 3 + 25, "alice: %d frames marked", n);
+    CHECK(mask[1] == 0 && mask[2] == 1 && mask[4] == 1 && mask[5] == 0, "turn edges");
+    CHECK(mask[149] == 0 && mask[150] == 1 && mask[174] == 1 && mask[175] == 0, "second turn");
+    n = av_rttm_mask(&r, 0, 0.02, 200, mask);
+    CHECK(n == 50 && mask[124] == 0 && mask[125] == 1 && mask[174] == 1, "bob: %d", n);
+    av_rttm_free(&r);
+
+    rc = read_text("SPEAKER a 1 0 1 <NA> <NA> x <NA> <NA>\nSPEAKER b 1 0 1 <NA> <NA> y <NA> <NA>\n",
+                   "c", &r, &err);
+    CHECK(rc == -1, "no rows for the id");
+    if (rc) {
+        CHECK_ERR(err.msg, "no SPEAKER rows for file id 'c'");
+        CHECK_ERR(err.msg, "a, b");
+    }
+}
+
+static void malformed(void)
+{
+    static const struct { const char *text, *fragment; } cases[] = {
+        {"SPEAKER m 1 0 1 <NA> <NA> x <NA> <NA>\nSPEAKER m 1 0.5\n", ":2: SPEAKER row has 4 fields"},
+        {"\n\nSPEAKER m 1 zero 1 <NA> <NA> x <NA> <NA>\n", ":3: SPEAKER row: start 'zero' is not a number"},
+        {"SPEAKER m 1 1 -2 <NA> <NA> x <NA> <NA>\n", ":1: SPEAKER row: duration -2 is negative"},
+        {"SPEAKER m 1 1 nan <NA> <NA> x <NA> <NA>\n", ":1: SPEAKER row: duration 'nan' is not a number"},
+        {"SPEAKER m 1 1 2 <NA> <NA> x <NA> <NA> 1 2 3 4 5 6 7 8\n", ":1: SPEAKER row has"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        av_rttm r;
+        av_error err;
+        int rc = read_text(cases[i].text, "m", &r, &err);
+        CHECK(rc == -1, "case %zu accepted", i);
+        if (rc) {
+            CHECK_ERR(err.msg, cases[i].fragment);
+            CHECK_ERR(err.msg, "rttm");
+        }
+    }
+    av_rttm r;
+    av_error err;
+    CHECK(av_rttm_read("/nonexistent/x.rttm", "m", &r, &err) == -1, "missing file");
+}
+
+static void file_ids(void)
+{
+    char id[64];
+    av_rttm_file_id("../shared/data/speech/ami/trn00.wav", id, sizeof id);
+    CHECK(strcmp(id, "trn00") == 0, "%s", id);
+    av_rttm_file_id("a.b/c.d.wav", id, sizeof id);
+    CHECK(strcmp(id, "c.d") == 0, "%s", id);
+    av_rttm_file_id("plain", id, sizeof id);
+    CHECK(strcmp(id, "plain") == 0, "%s", id);
+}
+
+/* Every recording of the AMI excerpt: turns inside the 30 s, sorted, and
+ * the speakers of trn00 as the file lists them. */
+static void real_files(void)
+{
+    char rttm[4200];
+    snprintf(rttm, sizeof rttm, "%s", av_test_data("speech/ami/debug.train.rttm"));
+    const char *ids[] = {"trn00", "trn01", "trn02", "trn03", "trn04", "trn05", "trn06",
+                         "trn07", "trn08", "trn09"};
+    int total = 0;
+    for (int i = 0; i < 10; i++) {
+        av_rttm r;
+        av_error err;
+        int rc = av_rttm_read(rttm, ids[i], &r, &err);
+        CHECK(rc == 0, "%s: %s", ids[i], err.msg);
+        if (rc)
+            continue;
+        total += r.nturns;
+        for (int t = 0; t < r.nturns; t++) {
+            CHECK(r.turns[t].start >= 0 && r.turns[t].end <= 30.5 && r.turns[t].end > r.turns[t].start,
+                  "%s turn %d: %g..%g", ids[i], t, r.turns[t].start, r.turns[t].end);
+            CHECK(t == 0 || r.turns[t].start >= r.turns[t - 1].start, "%s sorted", ids[i]);
+        }
+        if (strcmp(ids[i], "trn00") == 0)
+            CHECK(r.nspeakers == 3 && r.nturns == 14, "trn00: %d speakers, %d turns", r.nspeakers,
+                  r.nturns);
+        av_rttm_free(&r);
+    }
+    /* every SPEAKER row of the file belongs to one of its recordings */
+    FILE *f = fopen(rttm, "r");
+    int rows = 0;
+    char line[512];
+    while (f && fgets(line, sizeof line, f))
+        rows += strncmp(line, "SPEAKER ", 8) == 0;
+    if (f)
+        fclose(f);
+    CHECK(total == rows, "%d turns read, %d rows", total, rows);
+    av_rttm r;
+    av_error err;
+    const char *dev = av_test_data("speech/ami/debug.development.rttm");
+    CHECK(av_rttm_read(dev, "dev00", &r, &err) == 0 && r.nspeakers >= 2, "dev00: %s", err.msg);
+    av_rttm_free(&r);
+}
+
+int main(void)
+{
+    snprintf(path, sizeof path, "%s/t.rttm", av_test_tmpdir());
+    written_file();
+    malformed();
+    file_ids();
+    real_files();
+    return av_test_end();
+}

@@ -24,6 +24,7 @@ static const struct command {
     {"prosody", cmd_prosody, "syllables, pitch and intensity of a recording"},
     {"library", cmd_library, "build, generate and inspect motion libraries (BVH clips -> segments)"},
     {"render", cmd_render, "draw BVH frames as stick figures into a PNG"},
+    {"loadtest", cmd_loadtest, "replay recorded voices against a running avatard, check and time it"},
 };
 
 #define NCOMMANDS (int)(sizeof COMMANDS / sizeof COMMANDS[0])

@@ -9,11 +9,12 @@ avatar_cli_sources = files(
   'cmd_prosody.c',
   'cmd_render.c',
   'cmd_model.c',
+  'cmd_loadtest.c',
 )
 
 avatar_exe = executable('avatar', avatar_cli_sources,
   include_directories : config_inc,
-  dependencies : [libavatar_dep, avproto_dep])
+  dependencies : [libavatar_dep, avproto_dep, lws_dep, jansson_dep, m_dep])
 
 avatard_sources = files(
   'avatard.c',

@@ -108,7 +108,9 @@ static void handle_audio(worker *w, cmd *c)
     avd_speaker *s = c->s;
     double t0 = avd_mono_s();
     av_error err;
-    if (av_gesture_feed_opus(s->g, c->data, (int)c->len, stream_s(s, c->stamp_us), &err) != 0) {
+    if (c->len == 0) {
+        /* a bare end-of-talk marker (PROTOCOL.md, Audio): no sound to decode */
+    } else if (av_gesture_feed_opus(s->g, c->data, (int)c->len, stream_s(s, c->stamp_us), &err) != 0) {
         atomic_fetch_add(&avd_stats.bad_frames, 1);
         avd_result *r = calloc(1, sizeof *r);
         if (r) {

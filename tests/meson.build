@@ -63,6 +63,7 @@ integration_tests = {
   'daemon_ws' : [libavatar_dep, avproto_dep, lws_dep, opus_dep, jansson_dep, m_dep],
   'daemon_auth' : [avproto_dep, lws_dep],
   'cli_generate' : [jansson_dep],
+  'loadtest' : [jansson_dep, m_dep],
 }
 foreach name, extra_deps : integration_tests
   exe = executable('test_' + name, 'integration' / 'test_' + name + '.c',

@@ -1,0 +1,125 @@
+/* test_loadtest: `avatar loadtest` against a real daemon: three speakers of
+ * an AMI conversation (its RTTM turns) and two listeners for a few seconds;
+ * the --json summary is complete and consistent (frames sent, events
+ * received, no errors or disconnects, latency quantiles finite and
+ * ordered, no violation) and agrees with what the daemon counted in
+ * /metrics. Bad inputs fail with a clear message and no run. */
+#include "av_test.h"
+#include "cli_run.h"
+#include "daemon_harness.h"
+
+#include <jansson.h>
+#include <math.h>
+
+static const char *fixture(const char *var)
+{
+    const char *v = getenv(var);
+    if (!v || access(v, R_OK) != 0) {
+        fprintf(stderr, "FAIL: fixture %s (%s) is missing; meson builds it\n", var, v ? v : "unset");
+        exit(1);
+    }
+    return v;
+}
+
+static long metric(int port, const char *name)
+{
+    static char buf[1 << 17];
+    if (http_get(port, "/metrics", buf, sizeof buf) != 200)
+        return -1;
+    char key[128];
+    snprintf(key, sizeof key, "\n%s ", name);
+    const char *p = strstr(buf, key);
+    return p ? atol(p + strlen(key)) : -1;
+}
+
+static double num(json_t *o, const char *key)
+{
+    json_t *v = json_object_get(o, key);
+    return json_is_number(v) ? json_number_value(v) : NAN;
+}
+
+static void short_run(int port, const char *wav, const char *rttm)
+{
+    char cmd[16384], out[1 << 16];
+    long frames0 = metric(port, "avatar_audio_frames_in_total");
+    snprintf(cmd, sizeof cmd, "%s loadtest --url ws://127.0.0.1:%d/ --speakers 3 --listeners 2 "
+             "--duration 6 --ramp 0.5 --conversation %s --rttm %s --json", cli_bin(), port, wav, rttm);
+    int rc = av_test_run(cmd, out, sizeof out);
+    CHECK(rc == 0, "loadtest exit %d: %s", rc, out);
+    json_t *o = json_loads(out, 0, NULL);
+    CHECK(o != NULL, "not JSON: %s", out);
+    if (!o)
+        return;
+    CHECK(num(o, "speakers") == 3 && num(o, "listeners") == 2, "counts of sessions");
+    CHECK(fabs(num(o, "seconds") - 6) < 0.5, "seconds %g", num(o, "seconds"));
+    double sent = num(o, "audio_frames_sent"), events = num(o, "events_received");
+    /* trn00's speakers talk about 1.9 s of its first 6 s (RTTM); at most 6 s x 3 x 50/s */
+    CHECK(sent >= 50 && sent <= 3 * 300 + 3, "audio frames sent %g", sent);
+    CHECK(events > 0, "events received %g", events);
+    CHECK(num(o, "errors") == 0, "errors %g: %s", num(o, "errors"),
+          json_string_value(json_object_get(o, "first_error")));
+    CHECK(num(o, "disconnects") == 0, "disconnects %g", num(o, "disconnects"));
+    CHECK(num(o, "late_events") >= 0 && num(o, "late_events") <= events, "late events");
+    json_t *lat = json_object_get(o, "event_latency_ms");
+    double p50 = num(lat, "p50"), p99 = num(lat, "p99"), max = num(lat, "max");
+    CHECK(isfinite(p50) && isfinite(p99) && isfinite(max), "latency %g %g %g", p50, p99, max);
+    CHECK(p50 >= 0 && p50 <= p99 && p99 <= max && max < 5000, "latency ordered: %g %g %g", p50,
+          p99, max);
+    json_t *v = json_object_get(o, "violations");
+    CHECK(num(v, "bad_segment") == 0 && num(v, "out_of_order") == 0 && num(v, "silent") == 0,
+          "violations");
+    /* the daemon received every frame we sent (end-of-talk markers included) */
+    long frames1 = metric(port, "avatar_audio_frames_in_total");
+    if (frames0 >= 0 && frames1 >= 0)
+        CHECK(frames1 - frames0 == (long)sent, "daemon counted %ld frames, we sent %g",
+              frames1 - frames0, sent);
+    else
+        CHECK(0, "no avatar_audio_frames_in_total in /metrics");
+    json_decref(o);
+}
+
+static void bad_inputs(int port, const char *wav, const char *dir)
+{
+    char cmd[16384], out[4096], rttm[4200];
+    snprintf(rttm, sizeof rttm, "%s/bad.rttm", dir);
+    av_test_write(rttm, "SPEAKER trn00 1 0.5 1.0 <NA> <NA> A <NA> <NA>\nSPEAKER trn00 1 x 1 <NA>\n");
+    snprintf(cmd, sizeof cmd, "%s loadtest --url ws://127.0.0.1:%d/ --speakers 1 --listeners 0 "
+             "--duration 1 --conversation %s --rttm %s 2>&1", cli_bin(), port, wav, rttm);
+    int rc = av_test_run(cmd, out, sizeof out);
+    CHECK(rc == 1, "malformed RTTM: exit %d", rc);
+    CHECK_ERR(out, "bad.rttm:2: SPEAKER row has 6 fields");
+    snprintf(cmd, sizeof cmd, "%s loadtest --url http://127.0.0.1:%d/ --speakers 1 --listeners 0 "
+             "--duration 1 --voice %s 2>&1", cli_bin(), port, wav);
+    rc = av_test_run(cmd, out, sizeof out);
+    CHECK(rc == 2, "http URL: exit %d", rc);
+    CHECK_ERR(out, "--url");
+    snprintf(cmd, sizeof cmd, "%s loadtest --url ws://127.0.0.1:%d/ --speakers 1 --listeners 0 "
+             "--duration 1 --conversation %s 2>&1", cli_bin(), port, wav);
+    rc = av_test_run(cmd, out, sizeof out);
+    CHECK(rc == 2, "conversation without rttm: exit %d", rc);
+    CHECK_ERR(out, "has no --rttm");
+}
+
+int main(void)
+{
+    char wav[4200], rttm[4200];
+    snprintf(wav, sizeof wav, "%s", av_test_data("speech/ami/trn00.wav"));
+    snprintf(rttm, sizeof rttm, "%s", av_test_data("speech/ami/debug.train.rttm"));
+    const char *dir = av_test_tmpdir();
+    char cfg[4200], text[8192];
+    snprintf(cfg, sizeof cfg, "%s/daemon.json", dir);
+    snprintf(text, sizeof text, "{\"port\": 0, \"look_ahead_ms\": 150, \"workers\": 2, \"rooms\": "
+             "{\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"}}}",
+             fixture("AVATAR_FIXTURE_CONTROLLER"), fixture("AVATAR_FIXTURE_MODEL"));
+    av_test_write(cfg, text);
+    daemon_proc d;
+    const char *args[] = {"--config", cfg, NULL};
+    int started = daemon_start(&d, args) == 0;
+    CHECK(started, "the daemon did not start");
+    if (!started)
+        return av_test_end();
+    short_run(d.port, wav, rttm);
+    bad_inputs(d.port, wav, dir);
+    CHECK(daemon_stop(&d, NULL) == 0, "daemon exit");
+    return av_test_end();
+}

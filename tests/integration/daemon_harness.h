@@ -57,6 +57,17 @@ static inline int read_until(int fd, char *buf, size_t cap, const char *needle, 
     return 0;
 }
 
+/* A file meson builds for the tests ($AVATAR_FIXTURE_CONTROLLER, ...), or exits failing. */
+static inline const char *daemon_fixture(const char *var)
+{
+    const char *v = getenv(var);
+    if (!v || access(v, R_OK) != 0) {
+        fprintf(stderr, "FAIL: fixture %s (%s) is missing; meson builds it\n", var, v ? v : "unset");
+        exit(1);
+    }
+    return v;
+}
+
 /* argv: extra arguments after the binary (NULL-terminated). */
 static inline int daemon_start(daemon_proc *d, const char *const *extra)
 {

@@ -22,16 +22,6 @@ static daemon_proc daemon_;
 
 /* ==== Fixture ==== */
 
-static const char *fixture(const char *var)
-{
-    const char *v = getenv(var);
-    if (!v || access(v, R_OK) != 0) {
-        fprintf(stderr, "FAIL: fixture %s (%s) is missing; meson builds it\n", var, v ? v : "unset");
-        exit(1);
-    }
-    return v;
-}
-
 static void write_config(const char *path, const char *extra)
 {
     char text[8192];
@@ -39,7 +29,7 @@ static void write_config(const char *path, const char *extra)
              "{\"port\": 0, \"look_ahead_ms\": 150, \"workers\": 2,"
              " \"limits\": {\"max_message_bytes\": 8192, \"send_queue_bytes\": 65536},"
              " \"rooms\": {\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"}}%s}",
-             fixture("AVATAR_FIXTURE_CONTROLLER"), fixture("AVATAR_FIXTURE_MODEL"), extra);
+             daemon_fixture("AVATAR_FIXTURE_CONTROLLER"), daemon_fixture("AVATAR_FIXTURE_MODEL"), extra);
     av_test_write(path, text);
 }
 

@@ -11,16 +11,6 @@
 #include <jansson.h>
 #include <math.h>
 
-static const char *fixture(const char *var)
-{
-    const char *v = getenv(var);
-    if (!v || access(v, R_OK) != 0) {
-        fprintf(stderr, "FAIL: fixture %s (%s) is missing; meson builds it\n", var, v ? v : "unset");
-        exit(1);
-    }
-    return v;
-}
-
 static long metric(int port, const char *name)
 {
     static char buf[1 << 17];
@@ -110,7 +100,7 @@ int main(void)
     snprintf(cfg, sizeof cfg, "%s/daemon.json", dir);
     snprintf(text, sizeof text, "{\"port\": 0, \"look_ahead_ms\": 150, \"workers\": 2, \"rooms\": "
              "{\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"}}}",
-             fixture("AVATAR_FIXTURE_CONTROLLER"), fixture("AVATAR_FIXTURE_MODEL"));
+             daemon_fixture("AVATAR_FIXTURE_CONTROLLER"), daemon_fixture("AVATAR_FIXTURE_MODEL"));
     av_test_write(cfg, text);
     daemon_proc d;
     const char *args[] = {"--config", cfg, NULL};

@@ -43,6 +43,7 @@ unit_tests = {
   'gen_tentacles' : [jansson_dep],
   'render' : [],
   'gen_realdata' : [],
+  'rttm' : [],
 }
 
 foreach name, extra_deps : unit_tests
@@ -69,6 +70,7 @@ integration_tests = {
   'daemon_auth' : [avproto_dep, lws_dep],
   'daemon_limits' : [avproto_dep, lws_dep],
   'cli_generate' : [jansson_dep],
+  'loadtest' : [jansson_dep, m_dep],
 }
 foreach name, extra_deps : integration_tests
   exe = executable('test_' + name, 'integration' / 'test_' + name + '.c',

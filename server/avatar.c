@@ -16,14 +16,13 @@ static const struct command {
     cli_command_fn run;
     const char *summary;
 } COMMANDS[] = {
-    {"library", cmd_library, "build and inspect motion libraries (BVH clips -> segments)"},
-    {"model", cmd_model, "train, evaluate and inspect inference models (motion x speech)"},
-    {"controller", cmd_controller, "build and inspect gesture controllers (library x model)"},
-    {"token", cmd_token, "mint an access token for avatard (auth enabled)"},
-    {"synth", cmd_synth, "animate a recording with a controller (offline or online) as BVH"},
-    {"prosody", cmd_prosody, "syllables, pitch and intensity of a recording"},
     {"library", cmd_library, "build, generate and inspect motion libraries (BVH clips -> segments)"},
     {"render", cmd_render, "draw BVH frames as stick figures into a PNG"},
+    {"prosody", cmd_prosody, "syllables, pitch and intensity of a recording"},
+    {"model", cmd_model, "train, evaluate and inspect inference models (motion x speech)"},
+    {"controller", cmd_controller, "build and inspect gesture controllers (library x model)"},
+    {"synth", cmd_synth, "animate a recording with a controller (offline or online) as BVH"},
+    {"token", cmd_token, "mint an access token for avatard (auth enabled)"},
     {"loadtest", cmd_loadtest, "replay recorded voices against a running avatard, check and time it"},
 };
 

@@ -12,7 +12,7 @@ cd "$(dirname "$0")"
 
 APT_PACKAGES=(gcc libc6-dev pkg-config meson ninja-build
               libuv1-dev libopus-dev libwebsockets-dev libjansson-dev libsndfile1-dev libssl-dev
-              python3 nodejs)
+              python3 nodejs openssl)
 
 install_deps() {
     local missing=() p

@@ -57,6 +57,8 @@ void avd_config_free(avd_config *cfg)
     free(cfg->listen);
     free(cfg->web_root);
     free(cfg->auth_secret);
+    free(cfg->tls_cert);
+    free(cfg->tls_key);
     room_free(&cfg->default_room);
     for (int i = 0; i < cfg->nrooms; i++)
         room_free(&cfg->rooms[i]);
@@ -239,6 +241,28 @@ static int load_auth(loader *L, json_t *o, avd_config *cfg)
     return 0;
 }
 
+static int load_tls(loader *L, json_t *o, avd_config *cfg)
+{
+    if (!json_is_object(o))
+        return av_error_set(L->err, "%s: 'tls' must be an object", L->path);
+    const char *k;
+    json_t *v;
+    json_object_foreach(o, k, v) {
+        int rc;
+        if (strcmp(k, "cert") == 0)
+            rc = get_path(L, v, "tls.cert", &cfg->tls_cert);
+        else if (strcmp(k, "key") == 0)
+            rc = get_path(L, v, "tls.key", &cfg->tls_key);
+        else
+            rc = av_error_set(L->err, "%s: unknown key 'tls.%s'", L->path, k);
+        if (rc)
+            return -1;
+    }
+    if (!cfg->tls_cert != !cfg->tls_key)
+        return av_error_set(L->err, "%s: 'tls' needs both 'cert' and 'key'", L->path);
+    return 0;
+}
+
 static int load_top(loader *L, const char *k, json_t *v, avd_config *cfg)
 {
     if (strcmp(k, "listen") == 0)
@@ -267,6 +291,8 @@ static int load_top(loader *L, const char *k, json_t *v, avd_config *cfg)
         return load_limits(L, v, cfg);
     if (strcmp(k, "auth") == 0)
         return load_auth(L, v, cfg);
+    if (strcmp(k, "tls") == 0)
+        return load_tls(L, v, cfg);
     if (k[0] == '_')
         return 0; /* "_comment" and friends */
     return av_error_set(L->err, "%s: unknown key '%s'", L->path, k);

@@ -28,6 +28,8 @@ typedef struct avd_config {
     int port;                 /* default 8080; 0 = any free port */
     int workers;              /* controller threads, 0 = number of cores */
     char *web_root;           /* static files served at / */
+    char *tls_cert;           /* PEM certificate and key: wss:// and https:// on the */
+    char *tls_key;            /* same listener; both NULL: plain ws:// and http:// */
     int auth_enabled;
     char *auth_secret;
     int look_ahead_ms;        /* decisions this far ahead of their start, default 150 */

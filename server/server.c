@@ -310,7 +310,8 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
     struct lws_context_creation_info info;
     memset(&info, 0, sizeof info);
     info.options = LWS_SERVER_OPTION_LIBUV | LWS_SERVER_OPTION_EXPLICIT_VHOSTS |
-                   LWS_SERVER_OPTION_VALIDATE_UTF8;
+                   LWS_SERVER_OPTION_VALIDATE_UTF8 |
+                   (cfg->tls_cert ? LWS_SERVER_OPTION_DO_SSL_GLOBAL_INIT : 0);
     info.foreign_loops = loops;
     info.protocols = protocols;
     info.count_threads = 1;
@@ -329,7 +330,12 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
     info.protocols = protocols;
     info.mounts = srv->mounts;
     info.vhost_name = "avatard";
-    info.options = LWS_SERVER_OPTION_LIBUV | LWS_SERVER_OPTION_VALIDATE_UTF8;
+    /* TLS on this same listener when a certificate is given (the vhost's own
+     * options must ask for it too, or lws serves plain text). */
+    info.options = LWS_SERVER_OPTION_LIBUV | LWS_SERVER_OPTION_VALIDATE_UTF8 |
+                   (cfg->tls_cert ? LWS_SERVER_OPTION_DO_SSL_GLOBAL_INIT : 0);
+    info.ssl_cert_filepath = cfg->tls_cert;
+    info.ssl_private_key_filepath = cfg->tls_key;
     srv->vhost = lws_create_vhost(srv->lws, &info);
     if (!srv->vhost) {
         lws_context_destroy(srv->lws);
@@ -338,8 +344,9 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
         avd_http_mounts_free(srv->mounts);
         uv_loop_close(&srv->loop);
         free_rooms(srv);
-        return av_error_set(err, "cannot listen on %s:%d (address in use, or not an address "
-                            "of this machine)", cfg->listen, cfg->port);
+        return av_error_set(err, "cannot listen on %s:%d (address in use, not an address of "
+                            "this machine, or a TLS certificate/key that does not load)",
+                            cfg->listen, cfg->port);
     }
     srv->port = lws_get_vhost_listen_port(srv->vhost);
     srv->workers = avd_workers_start(cfg->workers, &srv->loop, on_results, srv);

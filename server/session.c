@@ -209,6 +209,7 @@ static int check_token(avd_session *s, const avp_hello *h)
         avd_session_error(s, e.code, "%s", e.msg);
         return -1;
     }
+    s->token_expires = tok.expires;
     return 0;
 }
 
@@ -530,6 +531,11 @@ static void on_established(avd_session *s, struct lws *wsi)
 
 void avd_session_check_timeouts(avd_session *s, uint64_t now)
 {
+    /* A token's rights end at its expiry, even mid-session. */
+    if (s->token_expires && !s->close_code && (int64_t)(now / 1000000u) >= s->token_expires) {
+        avd_session_error(s, AVP_ERR_TOKEN_EXPIRED, "the session's token expired");
+        return;
+    }
     if (!s->hello_done && !s->close_code &&
         now - s->opened_us > (uint64_t)s->srv->cfg->hello_timeout_ms * 1000u)
         avd_session_error(s, AVP_ERR_HELLO_TIMEOUT, "no hello within %d ms",

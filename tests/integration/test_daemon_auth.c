@@ -99,6 +99,17 @@ int main(void)
     tok[strlen(tok) - 2] ^= 1;
     expect_refused("tampered token", "speaker", "erin", tok, "bad_token");
 
+    /* A token that runs out mid-session ends the session at its expiry. */
+    wsc_client brief;
+    mint(SECRET, "lobby", "gwen", AVP_ROLE_SPEAKER, 2, tok);
+    join(&brief, "speaker", "gwen", tok);
+    CHECK(wsc_find(&brief, 0, "\"welcome\"") >= 0, "a 2-second token is welcomed");
+    wsc_wait(&world, 4, is_closed, &brief);
+    CHECK(brief.closed && brief.close_code == 4000 + AVP_ERR_TOKEN_EXPIRED &&
+              wsc_find(&brief, 0, "\"token_expired\"") >= 0,
+          "and closed with token_expired when it runs out (close %d)", brief.close_code);
+    wsc_client_free(&brief);
+
     wsc_send_text(&good, "{\"type\":\"ping\",\"client_time\":1}");
     wsc_wait(&world, 2, NULL, NULL);
     CHECK(wsc_find(&good, 0, "\"pong\"") >= 0 && !good.closed, "the good session carries on");

@@ -39,7 +39,7 @@ int main(void)
     snprintf(cfg, sizeof cfg, "%s/limits.json", dir);
     snprintf(text, sizeof text,
              "{\"port\": 0, \"limits\": {\"hello_timeout_ms\": 600, \"max_connections\": 3,"
-             " \"audio_burst_ms\": 500}, \"rooms\": {\"lobby\": {\"controller\": \"%s\","
+             " \"audio_burst_ms\": 500, \"max_speakers_per_room\": 1}, \"rooms\": {\"lobby\": {\"controller\": \"%s\","
              " \"model\": \"%s\"}}}",
              getenv("AVATAR_FIXTURE_CONTROLLER"), getenv("AVATAR_FIXTURE_MODEL"));
     av_test_write(cfg, text);
@@ -110,6 +110,15 @@ int main(void)
     CHECK(accepted >= 20 && accepted <= 45, "only real time plus the 500 ms burst gets through: "
           "%ld of 100 packets (0.2 s + 0.5 s of audio = 35)", accepted);
     CHECK(!s.closed, "throttled, not cut");
+    /* One speaker per room here: a second one is refused. */
+    wsc_client s2;
+    wsc_connect(&world, &s2, NULL);
+    hello(&s2, "speaker", "yan");
+    wsc_wait(&world, 3, is_closed, &s2);
+    CHECK(s2.closed && s2.close_code == 4000 + AVP_ERR_ROOM_FULL &&
+              wsc_find(&s2, 0, "\"room_full\"") >= 0,
+          "a speaker past max_speakers_per_room gets room_full (close %d)", s2.close_code);
+    wsc_client_free(&s2);
     CHECK(metric(d.port, "avatar_rate_limited_total") >= 50, "drops counted");
     wsc_close(&s);
     wsc_wait(&world, 0.3, NULL, NULL);

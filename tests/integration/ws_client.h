@@ -47,6 +47,7 @@ typedef struct wsc_client {
 typedef struct wsc_world {
     struct lws_context *ctx;
     int port;
+    int tls;                     /* wss:// (self-signed certificates accepted) */
     lws_sorted_usec_list_t tick; /* wakes lws_service() so waits stay bounded */
 } wsc_world;
 
@@ -137,18 +138,22 @@ static inline int wsc_callback(struct lws *wsi, enum lws_callback_reasons reason
 static struct lws_protocols wsc_protocols[] = {
     {"avatar.v1", wsc_callback, 0, 1 << 16, 0, NULL, 0}, {NULL, NULL, 0, 0, 0, NULL, 0}};
 
-static inline int wsc_world_init(wsc_world *w, int port)
+static inline int wsc_world_init_tls(wsc_world *w, int port, int tls)
 {
     struct lws_context_creation_info info;
     memset(&info, 0, sizeof info);
     info.port = CONTEXT_PORT_NO_LISTEN;
+    info.options = tls ? LWS_SERVER_OPTION_DO_SSL_GLOBAL_INIT : 0;
     info.protocols = wsc_protocols;
     lws_set_log_level(0, NULL);
     memset(w, 0, sizeof *w);
     w->ctx = lws_create_context(&info);
     w->port = port;
+    w->tls = tls;
     return w->ctx ? 0 : -1;
 }
+
+static inline int wsc_world_init(wsc_world *w, int port) { return wsc_world_init_tls(w, port, 0); }
 
 static inline void wsc_world_free(wsc_world *w)
 {
@@ -171,6 +176,9 @@ static inline int wsc_connect(wsc_world *w, wsc_client *c, const char *protocol)
     ci.local_protocol_name = "avatar.v1";
     ci.userdata = c;
     ci.pwsi = &c->wsi;
+    if (w->tls)
+        ci.ssl_connection = LCCSCF_USE_SSL | LCCSCF_ALLOW_SELFSIGNED |
+                            LCCSCF_SKIP_SERVER_CERT_HOSTNAME_CHECK;
     return lws_client_connect_via_info(&ci) ? 0 : -1;
 }
 

@@ -32,6 +32,8 @@ void avd_config_default(avd_config *cfg)
     cfg->send_queue_bytes = 1 << 20;
     cfg->hello_timeout_ms = 10000;
     cfg->audio_burst_ms = 1000;
+    cfg->idle_timeout_s = 300;
+    cfg->connections_per_ip = 20;
     cfg->default_room.controller = strdup(AV_BUILD_ROOT "/configs/default-controller.avc");
     cfg->default_room.model = strdup(AV_SOURCE_ROOT "/configs/default/model.avm");
     cfg->default_room.voice_relay = 1;
@@ -59,6 +61,8 @@ void avd_config_free(avd_config *cfg)
     free(cfg->auth_secret);
     free(cfg->tls_cert);
     free(cfg->tls_key);
+    for (int i = 0; i < cfg->norigins; i++)
+        free(cfg->origins[i]);
     room_free(&cfg->default_room);
     for (int i = 0; i < cfg->nrooms; i++)
         room_free(&cfg->rooms[i]);
@@ -210,6 +214,10 @@ static int load_limits(loader *L, json_t *o, avd_config *cfg)
             rc = get_int(L, v, key, 100, 600000, &cfg->hello_timeout_ms);
         else if (strcmp(k, "audio_burst_ms") == 0)
             rc = get_int(L, v, key, 100, 60000, &cfg->audio_burst_ms);
+        else if (strcmp(k, "idle_timeout_s") == 0)
+            rc = get_int(L, v, key, 1, 86400, &cfg->idle_timeout_s);
+        else if (strcmp(k, "connections_per_ip") == 0)
+            rc = get_int(L, v, key, 1, 100000, &cfg->connections_per_ip);
         else
             rc = av_error_set(L->err, "%s: unknown key '%s'", L->path, key);
         if (rc)
@@ -293,6 +301,18 @@ static int load_top(loader *L, const char *k, json_t *v, avd_config *cfg)
         return load_auth(L, v, cfg);
     if (strcmp(k, "tls") == 0)
         return load_tls(L, v, cfg);
+    if (strcmp(k, "allowed_origins") == 0) {
+        if (!json_is_array(v) || json_array_size(v) > 32)
+            return av_error_set(L->err, "%s: 'allowed_origins' must be an array of up to 32 "
+                                "origins", L->path);
+        for (size_t i = 0; i < json_array_size(v); i++) {
+            json_t *o = json_array_get(v, i);
+            if (!json_is_string(o))
+                return av_error_set(L->err, "%s: allowed_origins[%zu] must be a string", L->path, i);
+            cfg->origins[cfg->norigins++] = strdup(json_string_value(o));
+        }
+        return 0;
+    }
     if (k[0] == '_')
         return 0; /* "_comment" and friends */
     return av_error_set(L->err, "%s: unknown key '%s'", L->path, k);

@@ -40,6 +40,10 @@ typedef struct avd_config {
     int send_queue_bytes;     /* per client, before coalescing then disconnecting */
     int hello_timeout_ms;     /* a session must say hello within this */
     int audio_burst_ms;       /* audio accepted ahead of real time before throttling */
+    int idle_timeout_s;       /* nothing received for this long: closed (1001 idle) */
+    int connections_per_ip;   /* new connections per second from one address */
+    int norigins;             /* browsers' Origin must be one of these (0: any) */
+    char *origins[32];
     int create_rooms;         /* rooms not in the config are created on first join */
     avd_room_config default_room; /* template for created rooms (name unused) */
     int nrooms;

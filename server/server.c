@@ -143,6 +143,24 @@ void avd_server_session_closed(avd_server *srv, avd_session *s)
     }
 }
 
+/* A fixed table hashed by address: one slot per address per second. Two
+ * addresses sharing a slot share its budget; with 256 slots that is rare,
+ * and it errs on the side of refusing, never of letting a flood through. */
+int avd_server_admit_ip(avd_server *srv, const char *ip)
+{
+    uint32_t h = 2166136261u;
+    for (const char *p = ip; *p; p++)
+        h = (h ^ (uint8_t)*p) * 16777619u;
+    uint64_t second = avd_now_us() / 1000000u;
+    __typeof__(srv->ip_rate[0]) *slot = &srv->ip_rate[h % 256];
+    if (slot->second != second || strcmp(slot->ip, ip) != 0) {
+        slot->second = second;
+        slot->count = 0;
+        snprintf(slot->ip, sizeof slot->ip, "%s", ip);
+    }
+    return ++slot->count <= (uint32_t)srv->cfg->connections_per_ip;
+}
+
 /* ==== Worker results → clients ==== */
 
 static void send_telemetry(avd_session *s, const avd_result *r)

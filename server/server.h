@@ -39,6 +39,8 @@ typedef struct avd_server {
     avd_session **sessions;
     int nsessions, capsessions;
     unsigned long long session_serial;
+    /* new connections per address in the current second (per-IP rate) */
+    struct { char ip[48]; uint32_t count; uint64_t second; } ip_rate[256];
 } avd_server;
 
 /* Loads the rooms, binds and prepares everything; on failure fills err. */
@@ -52,5 +54,7 @@ uint32_t avd_server_register(avd_server *srv, avd_session *s);
 void avd_server_unregister(avd_server *srv, avd_session *s);
 void avd_server_session_opened(avd_server *srv, avd_session *s);
 void avd_server_session_closed(avd_server *srv, avd_session *s);
+/* 1 if a new connection from ip is within limits.connections_per_ip. */
+int avd_server_admit_ip(avd_server *srv, const char *ip);
 
 #endif

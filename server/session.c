@@ -519,7 +519,7 @@ static void on_established(avd_session *s, struct lws *wsi)
     memset(s, 0, sizeof *s);
     s->wsi = wsi;
     s->srv = lws_context_user(lws_get_context(wsi));
-    s->opened_us = avd_now_us();
+    s->opened_us = s->last_rx_us = avd_now_us();
     avd_server_session_opened(s->srv, s);
     /* Over the limit: accepted only to be told why, then closed. */
     if (s->srv->nsessions > s->srv->cfg->max_connections) {
@@ -534,6 +534,11 @@ void avd_session_check_timeouts(avd_session *s, uint64_t now)
     /* A token's rights end at its expiry, even mid-session. */
     if (s->token_expires && !s->close_code && (int64_t)(now / 1000000u) >= s->token_expires) {
         avd_session_error(s, AVP_ERR_TOKEN_EXPIRED, "the session's token expired");
+        return;
+    }
+    if (!s->close_code && now - s->last_rx_us > (uint64_t)s->srv->cfg->idle_timeout_s * 1000000u) {
+        avd_info("session %s: idle for %d s, closing", s->id, s->srv->cfg->idle_timeout_s);
+        avd_session_close(s, 1001, "idle");
         return;
     }
     if (!s->hello_done && !s->close_code &&
@@ -580,13 +585,45 @@ static void on_closed(avd_session *s)
     s->wsi = NULL;
 }
 
+/* With allowed_origins set, a browser's Origin header must be one of them
+ * (clients that send none, like our tools, are not browsers and pass). */
+static int origin_allowed(const avd_config *cfg, struct lws *wsi)
+{
+    if (!cfg->norigins || lws_hdr_total_length(wsi, WSI_TOKEN_ORIGIN) <= 0)
+        return 1;
+    char origin[256];
+    if (lws_hdr_copy(wsi, origin, sizeof origin, WSI_TOKEN_ORIGIN) < 0)
+        return 0;
+    for (int i = 0; i < cfg->norigins; i++)
+        if (strcmp(origin, cfg->origins[i]) == 0)
+            return 1;
+    avd_info("refusing a WebSocket from origin '%s' (not in allowed_origins)", origin);
+    return 0;
+}
+
 int avd_session_callback(struct lws *wsi, enum lws_callback_reasons reason, void *user,
                          void *in, size_t len)
 {
     avd_session *s = user;
     switch (reason) {
+    case LWS_CALLBACK_FILTER_NETWORK_CONNECTION: {
+        avd_server *srv = lws_context_user(lws_get_context(wsi));
+        char ip[64];
+        lws_get_peer_simple(wsi, ip, sizeof ip);
+        if (!avd_server_admit_ip(srv, ip)) {
+            atomic_fetch_add(&avd_stats.connections_refused, 1);
+            avd_debug("refusing a connection from %s: over %d per second", ip,
+                      srv->cfg->connections_per_ip);
+            return 1;
+        }
+        return 0;
+    }
     case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION: {
         avd_server *srv = lws_context_user(lws_get_context(wsi));
+        if (!origin_allowed(srv->cfg, wsi)) {
+            atomic_fetch_add(&avd_stats.connections_refused, 1);
+            return 1;
+        }
         /* Far over the limit (or stopping): refuse the upgrade outright, so a
          * flood costs no session state; just over it, accept and say why. */
         if (srv->stopping || srv->nsessions >= 2 * srv->cfg->max_connections + 16) {
@@ -599,6 +636,7 @@ int avd_session_callback(struct lws *wsi, enum lws_callback_reasons reason, void
         on_established(s, wsi);
         break;
     case LWS_CALLBACK_RECEIVE:
+        s->last_rx_us = avd_now_us();
         on_receive(s, in, len);
         break;
     case LWS_CALLBACK_SERVER_WRITEABLE:

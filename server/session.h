@@ -45,6 +45,7 @@ struct avd_session {
     avd_speaker *speaker;
     uint64_t next_audio_us;       /* server time the next packet continues at */
     uint64_t opened_us;           /* for the hello timeout */
+    uint64_t last_rx_us;          /* for the idle timeout */
     int64_t token_expires;        /* Unix seconds; the session ends then (0: no token) */
     int64_t audio_ahead_us;       /* audio received minus time elapsed (rate limit) */
     uint64_t audio_clock_us;      /* when audio_ahead_us was last brought up to date */
@@ -74,7 +75,7 @@ void avd_session_error(avd_session *s, avp_code code, const char *fmt, ...)
 /* Closes after what is queued has gone out. */
 void avd_session_close(avd_session *s, int code, const char *reason);
 int avd_session_listens(const avd_session *s);
-/* Housekeeping: the hello timeout, token expiry. */
+/* Housekeeping: the hello and idle timeouts, token expiry. */
 void avd_session_check_timeouts(avd_session *s, uint64_t now);
 
 #endif

@@ -97,6 +97,11 @@ int avd_http_callback(struct lws *wsi, enum lws_callback_reasons reason, void *u
 
 /* ==== Mounts ==== */
 
+/* Types lws does not know: motion clips (BVH is text) and ES modules by
+ * their other extension; without them lws answers 415. */
+static const struct lws_protocol_vhost_options mime_mjs = {NULL, NULL, ".mjs", "text/javascript"};
+static const struct lws_protocol_vhost_options mime_bvh = {&mime_mjs, NULL, ".bvh", "text/plain"};
+
 static struct lws_http_mount *mount(const char *point, const char *origin, const char *def,
                                     unsigned char proto, const char *protocol)
 {
@@ -109,6 +114,7 @@ static struct lws_http_mount *mount(const char *point, const char *origin, const
     m->protocol = protocol;
     m->origin_protocol = proto;
     m->mountpoint_len = (unsigned char)strlen(point);
+    m->extra_mimetypes = &mime_bvh;
     return m;
 }
 

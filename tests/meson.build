@@ -6,6 +6,7 @@
 test_env = environment()
 test_env.set('AVATAR_SHARED_DATA', shared_data)
 test_env.set('AVATAR_TEST_TMP', meson.current_build_dir() / 'tmp')
+test_env.set('AVATAR_BUILD_ROOT', meson.project_build_root())
 test_env.set('AVATAR_BIN', meson.project_build_root() / 'server')
 test_env.set('AVATAR_FIXTURE_MODEL', default_model)
 test_env.set('AVATAR_FIXTURE_CONTROLLER', default_controller.full_path())
@@ -87,6 +88,22 @@ if node.found()
   test('proto_js', node,
     args : ['--test', files('js' / 'test_proto.mjs')],
     suite : 'unit', timeout : 120)
+endif
+
+# Browser: the web client (client-web/) in Debian's chromium, driven by
+# playwright-core, against the real daemon; a headless C speaker gives the
+# page an avatar that talks. The npm packages come from `npm ci` in
+# tests/browser and client-web (setup.sh); each test skips (77) without them
+# or without chromium, and fails so under CI=true.
+browser_speaker = executable('browser_speaker', 'browser' / 'speaker.c',
+  include_directories : [test_inc, config_inc, include_directories('integration')],
+  dependencies : [libavatar_dep, avproto_dep, lws_dep, opus_dep])
+if node.found()
+  foreach name : ['view', 'microphone']
+    test('browser_' + name, node, args : [files('browser' / 'test_' + name + '.mjs')],
+      suite : 'browser', env : test_env, timeout : 180, is_parallel : false,
+      depends : [avatard_exe, default_controller, browser_speaker])
+  endforeach
 endif
 
 subdir('bench')

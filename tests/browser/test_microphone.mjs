@@ -1,0 +1,44 @@
+// test_microphone: the Talk path in real Chromium. Its fake microphone plays
+// a real speech recording; pressing Talk rejoins as `both`, encodes with
+// WebCodecs Opus and sends audio frames; the daemon's /metrics must show the
+// frames received and decisions made, and the page's own avatar appears and
+// plays events. Releasing Talk ends the spurt.
+import test from 'node:test';
+import assert from 'node:assert/strict';
+import { launch, metrics, requireData, startDaemon, until, watchErrors } from './harness.mjs';
+
+const wav = requireData('speech/ami/trn00.wav');
+
+test('Talk sends the microphone as Opus, and the daemon decides from it', async () => {
+  const daemon = await startDaemon();
+  const browser = await launch(['--use-fake-ui-for-media-stream', '--use-fake-device-for-media-stream',
+    `--use-file-for-fake-audio-capture=${wav}`], 'mic');
+  try {
+    const page = await browser.newPage();
+    const errors = watchErrors(page);
+    await page.goto(`${daemon.url}?name=Mic`);
+    await until(() => page.evaluate(() => avatarClient.joined()), 20000, 'joined');
+    const before = await metrics(daemon.port);
+
+    await page.click('#talk');
+    await until(() => page.evaluate(() => avatarClient.role() === 'both'), 10000, 'rejoined as both');
+    await until(() => page.evaluate(() => avatarClient.stats().sent >= 100), 15000, '100 packets sent');
+    const after = await until(async () => {
+      const m = await metrics(daemon.port);
+      const frames = m.avatar_audio_frames_in_total - (before.avatar_audio_frames_in_total ?? 0);
+      return frames >= 100 && m.avatar_decisions_total > (before.avatar_decisions_total ?? 0) ? m : null;
+    }, 10000, 'the daemon to receive the frames and decide');
+    const mine = await until(() => page.evaluate(() =>
+      avatarClient.avatars().find((a) => a.name === 'Mic' && a.transitions > 0)), 10000, 'own avatar moving');
+    console.log(`audio frames in: ${after.avatar_audio_frames_in_total}, decisions: ` +
+      `${after.avatar_decisions_total}, own avatar transitions: ${mine.transitions}`);
+
+    await page.click('#talk');
+    await until(async () => (await page.textContent('#talk')) === 'Talk', 5000, 'Talk released');
+    assert.equal(await page.isHidden('#note'), true, await page.textContent('#note'));
+    assert.deepEqual(errors, [], 'console errors');
+  } finally {
+    await browser.close();
+    await daemon.stop();
+  }
+});

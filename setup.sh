@@ -4,6 +4,10 @@
 #   ./setup.sh start [avatard options]   install what is missing, build, start the daemon
 #   ./setup.sh test  [meson test args]   install what is missing, build, run every test
 #
+# The web client's three.js comes from npm (`npm ci` in client-web/, whose
+# node_modules/ the daemon serves); the browser suite needs Debian's chromium
+# and playwright-core (`npm ci` in tests/browser/). Neither is committed.
+#
 # Works on a fresh Debian 12 machine (as root, or a user with sudo). Installing
 # is idempotent: packages already there are not touched. .ci/run calls
 # `./setup.sh test`.
@@ -16,7 +20,8 @@ APT_PACKAGES=(gcc libc6-dev pkg-config meson ninja-build
 
 install_deps() {
     local missing=() p
-    for p in "${APT_PACKAGES[@]}"; do
+    command -v npm >/dev/null || missing+=(npm) # Debian's nodejs comes without it
+    for p in "$@" "${APT_PACKAGES[@]}"; do
         dpkg-query -W -f='${db:Status-Status}' "$p" 2>/dev/null | grep -qx installed ||
             missing+=("$p")
     done
@@ -29,6 +34,18 @@ install_deps() {
         "${missing[@]}" >/dev/null
 }
 
+# npm ci in each folder, again only when its package-lock.json changed.
+npm_deps() {
+    local d
+    for d in "$@"; do
+        cmp -s "$d/package-lock.json" "$d/node_modules/.ci-lock" 2>/dev/null && continue
+        echo "setup: npm ci in $d"
+        (cd "$d" && npm ci --no-audit --no-fund --loglevel=error >/dev/null) ||
+            { echo "setup: npm ci failed in $d" >&2; exit 1; }
+        cp "$d/package-lock.json" "$d/node_modules/.ci-lock"
+    done
+}
+
 build() {
     [ -f build/build.ninja ] || meson setup build >/dev/null
     ninja -C build --quiet
@@ -37,11 +54,13 @@ build() {
 case "${1:-}" in
 start)
     install_deps
+    npm_deps client-web
     build
     exec ./build/server/avatard "${@:2}"
     ;;
 test)
-    install_deps
+    install_deps chromium
+    npm_deps client-web tests/browser
     build
     exec meson test -C build --print-errorlogs "${@:2}"
     ;;

@@ -208,9 +208,9 @@ ui.join.onclick = () => join(role);
 
 ui.talk.onclick = async () => {
   if (talker?.active) {
-    await talker.stop();
     ui.talk.textContent = 'Talk';
     ui.talk.classList.remove('on');
+    await talker.stop();
     return;
   }
   const why = talkUnsupported();
@@ -254,7 +254,7 @@ window.avatarClient = {
   role: () => conn.welcome?.role ?? null,
   avatars: () => [...avatars.values()].map((a) => ({ id: a.id, name: a.name, speaking: !!a.speaking,
     figure: !!a.fig, transitions: a.fig?.transitions ?? 0, pose: a.fig?.poseSignature() ?? null })),
-  stats: () => ({ ...stats, sent: talker?.sent ?? 0, played: hearer.played }),
+  stats: () => ({ ...stats, sent: talker?.sent ?? 0, ended: !!talker?.ended, played: hearer.played }),
 };
 
 join('listener');

@@ -78,14 +78,19 @@ export class Talker {
 
   nextSeq() { const s = this.seq; this.seq = (this.seq + 1) >>> 0; return s; }
 
+  // Stops capture first, then flushes what the encoder holds (bounded: a
+  // stuck flush must not keep the spurt open), then marks the end of talk.
   async stop() {
     if (!this.active) return;
     this.active = false;
-    try { await this.encoder.flush(); } catch { /* closed under us */ }
-    this.send(encodeAudio({ flags: AUDIO_END_OF_TALK, duration: 0, seq: this.nextSeq(), opus: new Uint8Array(0) }));
-    this.encoder.close();
+    this.node.port.onmessage = null;
     this.source.disconnect();
     this.stream.getTracks().forEach((t) => t.stop());
-    await this.ctx.close();
+    const flushed = this.encoder.flush().catch(() => {});
+    await Promise.race([flushed, new Promise((r) => setTimeout(r, 300))]);
+    this.send(encodeAudio({ flags: AUDIO_END_OF_TALK, duration: 0, seq: this.nextSeq(), opus: new Uint8Array(0) }));
+    this.ended = true;
+    if (this.encoder.state !== 'closed') this.encoder.close();
+    this.ctx.close().catch(() => {});
   }
 }

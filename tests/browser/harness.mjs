@@ -6,7 +6,7 @@
 // CI=true, where they fail: the real data (../shared/data), the npm packages
 // (`npm ci` in tests/browser and client-web, done by setup.sh) and chromium.
 import { spawn } from 'node:child_process';
-import { existsSync, mkdirSync, writeFileSync } from 'node:fs';
+import { existsSync, mkdirSync, rmSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 
 const env = process.env;
@@ -44,7 +44,7 @@ export async function playwright() {
 export async function launch(extraArgs = [], name = 'chromium') {
   const chromium = await playwright();
   const profile = join(TMP, `profile-${name}-${process.pid}`);
-  return chromium.launchPersistentContext(profile, {
+  const ctx = await chromium.launchPersistentContext(profile, {
     executablePath: CHROMIUM,
     headless: true,
     viewport: { width: 960, height: 600 },
@@ -52,6 +52,9 @@ export async function launch(extraArgs = [], name = 'chromium') {
       '--disable-background-networking', '--disable-component-update', '--disable-sync',
       ...extraArgs],
   });
+  const close = ctx.close.bind(ctx);
+  ctx.close = async () => { await close(); rmSync(profile, { recursive: true, force: true }); };
+  return ctx;
 }
 
 // Console errors and uncaught exceptions of a page, for "no errors" checks.

@@ -35,6 +35,7 @@ test('Talk sends the microphone as Opus, and the daemon decides from it', async 
 
     await page.click('#talk');
     await until(async () => (await page.textContent('#talk')) === 'Talk', 5000, 'Talk released');
+    await until(() => page.evaluate(() => avatarClient.stats().ended), 5000, 'the END_OF_TALK marker sent');
     assert.equal(await page.isHidden('#note'), true, await page.textContent('#note'));
     assert.deepEqual(errors, [], 'console errors');
   } finally {

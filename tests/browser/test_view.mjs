@@ -39,15 +39,16 @@ test('the page joins, renders a talking avatar, and its pose follows the events'
     await page.screenshot({ path: shot });
     console.log(`screenshot: ${shot}; ${(changed * 100).toFixed(1)}% of the stage shows the avatar`);
 
-    // Its pose changes over time, and it goes through several events.
+    // Its pose changes over time, and it goes through several events (6 s is
+    // longer than the library's longest segment, 4.6 s).
     const poses = [];
-    for (let i = 0; i < 6; i++) {
+    for (let i = 0; i < 12; i++) {
       poses.push(await page.evaluate(() => avatarClient.avatars().find((a) => a.name === 'Ada')));
       await page.waitForTimeout(500);
     }
     const distinct = new Set(poses.map((p) => p.pose.toFixed(6))).size;
-    assert.ok(distinct >= 4, `pose took only ${distinct} values in 6 samples`);
-    assert.ok(poses[5].transitions > poses[0].transitions, 'no new event played in 2.5 s');
+    assert.ok(distinct >= 6, `pose took only ${distinct} values in 12 samples`);
+    assert.ok(poses[11].transitions > poses[0].transitions, 'no new event played in 6 s');
     const stats = await page.evaluate(() => avatarClient.stats());
     assert.ok(stats.events > 0 && stats.telemetry > 0, JSON.stringify(stats));
     const m = await metrics(daemon.port);

@@ -108,7 +108,10 @@ static void handle_audio(worker *w, cmd *c)
     avd_speaker *s = c->s;
     double t0 = avd_mono_s();
     av_error err;
-    if (av_gesture_feed_opus(s->g, c->data, (int)c->len, stream_s(s, c->stamp_us), &err) != 0) {
+    /* A bare END_OF_TALK marker (PROTOCOL.md, "Audio") carries no audio. */
+    int rc = c->len ? av_gesture_feed_opus(s->g, c->data, (int)c->len, stream_s(s, c->stamp_us),
+                                           &err) : 0;
+    if (rc != 0) {
         atomic_fetch_add(&avd_stats.bad_frames, 1);
         avd_result *r = calloc(1, sizeof *r);
         if (r) {
@@ -117,7 +120,7 @@ static void handle_audio(worker *w, cmd *c)
             snprintf(r->message, sizeof r->message, "audio packet %u: %.120s", c->seq, err.msg);
             post(w->pool, r);
         }
-    } else {
+    } else if (c->len) {
         avd_hist_record(&avd_stats.audio, avd_mono_s() - t0);
     }
     s->last_arrival_us = c->arrival_us;

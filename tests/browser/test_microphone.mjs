@@ -2,7 +2,8 @@
 // a real speech recording; pressing Talk rejoins as `both`, encodes with
 // WebCodecs Opus and sends audio frames; the daemon's /metrics must show the
 // frames received and decisions made, and the page's own avatar appears and
-// plays events. Releasing Talk ends the spurt.
+// plays events. Releasing Talk ends the spurt with a bare END_OF_TALK
+// marker, which the daemon must accept (no error comes back).
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import { launch, metrics, requireData, startDaemon, until, watchErrors } from './harness.mjs';
@@ -36,6 +37,7 @@ test('Talk sends the microphone as Opus, and the daemon decides from it', async 
     await page.click('#talk');
     await until(async () => (await page.textContent('#talk')) === 'Talk', 5000, 'Talk released');
     await until(() => page.evaluate(() => avatarClient.stats().ended), 5000, 'the END_OF_TALK marker sent');
+    await page.waitForTimeout(1000); // an error for the marker would be shown by now
     assert.equal(await page.isHidden('#note'), true, await page.textContent('#note'));
     assert.deepEqual(errors, [], 'console errors');
   } finally {

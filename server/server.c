@@ -8,6 +8,7 @@
 
 #include "av_proto_msg.h"
 
+#include <arpa/inet.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -18,8 +19,33 @@
 
 /* ==== Protocols ==== */
 
+/* The vhost's first protocol gets the callbacks no protocol is chosen for
+ * yet: the network-level filter, where a flood from one address is cut
+ * before it costs a handshake. */
+static int first_callback(struct lws *wsi, enum lws_callback_reasons reason, void *user,
+                          void *in, size_t len)
+{
+    if (reason == LWS_CALLBACK_FILTER_NETWORK_CONNECTION) {
+        avd_server *srv = lws_context_user(lws_get_context(wsi)); /* wsi: the listener */
+        const struct lws_filter_network_conn_args *a = user;
+        char ip[64] = "?";
+        if (a && a->cli_addr.ss_family == AF_INET)
+            inet_ntop(AF_INET, &((const struct sockaddr_in *)&a->cli_addr)->sin_addr, ip, sizeof ip);
+        else if (a && a->cli_addr.ss_family == AF_INET6)
+            inet_ntop(AF_INET6, &((const struct sockaddr_in6 *)&a->cli_addr)->sin6_addr, ip, sizeof ip);
+        if (!avd_server_admit_ip(srv, ip)) {
+            atomic_fetch_add(&avd_stats.connections_refused, 1);
+            avd_debug("refusing a connection from %s: over %d per second", ip,
+                      srv->cfg->connections_per_ip);
+            return 1;
+        }
+        return 0;
+    }
+    return lws_callback_http_dummy(wsi, reason, user, in, len);
+}
+
 static struct lws_protocols protocols[] = {
-    {"http", lws_callback_http_dummy, 0, 0, 0, NULL, 0},
+    {"http", first_callback, 0, 0, 0, NULL, 0},
     {AVD_HTTP_PROTOCOL, avd_http_callback, sizeof(avd_http_session), 0, 0, NULL, 0},
     {AVP_SUBPROTOCOL, avd_session_callback, sizeof(avd_session), AVD_PROTOCOL_RX_CHUNK, 0,
      NULL, 0},

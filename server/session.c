@@ -549,6 +549,8 @@ void avd_session_check_timeouts(avd_session *s, uint64_t now)
 
 static void on_closed(avd_session *s)
 {
+    if (!s || !s->srv)
+        return; /* refused before it was established: nothing was set up */
     avd_room *r = s->room;
     if (s->hello_done && (s->role & AVP_ROLE_LISTENER))
         atomic_fetch_sub(&avd_stats.listeners, 1);
@@ -606,18 +608,6 @@ int avd_session_callback(struct lws *wsi, enum lws_callback_reasons reason, void
 {
     avd_session *s = user;
     switch (reason) {
-    case LWS_CALLBACK_FILTER_NETWORK_CONNECTION: {
-        avd_server *srv = lws_context_user(lws_get_context(wsi));
-        char ip[64];
-        lws_get_peer_simple(wsi, ip, sizeof ip);
-        if (!avd_server_admit_ip(srv, ip)) {
-            atomic_fetch_add(&avd_stats.connections_refused, 1);
-            avd_debug("refusing a connection from %s: over %d per second", ip,
-                      srv->cfg->connections_per_ip);
-            return 1;
-        }
-        return 0;
-    }
     case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION: {
         avd_server *srv = lws_context_user(lws_get_context(wsi));
         if (!origin_allowed(srv->cfg, wsi)) {

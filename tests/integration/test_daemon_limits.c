@@ -24,6 +24,35 @@ static long metric(int port, const char *name)
     return p ? atol(p + strlen(key)) : -1;
 }
 
+/* The HTTP status of a WebSocket upgrade request with this Origin (NULL: none). */
+static int upgrade_status(int port, const char *origin)
+{
+    int fd = socket(AF_INET, SOCK_STREAM, 0);
+    struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
+    inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+    if (connect(fd, (struct sockaddr *)&a, sizeof a) != 0) {
+        close(fd);
+        return -1;
+    }
+    char req[1024], hdr[256] = "";
+    if (origin)
+        snprintf(hdr, sizeof hdr, "Origin: %s\r\n", origin);
+    int n = snprintf(req, sizeof req,
+                     "GET / HTTP/1.1\r\nHost: 127.0.0.1\r\n%sUpgrade: websocket\r\n"
+                     "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+                     "Sec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: avatar.v1\r\n\r\n", hdr);
+    char buf[256] = "";
+    if (write(fd, req, (size_t)n) == n) {
+        struct pollfd p = {fd, POLLIN, 0};
+        if (poll(&p, 1, 3000) > 0) {
+            ssize_t r = read(fd, buf, sizeof buf - 1);
+            buf[r > 0 ? r : 0] = '\0';
+        }
+    }
+    close(fd);
+    return strncmp(buf, "HTTP/1.1 ", 9) == 0 ? atoi(buf + 9) : 0;
+}
+
 static void hello(wsc_client *c, const char *role, const char *avatar)
 {
     char msg[256];
@@ -126,5 +155,50 @@ int main(void)
     double secs;
     CHECK(daemon_stop(&d, &secs) == 0, "clean exit");
     wsc_world_free(&world);
+
+    /* Idle timeout, per-address connection rate, allowed origins. */
+    snprintf(text, sizeof text,
+             "{\"port\": 0, \"limits\": {\"idle_timeout_s\": 1, \"connections_per_ip\": 6},"
+             " \"allowed_origins\": [\"http://good.example\"], \"rooms\": {\"lobby\": "
+             "{\"controller\": \"%s\", \"model\": \"%s\"}}}",
+             getenv("AVATAR_FIXTURE_CONTROLLER"), getenv("AVATAR_FIXTURE_MODEL"));
+    av_test_write(cfg, text);
+    if (daemon_start(&d, args) != 0) {
+        CHECK(0, "the daemon starts again");
+        return av_test_end();
+    }
+    wsc_world_init(&world, d.port);
+    wsc_client idle;
+    wsc_connect(&world, &idle, NULL);
+    hello(&idle, "listener", NULL);
+    wsc_wait(&world, 3.5, is_closed, &idle);
+    CHECK(idle.closed && idle.close_code == 1001 && strcmp(idle.close_reason, "idle") == 0,
+          "a silent listener is closed as idle (close %d %s)", idle.close_code, idle.close_reason);
+    wsc_client_free(&idle);
+    usleep(1100000); /* a fresh second for the rate limit */
+    wsc_client burst[12];
+    for (int i = 0; i < 12; i++) {
+        wsc_connect(&world, &burst[i], NULL);
+        hello(&burst[i], "listener", NULL);
+    }
+    wsc_wait(&world, 1.0, NULL, NULL);
+    int welcomed = 0;
+    for (int i = 0; i < 12; i++) {
+        welcomed += wsc_find(&burst[i], 0, "\"welcome\"") >= 0;
+        wsc_close(&burst[i]);
+    }
+    CHECK(welcomed >= 4 && welcomed <= 6, "12 connections in a second from one address: %d "
+          "admitted (limit 6)", welcomed);
+    wsc_wait(&world, 0.3, NULL, NULL);
+    for (int i = 0; i < 12; i++)
+        wsc_client_free(&burst[i]);
+    wsc_world_free(&world);
+    usleep(1100000);
+    /* A browser's handshake carries its page's origin (written by hand here,
+     * as a browser would). */
+    CHECK(upgrade_status(d.port, "http://good.example") == 101, "an allowed origin is upgraded");
+    CHECK(upgrade_status(d.port, "http://evil.example") != 101, "another origin is refused");
+    CHECK(upgrade_status(d.port, NULL) == 101, "a client without Origin (not a browser) passes");
+    CHECK(daemon_stop(&d, &secs) == 0, "clean exit");
     return av_test_end();
 }

@@ -48,6 +48,7 @@ typedef struct wsc_world {
     struct lws_context *ctx;
     int port;
     int tls;                     /* wss:// (self-signed certificates accepted) */
+    const char *origin;          /* Origin header to send, NULL: none (not a browser) */
     lws_sorted_usec_list_t tick; /* wakes lws_service() so waits stay bounded */
 } wsc_world;
 
@@ -171,7 +172,7 @@ static inline int wsc_connect(wsc_world *w, wsc_client *c, const char *protocol)
     ci.port = w->port;
     ci.path = "/";
     ci.host = "127.0.0.1";
-    ci.origin = "127.0.0.1";
+    ci.origin = w->origin;
     ci.protocol = protocol ? protocol : "avatar.v1";
     ci.local_protocol_name = "avatar.v1";
     ci.userdata = c;

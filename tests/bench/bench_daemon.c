@@ -10,80 +10,19 @@
  * (16 kHz, as the daemon does). The load generator runs on the same 2 cores.
  * Prints figures; never fails on speed.
  */
-#include "av_test.h"
+#include "bench_proc.h"
 #include "../integration/daemon_harness.h"
 #include "../integration/ws_client.h"
 
-#include "av_audio_file.h"
-#include "av_opus.h"
 #include "av_proto.h"
 
-#include <dirent.h>
 #include <math.h>
-#include <opus.h>
 
 #define SECONDS 10.0
 #define MAXREC 16
 
 static av_opus_stream rec[MAXREC];
 static int nrec;
-
-static void load_recordings(void)
-{
-    const char *dir = av_test_data("speech/ami");
-    DIR *d = opendir(dir);
-    struct dirent *e;
-    while (d && (e = readdir(d)) && nrec < MAXREC) {
-        size_t n = strlen(e->d_name);
-        if (n < 5 || strcmp(e->d_name + n - 4, ".wav") || strcmp(e->d_name, "empty.wav") == 0)
-            continue;
-        char path[4200];
-        snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
-        float *pcm;
-        size_t ns;
-        int rate;
-        av_error err;
-        av_opus_options o = AV_OPUS_OPTIONS_DEFAULT;
-        if (av_audio_read_all(path, 16000, &pcm, &ns, &rate, &err) == 0 &&
-            av_opus_encode(pcm, ns, &o, &rec[nrec], &err) == 0)
-            nrec++;
-        free(pcm);
-    }
-    if (d)
-        closedir(d);
-}
-
-static double proc_cpu_s(pid_t pid)
-{
-    char path[64], buf[1024];
-    snprintf(path, sizeof path, "/proc/%d/stat", (int)pid);
-    FILE *f = fopen(path, "r");
-    if (!f || !fgets(buf, sizeof buf, f)) {
-        if (f)
-            fclose(f);
-        return 0;
-    }
-    fclose(f);
-    char *p = strrchr(buf, ')');
-    unsigned long ut = 0, st = 0;
-    /* fields after the command: state(3) ... utime(14) stime(15) */
-    sscanf(p + 2, "%*c %*d %*d %*d %*d %*d %*u %*u %*u %*u %*u %lu %lu", &ut, &st);
-    return (double)(ut + st) / (double)sysconf(_SC_CLK_TCK);
-}
-
-static long proc_rss_kb(pid_t pid)
-{
-    char path[64], line[256];
-    snprintf(path, sizeof path, "/proc/%d/status", (int)pid);
-    FILE *f = fopen(path, "r");
-    long kb = 0;
-    while (f && fgets(line, sizeof line, f))
-        if (strncmp(line, "VmRSS:", 6) == 0)
-            kb = atol(line + 6);
-    if (f)
-        fclose(f);
-    return kb;
-}
 
 /* The packet → event histogram: cumulative counts per bucket bound. */
 typedef struct hist { int n; double le[32]; double cum[32]; } hist;
@@ -123,32 +62,6 @@ static void send_packet(wsc_client *c, const av_opus_stream *s, int k, uint32_t 
         wsc_send(c, buf, n, 1);
 }
 
-/* CPU seconds to decode `packets` packets per stream for n streams. */
-static double decode_alone(int n, int packets)
-{
-    int err;
-    double t0 = wsc_now();
-    struct timespec c0, c1;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
-    opus_int16 pcm[960];
-    long decoded = 0;
-    for (int s = 0; s < n; s++) {
-        OpusDecoder *d = opus_decoder_create(16000, 1, &err);
-        const av_opus_stream *r = &rec[s % nrec];
-        int off = (s * 97) % r->npackets;
-        for (int p = 0; p < packets; p++) {
-            int k = (off + p) % r->npackets;
-            decoded += opus_decode(d, r->data + r->offset[k], r->len[k], pcm, 960, 0);
-        }
-        opus_decoder_destroy(d);
-    }
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c1);
-    (void)t0;
-    if (decoded <= 0)
-        fprintf(stderr, "decode produced nothing\n");
-    return (c1.tv_sec - c0.tv_sec) + (c1.tv_nsec - c0.tv_nsec) * 1e-9;
-}
-
 static int all_welcomed(void *ud)
 {
     wsc_client *c = ((wsc_client **)ud)[0];
@@ -162,7 +75,7 @@ static int all_welcomed(void *ud)
 int main(void)
 {
     setvbuf(stdout, NULL, _IONBF, 0);
-    load_recordings();
+    nrec = bench_load_ami(rec, MAXREC);
     if (!nrec) {
         fprintf(stderr, "no recordings\n");
         return 1;
@@ -194,7 +107,7 @@ int main(void)
         wsc_world w;
         wsc_world_init(&w, d.port);
         wsc_client *c = calloc((size_t)n, sizeof *c);
-        long rss0 = proc_rss_kb(d.pid);
+        long rss0 = bench_proc_rss_kb(d.pid);
         for (int i = 0; i < n; i++) {
             wsc_connect(&w, &c[i], NULL);
             char hello[256];
@@ -206,7 +119,7 @@ int main(void)
         wsc_wait(&w, 30, all_welcomed, ud);
         hist h0, h1;
         read_hist(d.port, &h0);
-        double cpu0 = proc_cpu_s(d.pid), t0 = wsc_now();
+        double cpu0 = bench_proc_cpu_s(d.pid), t0 = wsc_now();
         int packets = (int)(SECONDS / 0.02);
         for (int p = 0; p < packets; p++) {
             for (int i = 0; i < n; i++) {
@@ -217,11 +130,11 @@ int main(void)
             if (wsc_now() < due)
                 wsc_wait(&w, due - wsc_now(), NULL, NULL);
         }
-        double wall = wsc_now() - t0, cpu = proc_cpu_s(d.pid) - cpu0;
-        long rss1 = proc_rss_kb(d.pid);
+        double wall = wsc_now() - t0, cpu = bench_proc_cpu_s(d.pid) - cpu0;
+        long rss1 = bench_proc_rss_kb(d.pid);
         wsc_wait(&w, 0.5, NULL, NULL);
         read_hist(d.port, &h1);
-        double dec = decode_alone(n, packets);
+        double dec = bench_decode_alone(rec, nrec, n, packets);
         double per_packet = cpu / ((double)n * packets) * 1e6;
         double dec_packet = dec / ((double)n * packets) * 1e6;
         printf("%-9d %11.1f%% %12.1f %8.1f %8.2fx %9.1f %11.1f %6.1f KiB\n", n, 100 * cpu / wall,

@@ -30,3 +30,9 @@ bench_daemon = executable('bench_daemon', 'bench_daemon.c',
   dependencies : [libavatar_dep, avproto_dep, lws_dep, opus_dep])
 benchmark('daemon', bench_daemon, env : test_env, timeout : 600,
   depends : [avatard_exe, default_controller])
+
+bench_capacity = executable('bench_capacity', 'bench_capacity.c',
+  include_directories : [test_inc, config_inc],
+  dependencies : [libavatar_dep, jansson_dep, opus_dep])
+benchmark('capacity', bench_capacity, env : test_env, timeout : 900,
+  depends : [avatar_exe, avatard_exe, default_controller])

@@ -1,0 +1,216 @@
+/* bench_capacity: how many talking avatars the daemon carries on this machine.
+ *
+ * For each step it starts the real avatard (the default controller, 'lobby')
+ * and runs `avatar loadtest` against it beside the daemon on the same cores:
+ * the AMI recordings as --voices (every avatar talking the whole time) at
+ * rising speaker counts with one listener that measures event latency, voice
+ * relay off; then the two fan-out steps of issue 9: 100 speakers heard by
+ * 1,000 listeners (relay off), and one AMI conversation with its RTTM turns
+ * heard by 500 listeners (relay on). Per step it prints the daemon's CPU %
+ * (from /proc, the busiest 2 s while talking), its CPU per received packet
+ * against Opus decode alone on the same packets measured in this run, RSS
+ * growth per speaker, and the load tool's p50/p99 event latency, late events
+ * and errors. BENCH_CAPACITY_STEPS="100 300" and BENCH_CAPACITY_SECONDS
+ * override the speaker steps and their length; BENCH_CAPACITY_FANOUT=0 skips
+ * the fan-out steps. Prints figures; never fails on speed.
+ */
+#include "bench_proc.h"
+#include "../integration/daemon_harness.h"
+
+#include <jansson.h>
+#include <math.h>
+
+#define MAXREC 16
+#define MAXSAMPLES 4096
+
+typedef struct step {
+    int speakers, listeners, relay;
+    int conversation; /* dev00 with its RTTM turns instead of --voices */
+    const char *label;
+} step;
+
+typedef struct outcome {
+    double cpu_s, peak_pct, seconds;
+    long rss_kb;
+    json_t *summary;
+} outcome;
+
+static const char *bin_dir(void)
+{
+    const char *b = getenv("AVATAR_BIN");
+    return b ? b : "build/server";
+}
+
+static int write_config(const char *path, int relay)
+{
+    char text[8192];
+    snprintf(text, sizeof text, "{\"port\": 0, \"log_level\": \"warn\", \"limits\": "
+             "{\"max_connections\": 4096, \"max_speakers_per_room\": 4096}, \"rooms\": {\"lobby\": "
+             "{\"controller\": \"%s\", \"model\": \"%s\", \"voice_relay\": %s}}}",
+             daemon_fixture("AVATAR_FIXTURE_CONTROLLER"), daemon_fixture("AVATAR_FIXTURE_MODEL"),
+             relay ? "true" : "false");
+    av_test_write(path, text);
+    return 0;
+}
+
+/* Runs the load tool to its end, sampling the daemon's CPU and RSS meanwhile. */
+static int run_loadtest(const step *st, const daemon_proc *d, double seconds, outcome *o)
+{
+    const char *ami = av_test_data("speech/ami");
+    char tool[4200], url[64], spk[16], lis[16], dur[32], wav[4200], rttm[4200];
+    snprintf(tool, sizeof tool, "%s/avatar", bin_dir());
+    snprintf(url, sizeof url, "ws://127.0.0.1:%d/", d->port);
+    snprintf(spk, sizeof spk, "%d", st->speakers);
+    snprintf(lis, sizeof lis, "%d", st->listeners);
+    snprintf(dur, sizeof dur, "%g", seconds);
+    snprintf(wav, sizeof wav, "%s/dev00.wav", ami);
+    snprintf(rttm, sizeof rttm, "%s/debug.development.rttm", ami);
+    const char *argv[] = {tool, "loadtest", "--url", url, "--speakers", spk, "--listeners", lis,
+                          "--duration", dur, "--ramp", "2", "--json",
+                          st->conversation ? "--conversation" : "--voices",
+                          st->conversation ? wav : ami, st->conversation ? "--rttm" : NULL,
+                          rttm, NULL};
+    int out[2];
+    if (pipe(out))
+        return -1;
+    pid_t pid = fork();
+    if (pid == 0) {
+        dup2(out[1], 1);
+        close(out[0]);
+        execv(tool, (char *const *)argv);
+        _exit(127);
+    }
+    close(out[1]);
+    static double t[MAXSAMPLES], cpu[MAXSAMPLES];
+    int ns = 0, status = 0;
+    char *json = NULL;
+    size_t len = 0, cap = 0;
+    long rss0 = bench_proc_rss_kb(d->pid), rss_max = rss0;
+    double cpu_start = bench_proc_cpu_s(d->pid);
+    for (;;) {
+        struct pollfd p = {out[0], POLLIN, 0};
+        if (poll(&p, 1, 250) > 0) {
+            if (len + 4096 > cap)
+                json = realloc(json, cap = 2 * cap + 8192);
+            ssize_t r = read(out[0], json + len, cap - len - 1);
+            if (r > 0)
+                len += (size_t)r;
+            else if (r == 0 && waitpid(pid, &status, 0) == pid)
+                break;
+        }
+        if (ns < MAXSAMPLES) {
+            t[ns] = harness_now();
+            cpu[ns++] = bench_proc_cpu_s(d->pid);
+        }
+        long rss = bench_proc_rss_kb(d->pid);
+        rss_max = rss > rss_max ? rss : rss_max;
+    }
+    close(out[0]);
+    json = json ? json : calloc(1, 1);
+    json[len] = '\0';
+    o->cpu_s = bench_proc_cpu_s(d->pid) - cpu_start;
+    o->rss_kb = rss_max - rss0;
+    o->peak_pct = 0;
+    for (int i = 0, j = 0; i < ns; i++) { /* the busiest window of >= 2 s */
+        while (j < ns && t[j] - t[i] < 2.0)
+            j++;
+        if (j < ns)
+            o->peak_pct = fmax(o->peak_pct, 100 * (cpu[j] - cpu[i]) / (t[j] - t[i]));
+    }
+    json_error_t je;
+    o->summary = json_loads(json, 0, &je);
+    free(json);
+    if (!o->summary)
+        fprintf(stderr, "loadtest (exit %d) printed no summary\n", WEXITSTATUS(status));
+    return o->summary ? 0 : -1;
+}
+
+static double num(json_t *o, const char *path1, const char *path2)
+{
+    json_t *v = json_object_get(o, path1);
+    if (path2)
+        v = json_object_get(v, path2);
+    return json_is_number(v) ? json_number_value(v) : NAN;
+}
+
+static void run_step(const step *st, const char *cfg_dir, double seconds, double dec_us)
+{
+    char cfg[4200];
+    snprintf(cfg, sizeof cfg, "%s/capacity-%s.json", cfg_dir, st->relay ? "relay" : "norelay");
+    write_config(cfg, st->relay);
+    daemon_proc d;
+    const char *args[] = {"--config", cfg, NULL};
+    if (daemon_start(&d, args) != 0) {
+        printf("%-22s the daemon did not start\n", st->label);
+        return;
+    }
+    outcome o = {0};
+    if (run_loadtest(st, &d, seconds, &o) == 0) {
+        double frames = num(o.summary, "audio_frames_sent", NULL);
+        double us = frames > 0 ? o.cpu_s / frames * 1e6 : NAN;
+        int n = st->speakers > 0 ? st->speakers : 1;
+        printf("%-22s %9.0f%% %9.1f %6.2fx %7.1f KiB %8.1f %8.1f %6.0f %6.0f %8.0f\n", st->label,
+               o.peak_pct, us, us / dec_us, (double)o.rss_kb / n,
+               num(o.summary, "event_latency_ms", "p50"), num(o.summary, "event_latency_ms", "p99"),
+               num(o.summary, "late_events", NULL),
+               num(o.summary, "errors", NULL) + num(o.summary, "disconnects", NULL),
+               num(o.summary, "relay_frames_received", NULL));
+        json_decref(o.summary);
+    }
+    daemon_stop(&d, NULL);
+}
+
+static int parse_steps(int *out, int max)
+{
+    const char *s = getenv("BENCH_CAPACITY_STEPS");
+    if (!s)
+        s = "100 300 500 700 900";
+    int n = 0;
+    char *end;
+    for (long v = strtol(s, &end, 10); end != s && n < max; v = strtol(s, &end, 10)) {
+        out[n++] = (int)v;
+        s = end;
+    }
+    return n;
+}
+
+int main(void)
+{
+    setvbuf(stdout, NULL, _IONBF, 0);
+    static av_opus_stream rec[MAXREC];
+    int nrec = bench_load_ami(rec, MAXREC);
+    if (!nrec) {
+        fprintf(stderr, "no recordings\n");
+        return 1;
+    }
+    const char *sec_env = getenv("BENCH_CAPACITY_SECONDS");
+    double seconds = sec_env ? atof(sec_env) : 10;
+    /* The baseline: 20,000 packets (400 s of audio) over 40 decoders. */
+    double dec_us = bench_decode_alone(rec, nrec, 40, 500) / 20000 * 1e6;
+    printf("capacity: %g s per step (+2 s ramp), Opus decode alone %.1f us per 20 ms packet "
+           "(16 kHz)\n", seconds, dec_us);
+    printf("%-22s %10s %9s %7s %11s %8s %8s %6s %6s %8s\n", "step", "daemon CPU", "us/packet",
+           "ratio", "RSS/spk", "p50 ms", "p99 ms", "late", "errors", "relayed");
+    int steps[16];
+    int nsteps = parse_steps(steps, 16);
+    for (int i = 0; i < nsteps; i++) {
+        char label[64];
+        snprintf(label, sizeof label, "%d speakers", steps[i]);
+        step st = {steps[i], 1, 0, 0, label};
+        run_step(&st, av_test_tmpdir(), seconds, dec_us);
+    }
+    const char *fan = getenv("BENCH_CAPACITY_FANOUT");
+    if (!fan || atoi(fan)) {
+        step a = {100, 1000, 0, 0, "100 spk + 1000 lis"};
+        run_step(&a, av_test_tmpdir(), seconds, dec_us);
+        step b = {2, 500, 1, 1, "dev00 turns + 500 lis"};
+        run_step(&b, av_test_tmpdir(), seconds, dec_us);
+    }
+    printf("(daemon CPU: the busiest 2 s; us/packet: all daemon CPU of the step per audio packet "
+           "sent; ratio: us/packet over decode alone; RSS/spk: peak RSS growth per speaker; "
+           "p50/p99: the load tool's event latency, packet sent -> event received; errors: "
+           "errors + disconnects; relayed: voice frames the listeners received)\n");
+    for (int i = 0; i < nrec; i++)
+        av_opus_stream_free(&rec[i]);
+    return 0;
+}

@@ -9,6 +9,7 @@
 
 #define TICK_NS 10000000ull          /* 10 ms */
 #define TELEMETRY_US 200000ull       /* 5 per second per speaker */
+#define POOLED_BYTES 240             /* audio commands this small are recycled */
 
 struct avd_speaker {
     uint32_t key;
@@ -32,6 +33,7 @@ typedef struct cmd {
     uint32_t seq;
     int end_of_talk;
     size_t len;
+    int pooled;                      /* from the worker's free list, POOLED_BYTES of data */
     uint8_t data[];
 } cmd;
 
@@ -42,6 +44,7 @@ typedef struct worker {
     uv_mutex_t mutex;
     uv_cond_t cond;
     cmd *head, *tail;
+    cmd *free_cmds;                  /* pooled commands the thread is done with */
     int stop;
     avd_speaker **speakers;          /* owned by the thread */
     int nspeakers, cap;
@@ -217,6 +220,7 @@ static void worker_main(void *arg)
         for (int i = 0; i < nin; i++)
             if (push_speaker(w, in[i]) != 0)
                 drop_speaker(w, in[i]);
+        cmd *done = NULL, *done_tail = NULL;
         while (list) {
             cmd *c = list;
             list = c->next;
@@ -224,12 +228,22 @@ static void worker_main(void *arg)
                 handle_audio(w, c);
             else
                 drop_speaker(w, c->s);
-            free(c);
+            if (c->pooled) {
+                c->next = done;
+                done = c;
+                done_tail = done_tail ? done_tail : c;
+            } else {
+                free(c);
+            }
         }
         uint64_t now = avd_now_us();
         for (int i = 0; i < w->nspeakers; i++)
             tick_speaker(w, w->speakers[i], now);
         uv_mutex_lock(&w->mutex);
+        if (done) {
+            done_tail->next = w->free_cmds;
+            w->free_cmds = done;
+        }
     }
     uv_mutex_unlock(&w->mutex);
 }
@@ -308,6 +322,11 @@ void avd_workers_stop(avd_workers *p)
                 drop_speaker(w, c->s);
             free(c);
         }
+        while (w->free_cmds) {
+            cmd *c = w->free_cmds;
+            w->free_cmds = c->next;
+            free(c);
+        }
         for (int k = 0; k < w->nincoming; k++)
             drop_speaker(w, w->incoming[k]);
         while (w->nspeakers)
@@ -370,10 +389,21 @@ void avd_workers_remove(avd_workers *p, avd_speaker *s)
     enqueue(&p->w[s->worker], c);
 }
 
+/* Audio commands come from the worker's free list when the packet fits
+ * (one lock for taking and queueing), so the steady state allocates nothing
+ * per packet; the pool grows to the most packets ever waiting at once. */
 void avd_workers_audio(avd_workers *p, avd_speaker *s, const uint8_t *opus, size_t len,
                        uint64_t stamp_us, uint64_t arrival_us, uint32_t seq, int end_of_talk)
 {
-    cmd *c = malloc(sizeof *c + len);
+    worker *w = &p->w[s->worker];
+    int pooled = len <= POOLED_BYTES;
+    uv_mutex_lock(&w->mutex);
+    cmd *c = pooled ? w->free_cmds : NULL;
+    if (c)
+        w->free_cmds = c->next;
+    uv_mutex_unlock(&w->mutex);
+    if (!c)
+        c = malloc(sizeof *c + (pooled ? POOLED_BYTES : len));
     if (!c) {
         atomic_fetch_add(&avd_stats.queue_drops, 1);
         return;
@@ -385,6 +415,7 @@ void avd_workers_audio(avd_workers *p, avd_speaker *s, const uint8_t *opus, size
     c->seq = seq;
     c->end_of_talk = end_of_talk;
     c->len = len;
+    c->pooled = pooled;
     memcpy(c->data, opus, len);
-    enqueue(&p->w[s->worker], c);
+    enqueue(w, c);
 }

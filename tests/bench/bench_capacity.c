@@ -7,7 +7,8 @@
  * relay off; then the two fan-out steps of issue 9: 100 speakers heard by
  * 1,000 listeners (relay off), and one AMI conversation with its RTTM turns
  * heard by 500 listeners (relay on). Per step it prints the daemon's CPU %
- * (from /proc, the busiest 2 s while talking), its CPU per received packet
+ * and its CPU per received packet (from /proc and the daemon's audio frame
+ * counter, over the middle 80% of the audio: joins and closes left out)
  * against Opus decode alone on the same packets measured in this run, RSS
  * growth per speaker, and the load tool's p50/p99 event latency, late events
  * and errors. BENCH_CAPACITY_STEPS="100 300" and BENCH_CAPACITY_SECONDS
@@ -30,7 +31,7 @@ typedef struct step {
 } step;
 
 typedef struct outcome {
-    double cpu_s, peak_pct, seconds;
+    double pct, us_per_packet, tool_pct;
     long rss_kb;
     json_t *summary;
 } outcome;
@@ -51,6 +52,16 @@ static int write_config(const char *path, int relay)
              relay ? "true" : "false");
     av_test_write(path, text);
     return 0;
+}
+
+/* avatar_audio_frames_in_total from the daemon's /metrics. */
+static double frames_in(int port)
+{
+    static char buf[1 << 17];
+    if (http_get(port, "/metrics", buf, sizeof buf) != 200)
+        return 0;
+    const char *p = strstr(buf, "\navatar_audio_frames_in_total ");
+    return p ? atof(p + strlen("\navatar_audio_frames_in_total ")) : 0;
 }
 
 /* Runs the load tool to its end, sampling the daemon's CPU and RSS meanwhile. */
@@ -81,12 +92,11 @@ static int run_loadtest(const step *st, const daemon_proc *d, double seconds, ou
         _exit(127);
     }
     close(out[1]);
-    static double t[MAXSAMPLES], cpu[MAXSAMPLES];
+    static double t[MAXSAMPLES], cpu[MAXSAMPLES], frames[MAXSAMPLES], tcpu[MAXSAMPLES];
     int ns = 0, status = 0;
     char *json = NULL;
     size_t len = 0, cap = 0;
     long rss0 = bench_proc_rss_kb(d->pid), rss_max = rss0;
-    double cpu_start = bench_proc_cpu_s(d->pid);
     for (;;) {
         struct pollfd p = {out[0], POLLIN, 0};
         if (poll(&p, 1, 250) > 0) {
@@ -100,7 +110,9 @@ static int run_loadtest(const step *st, const daemon_proc *d, double seconds, ou
         }
         if (ns < MAXSAMPLES) {
             t[ns] = harness_now();
-            cpu[ns++] = bench_proc_cpu_s(d->pid);
+            cpu[ns] = bench_proc_cpu_s(d->pid);
+            tcpu[ns] = bench_proc_cpu_s(pid);
+            frames[ns++] = frames_in(d->port);
         }
         long rss = bench_proc_rss_kb(d->pid);
         rss_max = rss > rss_max ? rss : rss_max;
@@ -108,15 +120,15 @@ static int run_loadtest(const step *st, const daemon_proc *d, double seconds, ou
     close(out[0]);
     json = json ? json : calloc(1, 1);
     json[len] = '\0';
-    o->cpu_s = bench_proc_cpu_s(d->pid) - cpu_start;
     o->rss_kb = rss_max - rss0;
-    o->peak_pct = 0;
-    for (int i = 0, j = 0; i < ns; i++) { /* the busiest window of >= 2 s */
-        while (j < ns && t[j] - t[i] < 2.0)
-            j++;
-        if (j < ns)
-            o->peak_pct = fmax(o->peak_pct, 100 * (cpu[j] - cpu[i]) / (t[j] - t[i]));
-    }
+    int a = 0, b = 0; /* the samples at 10% and 90% of the frames */
+    while (a < ns - 1 && frames[a] < 0.1 * frames[ns - 1])
+        a++;
+    for (b = a; b < ns - 1 && frames[b] < 0.9 * frames[ns - 1];)
+        b++;
+    o->pct = b > a ? 100 * (cpu[b] - cpu[a]) / (t[b] - t[a]) : NAN;
+    o->tool_pct = b > a ? 100 * (tcpu[b] - tcpu[a]) / (t[b] - t[a]) : NAN;
+    o->us_per_packet = b > a ? (cpu[b] - cpu[a]) / (frames[b] - frames[a]) * 1e6 : NAN;
     json_error_t je;
     o->summary = json_loads(json, 0, &je);
     free(json);
@@ -146,15 +158,14 @@ static void run_step(const step *st, const char *cfg_dir, double seconds, double
     }
     outcome o = {0};
     if (run_loadtest(st, &d, seconds, &o) == 0) {
-        double frames = num(o.summary, "audio_frames_sent", NULL);
-        double us = frames > 0 ? o.cpu_s / frames * 1e6 : NAN;
+        double us = o.us_per_packet;
         int n = st->speakers > 0 ? st->speakers : 1;
-        printf("%-22s %9.0f%% %9.1f %6.2fx %7.1f KiB %8.1f %8.1f %6.0f %6.0f %8.0f\n", st->label,
-               o.peak_pct, us, us / dec_us, (double)o.rss_kb / n,
+        printf("%-22s %9.0f%% %9.1f %6.2fx %7.1f KiB %8.1f %8.1f %6.0f %6.0f %8.0f %8.0f%%\n",
+               st->label, o.pct, us, us / dec_us, (double)o.rss_kb / n,
                num(o.summary, "event_latency_ms", "p50"), num(o.summary, "event_latency_ms", "p99"),
                num(o.summary, "late_events", NULL),
                num(o.summary, "errors", NULL) + num(o.summary, "disconnects", NULL),
-               num(o.summary, "relay_frames_received", NULL));
+               num(o.summary, "relay_frames_received", NULL), o.tool_pct);
         json_decref(o.summary);
     }
     daemon_stop(&d, NULL);
@@ -189,8 +200,8 @@ int main(void)
     double dec_us = bench_decode_alone(rec, nrec, 40, 500) / 20000 * 1e6;
     printf("capacity: %g s per step (+2 s ramp), Opus decode alone %.1f us per 20 ms packet "
            "(16 kHz)\n", seconds, dec_us);
-    printf("%-22s %10s %9s %7s %11s %8s %8s %6s %6s %8s\n", "step", "daemon CPU", "us/packet",
-           "ratio", "RSS/spk", "p50 ms", "p99 ms", "late", "errors", "relayed");
+    printf("%-22s %10s %9s %7s %11s %8s %8s %6s %6s %8s %9s\n", "step", "daemon CPU", "us/packet",
+           "ratio", "RSS/spk", "p50 ms", "p99 ms", "late", "errors", "relayed", "tool CPU");
     int steps[16];
     int nsteps = parse_steps(steps, 16);
     for (int i = 0; i < nsteps; i++) {
@@ -206,10 +217,11 @@ int main(void)
         step b = {2, 500, 1, 1, "dev00 turns + 500 lis"};
         run_step(&b, av_test_tmpdir(), seconds, dec_us);
     }
-    printf("(daemon CPU: the busiest 2 s; us/packet: all daemon CPU of the step per audio packet "
-           "sent; ratio: us/packet over decode alone; RSS/spk: peak RSS growth per speaker; "
+    printf("(daemon CPU and us/packet: between 10%% and 90%% of the step's audio packets "
+           "received, all daemon threads; ratio: us/packet over decode alone; RSS/spk: peak RSS growth per speaker; "
            "p50/p99: the load tool's event latency, packet sent -> event received; errors: "
-           "errors + disconnects; relayed: voice frames the listeners received)\n");
+           "errors + disconnects; relayed: voice frames the listeners received; tool CPU: the "
+           "load tool's, same window)\n");
     for (int i = 0; i < nrec; i++)
         av_opus_stream_free(&rec[i]);
     return 0;

@@ -15,6 +15,7 @@
  * drain) and talks only to the URL given.
  */
 #include "cli.h"
+#include "fd_limit.h"
 #include "av_audio_file.h"
 #include "av_config.h"
 #include "av_opus.h"
@@ -30,7 +31,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/resource.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -858,17 +858,12 @@ static int run_setup(lt_run *r, int nspeakers, int nlisteners)
         if (!c->sent_at || !c->sent_seq)
             return -1;
     }
-    /* each session holds a socket: let the process have as many as allowed */
-    struct rlimit rl;
-    if (getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur < rl.rlim_max) {
-        rl.rlim_cur = rl.rlim_max;
-        setrlimit(RLIMIT_NOFILE, &rl);
-    }
+    /* each session holds a socket; no fd_limit_per_thread (see fd_limit.h) */
+    avd_fd_limit_raise((unsigned long)r->nconn + 64);
     struct lws_context_creation_info info;
     memset(&info, 0, sizeof info);
     info.port = CONTEXT_PORT_NO_LISTEN;
     info.protocols = lt_protocols;
-    info.fd_limit_per_thread = (unsigned)r->nconn + 64;
     lws_set_log_level(0, NULL);
     r->ctx = lws_create_context(&info);
     return r->ctx ? 0 : -1;

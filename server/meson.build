@@ -10,6 +10,7 @@ avatar_cli_sources = files(
   'cmd_render.c',
   'cmd_model.c',
   'cmd_loadtest.c',
+  'fd_limit.c',
 )
 
 avatar_exe = executable('avatar', avatar_cli_sources,
@@ -19,6 +20,7 @@ avatar_exe = executable('avatar', avatar_cli_sources,
 avatard_sources = files(
   'avatard.c',
   'config.c',
+  'fd_limit.c',
   'http.c',
   'log.c',
   'metrics.c',

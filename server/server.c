@@ -1,6 +1,7 @@
 /* server: loop, lws context, rooms, workers, signals and shutdown (see server.h). */
 #include "server.h"
 #include "clock.h"
+#include "fd_limit.h"
 #include "http.h"
 #include "log.h"
 #include "metrics.h"
@@ -10,7 +11,6 @@
 
 #include <signal.h>
 #include <stdio.h>
-#include <sys/resource.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -25,30 +25,6 @@ static struct lws_protocols protocols[] = {
     {AVP_SUBPROTOCOL, avd_session_callback, sizeof(avd_session), AVD_PROTOCOL_RX_CHUNK, 0,
      NULL, 0},
     {NULL, NULL, 0, 0, 0, NULL, 0}};
-
-/* ==== File descriptors ==== */
-
-/* lws sizes its fd → connection table from the process's fd limit. Given
- * fd_limit_per_thread below that limit it instead looks every ready socket
- * up by a linear scan of the whole table (lws wsi_from_fd, "slow fds
- * handling": 5% of the daemon's CPU at 700 speakers). So we raise the soft
- * limit to what max_connections needs, if we may, and leave the table
- * indexed by fd. */
-static void raise_fd_limit(const avd_config *cfg)
-{
-    struct rlimit rl;
-    rlim_t need = (rlim_t)cfg->max_connections + 64;
-    if (getrlimit(RLIMIT_NOFILE, &rl) != 0 || rl.rlim_cur >= need)
-        return;
-    rlim_t was = rl.rlim_cur;
-    rl.rlim_cur = rl.rlim_max == RLIM_INFINITY || rl.rlim_max > need ? need : rl.rlim_max;
-    if (setrlimit(RLIMIT_NOFILE, &rl) != 0)
-        rl.rlim_cur = was;
-    if (rl.rlim_cur < need)
-        avd_warn("the fd limit (%llu) is below max_connections + 64 (%llu): connections "
-                 "beyond it are refused", (unsigned long long)rl.rlim_cur,
-                 (unsigned long long)need);
-}
 
 /* ==== Rooms ==== */
 
@@ -330,7 +306,12 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
     }
     lws_set_log_level(cfg->log_level >= AVD_LOG_DEBUG ? LLL_ERR | LLL_WARN | LLL_NOTICE : 0,
                       lws_log_to_ours);
-    raise_fd_limit(cfg);
+    /* no fd_limit_per_thread: see fd_limit.h */
+    unsigned long need = (unsigned long)cfg->max_connections + 64;
+    unsigned long got = avd_fd_limit_raise(need);
+    if (got < need)
+        avd_warn("the open-file limit (%lu) is below max_connections + 64 (%lu): connections "
+                 "beyond it are refused", got, need);
     uv_loop_init(&srv->loop);
     void *loops[1] = {&srv->loop};
     struct lws_context_creation_info info;

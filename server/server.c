@@ -16,12 +16,6 @@
 
 #define SPEAKING_TIMEOUT_US 500000ull
 #define SHUTDOWN_GRACE_MS 300
-/* Rooms send their pending events at most this often: each flush is one
- * frame per listener, and the workers post results every tick (10 ms each),
- * so with 1,000 listeners flushing per post was 100k+ sends a second. Events
- * run look_ahead_ms (150) ahead of their start, so 20 ms of batching costs
- * no lateness. */
-#define FLUSH_MS 20
 
 /* ==== Protocols ==== */
 
@@ -169,17 +163,6 @@ static void send_telemetry(avd_session *s, const avd_result *r)
             avd_session_send(m, buf, size, 1, 0);
 }
 
-static void flush_rooms(uv_timer_t *t)
-{
-    avd_server *srv = t->data;
-    if (!srv->stopping)
-        uv_timer_stop(t);
-    srv->last_flush_ms = uv_now(&srv->loop);
-    for (int i = 0; i < srv->nrooms; i++)
-        if (srv->rooms[i]->npending)
-            avd_room_flush(srv->rooms[i]);
-}
-
 static void on_results(void *ud, avd_result *list)
 {
     avd_server *srv = ud;
@@ -203,11 +186,9 @@ static void on_results(void *ud, avd_result *list)
         }
     }
     avd_results_free(list);
-    uint64_t since = uv_now(&srv->loop) - srv->last_flush_ms;
-    if (since >= FLUSH_MS || srv->stopping) /* stopping: the timer is closed */
-        flush_rooms(&srv->flush_timer);
-    else if (!uv_is_active((uv_handle_t *)&srv->flush_timer))
-        uv_timer_start(&srv->flush_timer, flush_rooms, FLUSH_MS - since, 0);
+    for (int i = 0; i < srv->nrooms; i++)
+        if (srv->rooms[i]->npending)
+            avd_room_flush(srv->rooms[i]);
 }
 
 /* Sessions that never said hello are closed; speakers who stopped sending
@@ -262,8 +243,6 @@ static void begin_shutdown(avd_server *srv, const char *why)
     uv_close((uv_handle_t *)&srv->sigterm, close_cb);
     uv_timer_stop(&srv->housekeeping);
     uv_close((uv_handle_t *)&srv->housekeeping, close_cb);
-    uv_timer_stop(&srv->flush_timer);
-    uv_close((uv_handle_t *)&srv->flush_timer, close_cb);
     for (int i = 0; i < srv->nsessions; i++)
         avd_session_close(srv->sessions[i], AVP_CLOSE_BASE + AVP_ERR_SHUTTING_DOWN,
                           "shutting_down");
@@ -378,8 +357,6 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
     uv_timer_init(&srv->loop, &srv->housekeeping);
     srv->housekeeping.data = srv;
     uv_timer_start(&srv->housekeeping, on_housekeeping, 250, 250);
-    uv_timer_init(&srv->loop, &srv->flush_timer);
-    srv->flush_timer.data = srv;
     signal(SIGPIPE, SIG_IGN);
     return 0;
 }

@@ -22,8 +22,6 @@ typedef struct avd_server {
     uv_loop_t loop;
     uv_signal_t sigint, sigterm;
     uv_timer_t housekeeping;      /* speaking timeouts */
-    uv_timer_t flush_timer;       /* the rooms' pending events, at most every FLUSH_MS */
-    uint64_t last_flush_ms;
     uv_timer_t shutdown_timer;
     struct lws_context *lws;
     struct lws_vhost *vhost;

@@ -1,6 +1,7 @@
 /* server: loop, lws context, rooms, workers, signals and shutdown (see server.h). */
 #include "server.h"
 #include "clock.h"
+#include "fd_limit.h"
 #include "http.h"
 #include "log.h"
 #include "metrics.h"
@@ -349,6 +350,12 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
     }
     lws_set_log_level(cfg->log_level >= AVD_LOG_DEBUG ? LLL_ERR | LLL_WARN | LLL_NOTICE : 0,
                       lws_log_to_ours);
+    /* no fd_limit_per_thread: see fd_limit.h */
+    unsigned long need = (unsigned long)cfg->max_connections + 64;
+    unsigned long got = avd_fd_limit_raise(need);
+    if (got < need)
+        avd_warn("the open-file limit (%lu) is below max_connections + 64 (%lu): connections "
+                 "beyond it are refused", got, need);
     uv_loop_init(&srv->loop);
     void *loops[1] = {&srv->loop};
     struct lws_context_creation_info info;
@@ -360,7 +367,6 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
     info.protocols = protocols;
     info.count_threads = 1;
     info.user = srv;
-    info.fd_limit_per_thread = (unsigned int)cfg->max_connections + 64;
     srv->lws = lws_create_context(&info);
     if (!srv->lws) {
         uv_loop_close(&srv->loop);

@@ -71,6 +71,7 @@ integration_tests = {
   'daemon_auth' : [avproto_dep, lws_dep],
   'daemon_limits' : [avproto_dep, lws_dep],
   'daemon_tls' : [lws_dep],
+  'atomic_writes' : [libavatar_dep],
   'cli_generate' : [jansson_dep],
   'loadtest' : [jansson_dep, m_dep],
 }

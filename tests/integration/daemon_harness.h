@@ -165,4 +165,16 @@ static inline int http_get(int port, const char *path, char *buf, size_t cap)
     return got > 0 ? atoi(buf + 9) : -1; /* "HTTP/1.1 200" */
 }
 
+/* One counter or gauge from the daemon's /metrics, or -1. */
+static inline long daemon_metric(int port, const char *name)
+{
+    static char buf[1 << 17];
+    if (http_get(port, "/metrics", buf, sizeof buf) != 200)
+        return -1;
+    char key[128];
+    snprintf(key, sizeof key, "\n%s ", name);
+    const char *p = strstr(buf, key);
+    return p ? atol(p + strlen(key)) : -1;
+}
+
 #endif

@@ -13,17 +13,6 @@ static wsc_world world;
 
 static int is_closed(void *ud) { return ((wsc_client *)ud)->closed; }
 
-static long metric(int port, const char *name)
-{
-    static char buf[1 << 16];
-    if (http_get(port, "/metrics", buf, sizeof buf) != 200)
-        return -1;
-    char key[128];
-    snprintf(key, sizeof key, "\n%s ", name);
-    const char *p = strstr(buf, key);
-    return p ? atol(p + strlen(key)) : -1;
-}
-
 /* The HTTP status of a WebSocket upgrade request with this Origin (NULL: none). */
 static int upgrade_status(int port, const char *origin)
 {
@@ -122,7 +111,7 @@ int main(void)
     wsc_connect(&world, &s, NULL);
     hello(&s, "speaker", "zed");
     wsc_wait(&world, 1.0, NULL, NULL);
-    long before = metric(d.port, "avatar_audio_frames_in_total");
+    long before = daemon_metric(d.port, "avatar_audio_frames_in_total");
     uint8_t pkt[3] = {0x08, 0xAA, 0x55}; /* SILK 20 ms; the content does not matter here */
     for (int i = 0; i < 100; i++) {
         avp_audio a = {.duration = 960, .seq = (uint32_t)i, .opus = pkt, .opus_len = sizeof pkt};
@@ -134,7 +123,7 @@ int main(void)
             wsc_wait(&world, 0.02, NULL, NULL);
     }
     wsc_wait(&world, 1.0, NULL, NULL);
-    long accepted = metric(d.port, "avatar_audio_frames_in_total") - before;
+    long accepted = daemon_metric(d.port, "avatar_audio_frames_in_total") - before;
     CHECK(wsc_find(&s, 0, "\"rate_limited\"") >= 0, "the flooding speaker is told rate_limited");
     CHECK(accepted >= 20 && accepted <= 45, "only real time plus the 500 ms burst gets through: "
           "%ld of 100 packets (0.2 s + 0.5 s of audio = 35)", accepted);
@@ -148,7 +137,7 @@ int main(void)
               wsc_find(&s2, 0, "\"room_full\"") >= 0,
           "a speaker past max_speakers_per_room gets room_full (close %d)", s2.close_code);
     wsc_client_free(&s2);
-    CHECK(metric(d.port, "avatar_rate_limited_total") >= 50, "drops counted");
+    CHECK(daemon_metric(d.port, "avatar_rate_limited_total") >= 50, "drops counted");
     wsc_close(&s);
     wsc_wait(&world, 0.3, NULL, NULL);
     wsc_client_free(&s);

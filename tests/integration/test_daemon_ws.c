@@ -210,16 +210,7 @@ static void check_events(const wsc_client *c, uint32_t avatar, const manifest *m
     }
 }
 
-static long metric(const char *name)
-{
-    static char buf[1 << 16];
-    if (http_get(daemon_.port, "/metrics", buf, sizeof buf) != 200)
-        return -1;
-    char key[128];
-    snprintf(key, sizeof key, "\n%s ", name);
-    const char *p = strstr(buf, key);
-    return p ? atol(p + strlen(key)) : -1;
-}
+static long metric(const char *name) { return daemon_metric(daemon_.port, name); }
 
 /* ==== The scenario ==== */
 
@@ -380,7 +371,9 @@ static void test_slow_listener(void)
     uint8_t pkt[AVP_OPUS_MAX];
     double t0 = wsc_now();
     int sent = 0;
-    while (wsc_now() - t0 < 6 && metric("avatar_slow_disconnects_total") == cut_before) {
+    long cut = cut_before;
+    /* (a metrics read can time out on a loaded machine: -1 is "not known yet") */
+    while (wsc_now() - t0 < 12 && (cut == cut_before || cut < 0)) {
         for (int b = 0; b < 40; b++, sent++) {
             int k = sent % speech.npackets, len = speech.len[k];
             memcpy(pkt, speech.data + speech.offset[k], (size_t)len);
@@ -388,8 +381,9 @@ static void test_slow_listener(void)
                 send_audio(&S, pkt, 3500, (uint32_t)sent, 0);
         }
         wsc_wait(&world, 0.05, NULL, NULL);
+        cut = metric("avatar_slow_disconnects_total");
     }
-    CHECK(metric("avatar_slow_disconnects_total") > cut_before,
+    CHECK(cut > cut_before,
           "the stalled listener was cut (%d packets of 3.5 kB sent)", sent);
     CHECK(metric("avatar_coalesced_total") >= 0, "coalescing counted");
     int before = ok.nmsgs;

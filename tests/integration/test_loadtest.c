@@ -11,17 +11,6 @@
 #include <jansson.h>
 #include <math.h>
 
-static long metric(int port, const char *name)
-{
-    static char buf[1 << 17];
-    if (http_get(port, "/metrics", buf, sizeof buf) != 200)
-        return -1;
-    char key[128];
-    snprintf(key, sizeof key, "\n%s ", name);
-    const char *p = strstr(buf, key);
-    return p ? atol(p + strlen(key)) : -1;
-}
-
 static double num(json_t *o, const char *key)
 {
     json_t *v = json_object_get(o, key);
@@ -31,7 +20,7 @@ static double num(json_t *o, const char *key)
 static void short_run(int port, const char *wav, const char *rttm)
 {
     char cmd[16384], out[1 << 16];
-    long frames0 = metric(port, "avatar_audio_frames_in_total");
+    long frames0 = daemon_metric(port, "avatar_audio_frames_in_total");
     snprintf(cmd, sizeof cmd, "%s loadtest --url ws://127.0.0.1:%d/ --speakers 3 --listeners 2 "
              "--duration 6 --ramp 0.5 --conversation %s --rttm %s --json", cli_bin(), port, wav, rttm);
     int rc = av_test_run(cmd, out, sizeof out);
@@ -59,7 +48,7 @@ static void short_run(int port, const char *wav, const char *rttm)
     CHECK(num(v, "bad_segment") == 0 && num(v, "out_of_order") == 0 && num(v, "silent") == 0,
           "violations");
     /* the daemon received every frame we sent (end-of-talk markers included) */
-    long frames1 = metric(port, "avatar_audio_frames_in_total");
+    long frames1 = daemon_metric(port, "avatar_audio_frames_in_total");
     if (frames0 >= 0 && frames1 >= 0)
         CHECK(frames1 - frames0 == (long)sent, "daemon counted %ld frames, we sent %g",
               frames1 - frames0, sent);

@@ -392,6 +392,26 @@ size_t avp_events_encode(const avp_event *ev, size_t count, uint8_t *buf, size_t
     return n;
 }
 
+/* The event count of a well-formed events frame, else 0. */
+static size_t events_count(const uint8_t *buf, size_t len)
+{
+    if (len < AVP_EVENTS_HEADER || buf[0] != AVP_FRAME_EVENTS)
+        return 0;
+    size_t n = (size_t)buf[2] | (size_t)buf[3] << 8;
+    return avp_events_size(n) == len ? n : 0;
+}
+
+size_t avp_events_append(uint8_t *frame, size_t len, size_t cap, const uint8_t *more,
+                         size_t more_len)
+{
+    size_t a = events_count(frame, len), b = events_count(more, more_len);
+    if (!a || !b || a + b > AVP_EVENTS_MAX || avp_events_size(a + b) > cap)
+        return 0;
+    memcpy(frame + len, more + AVP_EVENTS_HEADER, b * AVP_EVENT_SIZE);
+    put16(frame + 2, (uint16_t)(a + b));
+    return avp_events_size(a + b);
+}
+
 int avp_events_decode(const uint8_t *buf, size_t len, avp_event *out, size_t cap,
                       size_t *count, avp_error *err)
 {

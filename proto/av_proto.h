@@ -205,6 +205,13 @@ int avp_audio_decode(const uint8_t *buf, size_t len, avp_audio *out, avp_error *
 size_t avp_events_size(size_t count);
 size_t avp_events_encode(const avp_event *ev, size_t count, uint8_t *buf, size_t cap,
                          avp_error *err);
+/* Appends the events of the encoded frame `more` to the encoded frame at
+ * `frame` (len bytes, room for cap): one frame says what both said. Returns
+ * the new length, or 0 (frame unchanged) when either is not an events frame
+ * or the sum would exceed cap or AVP_EVENTS_MAX. Lets a server merge events
+ * still waiting for a slow socket instead of queueing one frame per batch. */
+size_t avp_events_append(uint8_t *frame, size_t len, size_t cap, const uint8_t *more,
+                         size_t more_len);
 /* Decodes up to cap events; a frame holding more fails. *count gets the number. */
 int avp_events_decode(const uint8_t *buf, size_t len, avp_event *out, size_t cap,
                       size_t *count, avp_error *err);

@@ -10,8 +10,10 @@
  * packets at the real 20 ms cadence, each copy of a voice at its own offset,
  * while M listener sessions check what the daemon sends them: segments that
  * exist, start times increasing per avatar, no avatar silent for long, events
- * arriving before they start. Everything runs in one thread on the
- * libwebsockets client loop; the run is bounded (--duration, then a short
+ * arriving before they start. Everything runs in one thread: libwebsockets
+ * clients on a libuv loop (epoll: a thousand sessions cost no more per
+ * wake-up than ten, where lws's own poll() loop scanned every socket each
+ * time), paced by a 1 ms timer; the run is bounded (--duration, then a short
  * drain) and talks only to the URL given.
  */
 #include "cli.h"
@@ -33,6 +35,7 @@
 #include <string.h>
 #include <time.h>
 #include <unistd.h>
+#include <uv.h>
 
 #define FRAME_S 0.02            /* packet cadence: 20 ms */
 #define RING 1024               /* send times kept per speaker: 20 s of packets */
@@ -40,7 +43,7 @@
 #define SILENCE_BOUND_S 10.0    /* an avatar with no event for longer is a violation */
 #define DRAIN_S 1.0             /* after --duration: still listening */
 #define CLOSE_S 2.0             /* then: waiting for the closes */
-#define TICK_US 2000            /* the loop wakes at least this often */
+#define TICK_MS 1               /* the pacing timer */
 #define GOLDEN 0.6180339887498949
 
 static const char *CMD = "loadtest";
@@ -315,14 +318,17 @@ struct lt_run {
     const char *host, *path, *room;
     int port;
     double duration, ramp, jitter_ms;
+    uv_loop_t loop;
+    uv_timer_t tick;
     struct lws_context *ctx;
-    lws_sorted_usec_list_t tick;
+    int ctx_live;           /* the in-loop half of destroying ctx is still to do */
     lt_conn *conn;
     int nconn, nspeakers, nlisteners;
     lt_avmap ours;          /* avatar id -> our speaker session */
     const lt_inputs *in;
     double t0;              /* monotonic start */
-    int stopping;
+    int ended, stopping, aborting, tty, loop_live;
+    double close_by, last_progress;
     unsigned rng;
     /* figures */
     long frames_sent, frames_dropped, events, relay_frames, late, errors, disconnects;
@@ -689,7 +695,6 @@ static int lt_callback(struct lws *wsi, enum lws_callback_reasons reason, void *
 static const struct lws_protocols lt_protocols[] = {
     {AVP_SUBPROTOCOL, lt_callback, 0, 1 << 16, 0, NULL, 0}, {NULL, NULL, 0, 0, 0, NULL, 0}};
 
-static void lt_tick(lws_sorted_usec_list_t *sul) { (void)sul; }
 
 static void conn_start(lt_run *r, lt_conn *c)
 {
@@ -789,42 +794,69 @@ static int all_closed(const lt_run *r)
     return 1;
 }
 
+/* One pacing step: connect who is due, queue due packets, end the run.
+ * Returns 1 once the run is over. */
+static int run_step(lt_run *r)
+{
+    double now = mono_s(), t = now - r->t0;
+    for (int i = 0; i < r->nconn; i++) {
+        lt_conn *c = &r->conn[i];
+        if (c->state == LT_IDLE && t >= c->connect_at && t < r->duration)
+            conn_start(r, c);
+        else if (c->is_speaker && c->state == LT_WELCOMED && !r->ended)
+            speak(r, c, t < r->duration ? t : r->duration);
+    }
+    if (!r->ended && t >= r->duration) {
+        r->ended = 1; /* the avatars stop talking, we listen a little longer */
+        for (int i = 0; i < r->nconn; i++)
+            if (r->conn[i].is_speaker && r->conn[i].state == LT_WELCOMED && r->conn[i].talking)
+                queue_audio(&r->conn[i], -1, 1);
+    }
+    if (r->ended && !r->stopping && t >= r->duration + DRAIN_S) {
+        r->stopping = 1;
+        close_all(r);
+        r->close_by = t + CLOSE_S;
+    }
+    if (r->stopping && (all_closed(r) || t >= r->close_by))
+        return 1;
+    every_second(r, now);
+    if (r->tty && t - r->last_progress >= 0.5) {
+        progress(r, t < r->duration ? t : r->duration);
+        r->last_progress = t;
+    }
+    return 0;
+}
+
+static void on_tick_closed(uv_handle_t *h) { (void)h; }
+
+/* The first of the two destroys a foreign-loop lws context needs: inside
+ * the loop (the second follows uv_run). */
+static void run_finish_in_loop(lt_run *r)
+{
+    uv_timer_stop(&r->tick);
+    uv_close((uv_handle_t *)&r->tick, on_tick_closed);
+    if (r->ctx_live) {
+        r->ctx_live = 0;
+        lws_context_destroy(r->ctx);
+    }
+}
+
+static void on_tick(uv_timer_t *t)
+{
+    lt_run *r = t->data;
+    if (r->aborting || run_step(r))
+        run_finish_in_loop(r);
+}
+
 static void run_loop(lt_run *r)
 {
-    int tty = isatty(STDERR_FILENO), ended = 0;
-    double last_progress = -1, close_by = INFINITY;
+    r->tty = isatty(STDERR_FILENO);
+    r->last_progress = -1;
+    r->close_by = INFINITY;
     r->t0 = mono_s();
-    for (;;) {
-        double now = mono_s(), t = now - r->t0;
-        for (int i = 0; i < r->nconn; i++) {
-            lt_conn *c = &r->conn[i];
-            if (c->state == LT_IDLE && t >= c->connect_at && t < r->duration)
-                conn_start(r, c);
-            else if (c->is_speaker && c->state == LT_WELCOMED && !ended)
-                speak(r, c, t < r->duration ? t : r->duration);
-        }
-        if (!ended && t >= r->duration) {
-            ended = 1; /* the avatars stop talking, we listen a little longer */
-            for (int i = 0; i < r->nconn; i++)
-                if (r->conn[i].is_speaker && r->conn[i].state == LT_WELCOMED && r->conn[i].talking)
-                    queue_audio(&r->conn[i], -1, 1);
-        }
-        if (ended && !r->stopping && t >= r->duration + DRAIN_S) {
-            r->stopping = 1;
-            close_all(r);
-            close_by = t + CLOSE_S;
-        }
-        if (r->stopping && (all_closed(r) || t >= close_by))
-            break;
-        every_second(r, now);
-        if (tty && t - last_progress >= 0.5) {
-            progress(r, t < r->duration ? t : r->duration);
-            last_progress = t;
-        }
-        lws_sul_schedule(r->ctx, 0, &r->tick, lt_tick, TICK_US);
-        lws_service(r->ctx, 0);
-    }
-    if (tty) {
+    uv_timer_start(&r->tick, on_tick, 0, TICK_MS);
+    uv_run(&r->loop, UV_RUN_DEFAULT);
+    if (r->tty) {
         progress(r, r->duration);
         fputc('\n', stderr);
     }
@@ -860,20 +892,37 @@ static int run_setup(lt_run *r, int nspeakers, int nlisteners)
     }
     /* each session holds a socket; no fd_limit_per_thread (see fd_limit.h) */
     avd_fd_limit_raise((unsigned long)r->nconn + 64);
+    if (uv_loop_init(&r->loop) != 0)
+        return -1;
+    r->loop_live = 1;
+    uv_timer_init(&r->loop, &r->tick);
+    r->tick.data = r;
+    void *loops[1] = {&r->loop};
     struct lws_context_creation_info info;
     memset(&info, 0, sizeof info);
     info.port = CONTEXT_PORT_NO_LISTEN;
     info.protocols = lt_protocols;
+    info.options = LWS_SERVER_OPTION_LIBUV;
+    info.foreign_loops = loops;
     lws_set_log_level(0, NULL);
     r->ctx = lws_create_context(&info);
+    r->ctx_live = r->ctx != NULL;
     return r->ctx ? 0 : -1;
 }
 
 static void run_free(lt_run *r)
 {
-    if (r->ctx) {
-        lws_sul_cancel(&r->tick);
-        lws_context_destroy(r->ctx);
+    if (r->loop_live) {
+        if (!uv_is_closing((uv_handle_t *)&r->tick)) { /* the run never started */
+            r->aborting = 1;
+            uv_timer_start(&r->tick, on_tick, 0, 0);
+            uv_run(&r->loop, UV_RUN_DEFAULT);
+        }
+        if (r->ctx)
+            lws_context_destroy(r->ctx); /* the second destroy, after the loop */
+        uv_run(&r->loop, UV_RUN_DEFAULT);
+        if (uv_loop_close(&r->loop) != 0)
+            fprintf(stderr, "avatar %s: the event loop closed with handles open\n", CMD);
     }
     for (int i = 0; i < r->nconn; i++)
         conn_free(&r->conn[i]);

@@ -25,6 +25,7 @@ void avd_config_default(avd_config *cfg)
     cfg->port = 8080;
     cfg->web_root = strdup(AV_SOURCE_ROOT "/client-web");
     cfg->look_ahead_ms = 150;
+    cfg->event_batch_ms = 25;
     cfg->log_level = AVD_LOG_INFO;
     cfg->max_connections = 4096;
     cfg->max_speakers_per_room = 1024;
@@ -283,6 +284,8 @@ static int load_top(loader *L, const char *k, json_t *v, avd_config *cfg)
         return get_path(L, v, k, &cfg->web_root);
     if (strcmp(k, "look_ahead_ms") == 0)
         return get_int(L, v, k, 0, 2000, &cfg->look_ahead_ms);
+    if (strcmp(k, "event_batch_ms") == 0)
+        return get_int(L, v, k, 0, 1000, &cfg->event_batch_ms);
     if (strcmp(k, "log_level") == 0) {
         if (!json_is_string(v) || avd_log_level_parse(json_string_value(v), &cfg->log_level))
             return av_error_set(L->err, "%s: key 'log_level' must be error, warn, info or debug",

@@ -15,7 +15,7 @@ avatar_cli_sources = files(
 
 avatar_exe = executable('avatar', avatar_cli_sources,
   include_directories : config_inc,
-  dependencies : [libavatar_dep, avproto_dep, lws_dep, jansson_dep, m_dep])
+  dependencies : [libavatar_dep, avproto_dep, libuv_dep, lws_dep, jansson_dep, m_dep])
 
 avatard_sources = files(
   'avatard.c',

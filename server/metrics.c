@@ -103,6 +103,7 @@ char *avd_metrics_render(size_t *len)
     metric(&o, "avatar_decisions_total", "counter", "controller decisions", (long long)atomic_load(&m->decisions));
     metric(&o, "avatar_queue_drops_total", "counter", "messages dropped from full queues", (long long)atomic_load(&m->queue_drops));
     metric(&o, "avatar_coalesced_total", "counter", "events replaced by a newer one for a slow client", (long long)atomic_load(&m->coalesced));
+    metric(&o, "avatar_merged_frames_total", "counter", "events frames merged into one still queued for a client", (long long)atomic_load(&m->merged_frames));
     metric(&o, "avatar_slow_disconnects_total", "counter", "clients cut for staying over their send queue", (long long)atomic_load(&m->slow_disconnects));
     metric(&o, "avatar_relayed_frames_total", "counter", "voice frames relayed to listeners", (long long)atomic_load(&m->relayed_frames));
     metric(&o, "avatar_errors_sent_total", "counter", "error messages sent", (long long)atomic_load(&m->errors_sent));

@@ -40,6 +40,7 @@ typedef struct avd_room {
     /* events decided since the last flush, sent as one frame */
     avp_event *pending;
     int npending, cappending;
+    uint64_t last_flush_us;   /* paced by the server (event_batch_ms) */
 } avd_room;
 
 avd_room *avd_room_new(const char *name, avd_resources *res, int voice_relay);

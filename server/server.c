@@ -207,6 +207,47 @@ static void send_telemetry(avd_session *s, const avd_result *r)
             avd_session_send(m, buf, size, 1, 0);
 }
 
+/* ==== Paced room flushes ==== */
+
+#define BATCH_US_PER_LISTENER 40u
+
+/* How long a room's events may wait to share a frame: nothing for a small
+ * room, up to event_batch_ms for a big one, so the frames a room costs per
+ * second stay near 1 / 40 us whatever its size. */
+static uint64_t batch_us(const avd_server *srv, const avd_room *r)
+{
+    uint64_t cap = (uint64_t)srv->cfg->event_batch_ms * 1000u;
+    uint64_t us = (uint64_t)r->nlisteners * BATCH_US_PER_LISTENER;
+    return us < cap ? us : cap;
+}
+
+static void on_flush_timer(uv_timer_t *t);
+
+/* Flushes every room whose batch is due; arms the timer for the next one. */
+static void flush_rooms(avd_server *srv, uint64_t now)
+{
+    uint64_t next = UINT64_MAX;
+    for (int i = 0; i < srv->nrooms; i++) {
+        avd_room *r = srv->rooms[i];
+        if (!r->npending)
+            continue;
+        uint64_t due = r->last_flush_us + batch_us(srv, r);
+        if (now >= due) {
+            avd_room_flush(r);
+            r->last_flush_us = now;
+        } else if (due < next) {
+            next = due;
+        }
+    }
+    if (next != UINT64_MAX && !srv->stopping)
+        uv_timer_start(&srv->flush_timer, on_flush_timer, (next - now + 999) / 1000, 0);
+}
+
+static void on_flush_timer(uv_timer_t *t)
+{
+    flush_rooms(t->data, avd_now_us());
+}
+
 static void on_results(void *ud, avd_result *list)
 {
     avd_server *srv = ud;
@@ -230,9 +271,7 @@ static void on_results(void *ud, avd_result *list)
         }
     }
     avd_results_free(list);
-    for (int i = 0; i < srv->nrooms; i++)
-        if (srv->rooms[i]->npending)
-            avd_room_flush(srv->rooms[i]);
+    flush_rooms(srv, now);
 }
 
 /* Sessions that never said hello are closed; speakers who stopped sending
@@ -287,6 +326,8 @@ static void begin_shutdown(avd_server *srv, const char *why)
     uv_close((uv_handle_t *)&srv->sigterm, close_cb);
     uv_timer_stop(&srv->housekeeping);
     uv_close((uv_handle_t *)&srv->housekeeping, close_cb);
+    uv_timer_stop(&srv->flush_timer);
+    uv_close((uv_handle_t *)&srv->flush_timer, close_cb);
     for (int i = 0; i < srv->nsessions; i++)
         avd_session_close(srv->sessions[i], AVP_CLOSE_BASE + AVP_ERR_SHUTTING_DOWN,
                           "shutting_down");
@@ -408,6 +449,8 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
     uv_timer_init(&srv->loop, &srv->housekeeping);
     srv->housekeeping.data = srv;
     uv_timer_start(&srv->housekeeping, on_housekeeping, 250, 250);
+    uv_timer_init(&srv->loop, &srv->flush_timer);
+    srv->flush_timer.data = srv;
     signal(SIGPIPE, SIG_IGN);
     return 0;
 }

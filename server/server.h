@@ -22,6 +22,7 @@ typedef struct avd_server {
     uv_loop_t loop;
     uv_signal_t sigint, sigterm;
     uv_timer_t housekeeping;      /* speaking timeouts */
+    uv_timer_t flush_timer;       /* rooms whose events wait for their batch (event_batch_ms) */
     uv_timer_t shutdown_timer;
     struct lws_context *lws;
     struct lws_vhost *vhost;

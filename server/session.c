@@ -23,10 +23,34 @@ int avd_session_listens(const avd_session *s)
     return s->hello_done && (s->role & AVP_ROLE_LISTENER) && !s->close_code;
 }
 
+#define EVENTS_SLACK 512          /* room for ~18 more events in a queued events frame */
+#define WRITES_PER_CALLBACK 16    /* frames written per WRITEABLE while the socket takes them */
+
+/* An events frame still waiting at the tail of the queue takes the new
+ * events in (one frame for both): a listener that falls behind gets fewer,
+ * fuller frames instead of more of them, so the cost of a slow moment does
+ * not grow with the number of batches decided meanwhile. */
+static int merge_events(avd_session *s, const void *data, size_t len)
+{
+    avd_out *t = s->q_tail;
+    if (!t || !t->is_events)
+        return 0;
+    size_t n = avp_events_append(t->buf + LWS_PRE, t->len, t->cap, data, len);
+    if (!n)
+        return 0;
+    s->q_bytes += n - t->len;
+    t->len = n;
+    atomic_fetch_add(&avd_stats.merged_frames, 1);
+    return 1;
+}
+
 /* Appends a copy of the message to the session's send queue. */
 static int queue_append(avd_session *s, const void *data, size_t len, int binary, int is_events)
 {
-    avd_out *o = malloc(sizeof *o + LWS_PRE + len);
+    if (is_events && merge_events(s, data, len))
+        return 0;
+    size_t cap = is_events ? len + EVENTS_SLACK : len;
+    avd_out *o = malloc(sizeof *o + LWS_PRE + cap);
     if (!o) {
         atomic_fetch_add(&avd_stats.queue_drops, 1);
         return -1;
@@ -35,6 +59,7 @@ static int queue_append(avd_session *s, const void *data, size_t len, int binary
     o->binary = binary;
     o->is_events = is_events;
     o->len = len;
+    o->cap = cap;
     memcpy(o->buf + LWS_PRE, data, len);
     if (s->q_tail)
         s->q_tail->next = o;
@@ -161,14 +186,9 @@ static int send_close(avd_session *s)
     return 0;
 }
 
-static int write_one(avd_session *s)
+static int write_frame(avd_session *s)
 {
     avd_out *o = s->q_head;
-    if (!o) {
-        if (s->close_code)
-            return send_close(s);
-        return 0;
-    }
     int n = lws_write(s->wsi, o->buf + LWS_PRE, o->len, o->binary ? LWS_WRITE_BINARY : LWS_WRITE_TEXT);
     if (n < (int)o->len)
         return -1;
@@ -177,6 +197,22 @@ static int write_one(avd_session *s)
         s->q_tail = NULL;
     s->q_bytes -= o->len;
     free(o);
+    return 0;
+}
+
+/* Writes queued frames while the socket takes them: each WRITEABLE round
+ * costs lws two poll changes (four epoll_ctl calls under libuv), far more
+ * than a send, so a backlog goes out in one round, not one per frame. */
+static int write_queue(avd_session *s)
+{
+    if (!s->q_head)
+        return s->close_code ? send_close(s) : 0;
+    for (int i = 0; i < WRITES_PER_CALLBACK && s->q_head; i++) {
+        if (i > 0 && lws_send_pipe_choked(s->wsi))
+            break;
+        if (write_frame(s) != 0)
+            return -1;
+    }
     if (s->q_head || s->close_code)
         lws_callback_on_writable(s->wsi);
     return 0;
@@ -630,7 +666,7 @@ int avd_session_callback(struct lws *wsi, enum lws_callback_reasons reason, void
         on_receive(s, in, len);
         break;
     case LWS_CALLBACK_SERVER_WRITEABLE:
-        return write_one(s);
+        return write_queue(s);
     case LWS_CALLBACK_CLOSED:
         on_closed(s);
         break;

@@ -22,8 +22,8 @@
 typedef struct avd_out {
     struct avd_out *next;
     int binary;
-    int is_events;            /* may be coalesced into a room snapshot */
-    size_t len;
+    int is_events;            /* may be coalesced into a room snapshot, or merged */
+    size_t len, cap;          /* cap: room for the message (events frames get slack) */
     unsigned char buf[];      /* LWS_PRE bytes of headroom, then the message */
 } avd_out;
 

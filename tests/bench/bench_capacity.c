@@ -46,7 +46,8 @@ static int write_config(const char *path, int relay)
 {
     char text[8192];
     snprintf(text, sizeof text, "{\"port\": 0, \"log_level\": \"warn\", \"limits\": "
-             "{\"max_connections\": 4096, \"max_speakers_per_room\": 4096}, \"rooms\": {\"lobby\": "
+             "{\"max_connections\": 4096, \"max_speakers_per_room\": 4096, "
+             "\"connections_per_ip\": 100000}, \"rooms\": {\"lobby\": "
              "{\"controller\": \"%s\", \"model\": \"%s\", \"voice_relay\": %s}}}",
              daemon_fixture("AVATAR_FIXTURE_CONTROLLER"), daemon_fixture("AVATAR_FIXTURE_MODEL"),
              relay ? "true" : "false");

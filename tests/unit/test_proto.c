@@ -417,6 +417,32 @@ static uint32_t next_rand(void)
     return (uint32_t)(rng >> 16);
 }
 
+/* Two events frames merge into one that decodes as both, in order; anything
+ * but two well-formed events frames, or too little room, leaves it alone. */
+static void test_events_append(void)
+{
+    avp_event a[2] = {{1, 2, 3, 4, 5, AVP_EVENT_SPEAKING}, {6, 7, 8, 9, 10, 0}};
+    avp_event b[1] = {{11, 12, 13, 14, 15, AVP_EVENT_HAS_AUDIO_SEQ}};
+    uint8_t fa[256], fb[64], relay[64];
+    avp_error err;
+    size_t na = avp_events_encode(a, 2, fa, sizeof fa, &err);
+    size_t nb = avp_events_encode(b, 1, fb, sizeof fb, &err);
+    CHECK(avp_events_append(fa, na, avp_events_size(3) - 1, fb, nb) == 0, "appended without room");
+    size_t n = avp_events_append(fa, na, sizeof fa, fb, nb);
+    CHECK(n == avp_events_size(3), "merged frame is %zu bytes", n);
+    avp_event out[4];
+    size_t count = 0;
+    CHECK(avp_events_decode(fa, n, out, 4, &count, &err) == 0, "merged frame: %s", err.msg);
+    CHECK(count == 3 && out[0].avatar == 1 && out[1].avatar == 6 && out[2].avatar == 11 &&
+              out[2].start_time == 15 && out[2].flags == AVP_EVENT_HAS_AUDIO_SEQ,
+          "merged frame decodes as %zu events, not a then b", count);
+    uint8_t pkt[4] = {0x48};
+    avp_relay r = {0, 960, 3, 123456, 7, pkt, sizeof pkt};
+    size_t nr = avp_relay_encode(&r, relay, sizeof relay, &err);
+    CHECK(avp_events_append(fa, n, sizeof fa, relay, nr) == 0, "a relay frame was appended");
+    CHECK(avp_events_append(fa, n - 1, sizeof fa, fb, nb) == 0, "a truncated frame was extended");
+}
+
 /* Every proper prefix of a fixed-size frame fails; garbage fails or re-encodes. */
 static void test_truncation_and_garbage(void)
 {
@@ -648,6 +674,7 @@ int main(void)
 {
     run_vectors();
     test_opus_toc();
+    test_events_append();
     test_truncation_and_garbage();
     test_json_truncation();
     test_builders();

@@ -42,6 +42,9 @@ static int parse_time(const char *s, const char *name, int line, const char *wha
         return av_error_set(err, "%s:%d: SPEAKER row: %s '%s' is not a number", name, line, what, s);
     if (v < 0)
         return av_error_set(err, "%s:%d: SPEAKER row: %s %s is negative", name, line, what, s);
+    if (v > AV_RTTM_MAX_SECONDS)
+        return av_error_set(err, "%s:%d: SPEAKER row: %s %s s is beyond %g s (a recording "
+                            "longer than a year?)", name, line, what, s, AV_RTTM_MAX_SECONDS);
     *out = v;
     return 0;
 }
@@ -191,8 +194,11 @@ int av_rttm_mask(const av_rttm *r, int speaker, double frame_s, int nframes, uns
         const av_rttm_turn *t = &r->turns[i];
         if (t->speaker != speaker)
             continue;
-        /* frames k with k·f < end and (k+1)·f > start */
-        long a = (long)floor(t->start / frame_s), b = (long)ceil(t->end / frame_s);
+        /* frames k with k·f < end and (k+1)·f > start, in double until
+         * clamped to the frames asked for (a tiny frame_s and a long turn
+         * would not fit a long) */
+        double fa = floor(t->start / frame_s), fb = ceil(t->end / frame_s);
+        long a = fa > nframes ? nframes : (long)fa, b = fb > nframes ? nframes : (long)fb;
         for (long k = a < 0 ? 0 : a; k < b && k < nframes; k++)
             mask[k] = 1;
     }

@@ -18,6 +18,9 @@
 #include <stddef.h>
 #include "av_error.h"
 
+/* Start and duration beyond this are refused as not a recording's times. */
+#define AV_RTTM_MAX_SECONDS 3.2e7
+
 typedef struct av_rttm_turn {
     double start, end;   /* seconds */
     int speaker;         /* index into av_rttm.speakers */

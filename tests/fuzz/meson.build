@@ -5,6 +5,7 @@ fuzz_harnesses = {
   'bvh' : [[], []],
   'files' : [[], []],
   'textgrid' : [[], []],
+  'rttm' : [[], []],
   'prosody_opus' : [[], []],
   'config' : [[meson.project_source_root() / 'server' / 'config.c',
                meson.project_source_root() / 'server' / 'log.c'], []],

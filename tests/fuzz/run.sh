@@ -1,7 +1,11 @@
 #!/usr/bin/env bash
 # Runs every libFuzzer harness for SECONDS each with its seed corpus, and
 # prints executions and findings per harness. Usage: run.sh BUILD_DIR SECONDS
-# (ninja -C build-fuzz fuzz runs them for 60 s; .ci/run for 20 s).
+# (ninja -C build-fuzz fuzz runs them for 60 s; .ci/run for 20 s). With
+# FUZZ_RUNS=N each runs N executions instead (SECONDS is then ignored);
+# FUZZ_ONLY="bvh rttm" picks harnesses.
+# Inputs are kept small (max_len): a few KiB reach every branch of these
+# parsers, and a harness fed 200 KB files runs a hundred times slower.
 # Exit status 1 if any harness found a crash, leak or UB report.
 set -uo pipefail
 bin="$1"; secs="${2:-60}"
@@ -30,24 +34,72 @@ PY
 declare -A corpus maxlen
 corpus[proto_frames]="$vec/bin";  maxlen[proto_frames]=8192
 corpus[proto_json]="$vec/json";   maxlen[proto_json]=8192
-corpus[bvh]=$(seed bvh "$data"/library/bandai-namco/dataset-1/dataset-1_bow_active_001.bvh); maxlen[bvh]=200000
-corpus[files]=$(seed files); maxlen[files]=300000
+corpus[bvh]=$(seed bvh "$data"/library/bandai-namco/dataset-1/dataset-1_bow_active_001.bvh); maxlen[bvh]=16384
+cat > "${corpus[bvh]}/tiny.bvh" <<'BVH'
+HIERARCHY
+ROOT Hips
+{
+	OFFSET 0 0 0
+	CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+	JOINT Chest
+	{
+		OFFSET 0 10 0
+		CHANNELS 3 Zrotation Xrotation Yrotation
+		End Site
+		{
+			OFFSET 0 5 0
+		}
+	}
+}
+MOTION
+Frames: 2
+Frame Time: 0.033333
+0 90 0 0 0 0 0 0 0
+1 90 0 5 0 0 10 0 0
+BVH
+corpus[files]=$(seed files); maxlen[files]=32768
 for f in "$src/configs/default/model.avm" "$bin/../../configs/default-controller.avc"; do
     [ -f "$f" ] && { printf '\001' | cat - "$f" > "${corpus[files]}/model-$(basename "$f")"; printf '\002' | cat - "$f" > "${corpus[files]}/ctl-$(basename "$f")"; }
 done
 lib="$bin/../../configs/default-library/library.avl"
 [ -f "$lib" ] && { printf '\000' | cat - "$lib" > "${corpus[files]}/library.avl"; }
-corpus[textgrid]=$(seed textgrid "$data"/cospeech/*.TextGrid); maxlen[textgrid]=100000
+corpus[textgrid]=$(seed textgrid "$data"/cospeech/*.TextGrid); maxlen[textgrid]=16384
+cat > "${corpus[textgrid]}/tiny.TextGrid" <<'TG'
+File type = "ooTextFile"
+Object class = "TextGrid"
+
+xmin = 0
+xmax = 1.5
+tiers? <exists>
+size = 1
+item []:
+    item [1]:
+        class = "IntervalTier"
+        name = "words"
+        xmin = 0
+        xmax = 1.5
+        intervals: size = 2
+        intervals [1]:
+            xmin = 0
+            xmax = 0.7
+            text = "hello"
+        intervals [2]:
+            xmin = 0.7
+            xmax = 1.5
+            text = ""
+TG
+corpus[rttm]=$(seed rttm "$data"/speech/ami/*.rttm); maxlen[rttm]=8192
 corpus[prosody_opus]=$(seed prosody_opus); maxlen[prosody_opus]=4096
 corpus[config]=$(seed config "$src/configs/avatard.json"); maxlen[config]=8192
 status=0
 printf '%-14s %14s %10s  %s\n' harness executions exec/s result
-for h in proto_frames proto_json bvh files textgrid prosody_opus config; do
+if [ -n "${FUZZ_RUNS:-}" ]; then limit=(-runs="$FUZZ_RUNS"); else limit=(-max_total_time="$secs"); fi
+for h in ${FUZZ_ONLY:-proto_frames proto_json bvh files textgrid rttm prosody_opus config}; do
     exe="$bin/fuzz_$h"
     [ -x "$exe" ] || { echo "$h: not built"; status=1; continue; }
     log="$work/$h.log"
     ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
-        "$exe" -max_total_time="$secs" -max_len="${maxlen[$h]}" -print_final_stats=1 \
+        "$exe" "${limit[@]}" -max_len="${maxlen[$h]}" -print_final_stats=1 \
         -artifact_prefix="$work/$h-" "${corpus[$h]}" >"$log" 2>&1
     rc=$?
     runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$')

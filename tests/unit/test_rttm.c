@@ -64,6 +64,8 @@ static void malformed(void)
         {"\n\nSPEAKER m 1 zero 1 <NA> <NA> x <NA> <NA>\n", ":3: SPEAKER row: start 'zero' is not a number"},
         {"SPEAKER m 1 1 -2 <NA> <NA> x <NA> <NA>\n", ":1: SPEAKER row: duration -2 is negative"},
         {"SPEAKER m 1 1 nan <NA> <NA> x <NA> <NA>\n", ":1: SPEAKER row: duration 'nan' is not a number"},
+        /* found by fuzz_rttm: a huge start overflowed the frame mask */
+        {"SPEAKER m 1 13.E0152 1 <NA> <NA> x <NA> <NA>\n", ":1: SPEAKER row: start 13.E0152 s is beyond"},
         {"SPEAKER m 1 1 2 <NA> <NA> x <NA> <NA> 1 2 3 4 5 6 7 8\n", ":1: SPEAKER row has"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {

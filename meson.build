@@ -30,6 +30,7 @@ opus_dep    = dependency('opus')
 lws_dep     = dependency('libwebsockets')
 jansson_dep = dependency('jansson')
 sndfile_dep = dependency('sndfile')
+hiredis_dep = dependency('hiredis')  # cluster mode (server/cluster.h); Debian: libhiredis-dev
 
 # Where the real data lives (never committed, see ../shared/data/README.md).
 shared_data = get_option('shared_data')

@@ -16,6 +16,7 @@ cd "$(dirname "$0")"
 
 APT_PACKAGES=(gcc libc6-dev pkg-config meson ninja-build
               libuv1-dev libopus-dev libwebsockets-dev libjansson-dev libsndfile1-dev libssl-dev
+              libhiredis-dev
               python3 nodejs openssl)
 
 install_deps() {
@@ -59,7 +60,7 @@ start)
     exec ./build/server/avatard "${@:2}"
     ;;
 test)
-    install_deps chromium
+    install_deps chromium redis-server # redis-server: the cluster test starts its own
     npm_deps client-web tests/browser
     build
     exec meson test -C build --print-errorlogs "${@:2}"

@@ -34,6 +34,8 @@ void avd_config_default(avd_config *cfg)
     cfg->audio_burst_ms = 1000;
     cfg->idle_timeout_s = 300;
     cfg->connections_per_ip = 20;
+    cfg->cluster.presence_ttl_s = 5;
+    cfg->cluster.state_ttl_s = 3600;
     cfg->default_room.controller = strdup(AV_BUILD_ROOT "/configs/default-controller.avc");
     cfg->default_room.model = strdup(AV_SOURCE_ROOT "/configs/default/model.avm");
     cfg->default_room.voice_relay = 1;
@@ -63,6 +65,9 @@ void avd_config_free(avd_config *cfg)
     free(cfg->tls_key);
     for (int i = 0; i < cfg->norigins; i++)
         free(cfg->origins[i]);
+    free(cfg->cluster.redis);
+    free(cfg->cluster.redis_host);
+    free(cfg->cluster.node);
     room_free(&cfg->default_room);
     for (int i = 0; i < cfg->nrooms; i++)
         room_free(&cfg->rooms[i]);
@@ -271,6 +276,73 @@ static int load_tls(loader *L, json_t *o, avd_config *cfg)
     return 0;
 }
 
+/* "redis://HOST[:PORT][/]" (no password or database: keep Redis on a private network). */
+static int parse_redis_url(loader *L, avd_cluster_config *c)
+{
+    const char *u = c->redis;
+    if (strncmp(u, "redis://", 8) != 0)
+        return av_error_set(L->err, "%s: 'cluster.redis' must be redis://HOST:PORT, not '%s'",
+                            L->path, u);
+    char host[256];
+    int port = 6379, n = 0;
+    if (sscanf(u + 8, "%255[^:/]%n", host, &n) != 1)
+        return av_error_set(L->err, "%s: 'cluster.redis' has no host: '%s'", L->path, u);
+    const char *rest = u + 8 + n;
+    if (*rest == ':') {
+        char *end;
+        long p = strtol(rest + 1, &end, 10);
+        if (end == rest + 1 || p < 1 || p > 65535 || (*end && strcmp(end, "/") != 0))
+            return av_error_set(L->err, "%s: 'cluster.redis' has a bad port: '%s'", L->path, u);
+        port = (int)p;
+    } else if (*rest && strcmp(rest, "/") != 0) {
+        return av_error_set(L->err, "%s: 'cluster.redis' must be redis://HOST:PORT, not '%s'",
+                            L->path, u);
+    }
+    set_str(&c->redis_host, host);
+    c->redis_port = port;
+    return 0;
+}
+
+static int load_cluster(loader *L, json_t *o, avd_config *cfg)
+{
+    if (!json_is_object(o))
+        return av_error_set(L->err, "%s: 'cluster' must be an object", L->path);
+    avd_cluster_config *c = &cfg->cluster;
+    const char *k;
+    json_t *v;
+    json_object_foreach(o, k, v) {
+        char key[128];
+        snprintf(key, sizeof key, "cluster.%s", k);
+        int rc;
+        if (strcmp(k, "enabled") == 0)
+            rc = get_bool(L, v, key, &c->enabled);
+        else if (strcmp(k, "redis") == 0)
+            rc = get_str(L, v, key, &c->redis);
+        else if (strcmp(k, "node") == 0)
+            rc = get_str(L, v, key, &c->node);
+        else if (strcmp(k, "node_id") == 0)
+            rc = get_int(L, v, key, 0, 1023, &c->node_id);
+        else if (strcmp(k, "presence_ttl_s") == 0)
+            rc = get_int(L, v, key, 2, 3600, &c->presence_ttl_s);
+        else if (strcmp(k, "state_ttl_s") == 0)
+            rc = get_int(L, v, key, 10, 30 * 86400, &c->state_ttl_s);
+        else
+            rc = av_error_set(L->err, "%s: unknown key '%s'", L->path, key);
+        if (rc)
+            return -1;
+    }
+    if (!c->enabled)
+        return 0;
+    if (!c->redis || !c->node)
+        return av_error_set(L->err, "%s: an enabled 'cluster' needs 'redis' and 'node'", L->path);
+    size_t n = strlen(c->node);
+    if (n < 1 || n > 32 || strspn(c->node, "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                  "0123456789_-.") != n)
+        return av_error_set(L->err, "%s: 'cluster.node' must be 1 to 32 letters, digits, '_', "
+                            "'-' or '.', not '%s'", L->path, c->node);
+    return parse_redis_url(L, c);
+}
+
 static int load_top(loader *L, const char *k, json_t *v, avd_config *cfg)
 {
     if (strcmp(k, "listen") == 0)
@@ -301,6 +373,8 @@ static int load_top(loader *L, const char *k, json_t *v, avd_config *cfg)
         return load_auth(L, v, cfg);
     if (strcmp(k, "tls") == 0)
         return load_tls(L, v, cfg);
+    if (strcmp(k, "cluster") == 0)
+        return load_cluster(L, v, cfg);
     if (strcmp(k, "allowed_origins") == 0) {
         if (!json_is_array(v) || json_array_size(v) > 32)
             return av_error_set(L->err, "%s: 'allowed_origins' must be an array of up to 32 "

@@ -21,6 +21,18 @@ typedef struct avd_room_config {
     int voice_relay;      /* relay speakers' Opus to listeners (default 1) */
 } avd_room_config;
 
+/* Cluster mode (server/cluster.h): rooms shared by several daemons over Redis. */
+typedef struct avd_cluster_config {
+    int enabled;
+    char *redis;          /* "redis://HOST:PORT" */
+    char *redis_host;     /* parsed from it */
+    int redis_port;
+    char *node;           /* this daemon's name in the cluster, unique */
+    int node_id;          /* 1-1023, the high bits of its avatar ids; 0: from the name */
+    int presence_ttl_s;   /* a node silent this long is dead: its avatars leave */
+    int state_ttl_s;      /* room state hashes expire this long after their last write */
+} avd_cluster_config;
+
 typedef enum avd_log_level { AVD_LOG_ERROR, AVD_LOG_WARN, AVD_LOG_INFO, AVD_LOG_DEBUG } avd_log_level;
 
 typedef struct avd_config {
@@ -45,6 +57,7 @@ typedef struct avd_config {
     int norigins;             /* browsers' Origin must be one of these (0: any) */
     char *origins[32];
     int create_rooms;         /* rooms not in the config are created on first join */
+    avd_cluster_config cluster;
     avd_room_config default_room; /* template for created rooms (name unused) */
     int nrooms;
     avd_room_config rooms[AVD_MAX_ROOMS];

@@ -19,6 +19,7 @@ avatar_exe = executable('avatar', avatar_cli_sources,
 
 avatard_sources = files(
   'avatard.c',
+  'cluster.c',
   'config.c',
   'fd_limit.c',
   'http.c',
@@ -34,4 +35,4 @@ avatard_sources = files(
 avatard_exe = executable('avatard', avatard_sources,
   include_directories : config_inc,
   dependencies : [libavatar_dep, avproto_dep, libuv_dep, lws_dep, opus_dep, sndfile_dep,
-                  jansson_dep, thread_dep])
+                  jansson_dep, thread_dep, hiredis_dep])

@@ -27,6 +27,8 @@ void avd_metrics_init(void)
               "worker time per decision: pending CRF steps and the policy");
     hist_init(&avd_stats.packet_to_event, "avatar_packet_to_event_seconds",
               "audio packet arrival to gesture event ready");
+    hist_init(&avd_stats.cluster_latency, "avatar_cluster_message_seconds",
+              "a cluster message's publish on its node to its arrival here (Redis hop)");
 }
 
 void avd_hist_record(avd_hist *h, double s)
@@ -87,6 +89,19 @@ static void hist(out *o, avd_hist *h)
         (unsigned long long)atomic_load(&h->count));
 }
 
+static void render_cluster(out *o, avd_metrics *m)
+{
+    metric(o, "avatar_cluster_connected", "gauge", "1 while both Redis connections are up", atomic_load(&m->cluster_connected));
+    metric(o, "avatar_cluster_reconnects_total", "counter", "recoveries from a lost Redis connection", (long long)atomic_load(&m->cluster_reconnects));
+    metric(o, "avatar_cluster_published_total", "counter", "messages published to room channels", (long long)atomic_load(&m->cluster_published));
+    metric(o, "avatar_cluster_received_total", "counter", "messages received from other nodes", (long long)atomic_load(&m->cluster_received));
+    metric(o, "avatar_cluster_remote_avatars", "gauge", "avatars here served by other nodes", atomic_load(&m->cluster_remote_avatars));
+    metric(o, "avatar_cluster_nodes", "gauge", "live nodes, this one included", atomic_load(&m->cluster_nodes));
+    metric(o, "avatar_cluster_speakers", "gauge", "speakers on all live nodes", atomic_load(&m->cluster_speakers));
+    metric(o, "avatar_cluster_listeners", "gauge", "listeners on all live nodes", atomic_load(&m->cluster_listeners));
+    hist(o, &m->cluster_latency);
+}
+
 char *avd_metrics_render(size_t *len)
 {
     out o = {0};
@@ -110,6 +125,8 @@ char *avd_metrics_render(size_t *len)
     hist(&o, &m->audio);
     hist(&o, &m->decision);
     hist(&o, &m->packet_to_event);
+    if (atomic_load(&m->cluster_enabled))
+        render_cluster(&o, m);
     if (len)
         *len = o.len;
     return o.s;

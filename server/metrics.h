@@ -28,6 +28,12 @@ typedef struct avd_metrics {
     atomic_ullong queue_drops, coalesced, slow_disconnects, relayed_frames;
     atomic_ullong errors_sent, rate_limited;
     avd_hist audio, decision, packet_to_event;
+    /* cluster mode (cluster.h); rendered only when it is on */
+    atomic_int cluster_enabled;
+    atomic_llong cluster_connected, cluster_remote_avatars;        /* gauges */
+    atomic_llong cluster_nodes, cluster_speakers, cluster_listeners; /* the whole cluster */
+    atomic_ullong cluster_reconnects, cluster_published, cluster_received;
+    avd_hist cluster_latency;
 } avd_metrics;
 
 extern avd_metrics avd_stats;

@@ -1,7 +1,10 @@
 /* room: members, avatars and broadcast (see room.h). */
 #include "room.h"
+#include "cluster.h"
 #include "metrics.h"
 #include "session.h"
+
+#include "av_proto_msg.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -95,6 +98,14 @@ avd_avatar *avd_room_find_avatar(avd_room *r, const char *name)
     return NULL;
 }
 
+avd_avatar *avd_room_avatar_by_id(avd_room *r, uint32_t id)
+{
+    for (int i = 0; i < r->navatars; i++)
+        if (r->avatars[i]->id == id)
+            return r->avatars[i];
+    return NULL;
+}
+
 avd_avatar *avd_room_add_avatar(avd_room *r, const char *name, avd_session *owner)
 {
     if (r->navatars == r->cap) {
@@ -109,7 +120,9 @@ avd_avatar *avd_room_add_avatar(avd_room *r, const char *name, avd_session *owne
     if (!a)
         return NULL;
     static uint32_t next_id = 1; /* unique in the daemon run (PROTOCOL.md) */
-    a->id = next_id++;
+    uint32_t id = next_id++;
+    /* In a cluster the node's bits make it unique among the nodes too. */
+    a->id = r->id_high ? r->id_high | (id & AVD_CLUSTER_LOCAL_MASK) : id;
     snprintf(a->name, sizeof a->name, "%s", name);
     a->owner = owner;
     r->avatars[r->navatars++] = a;
@@ -132,10 +145,52 @@ void avd_room_remove_avatar(avd_room *r, avd_avatar *a)
     free(a);
 }
 
+static void broadcast_msg(avd_room *r, const avp_msg *m, const avd_session *except)
+{
+    avp_error e;
+    char *text = avp_msg_dump(m, &e);
+    if (text)
+        avd_room_broadcast_text(r, text, except);
+    free(text);
+}
+
+void avd_room_announce_joined(avd_room *r, avd_avatar *a, const avd_session *except)
+{
+    avp_msg m = {.type = AVP_MSG_JOINED};
+    m.joined.avatar = (avp_avatar){.id = a->id, .name = a->name, .speaking = a->speaking,
+                                   .has_state = a->has_state, .segment = a->segment,
+                                   .frame = a->frame, .start_time = a->start_us};
+    broadcast_msg(r, &m, except);
+    if (a->owner)
+        avd_cluster_joined(r, a);
+}
+
+void avd_room_announce_left(avd_room *r, avd_avatar *a)
+{
+    if (a->owner)
+        avd_cluster_left(r, a);
+    avp_msg m = {.type = AVP_MSG_LEFT};
+    m.left.avatar = a->id;
+    avd_room_remove_avatar(r, a);
+    broadcast_msg(r, &m, NULL);
+}
+
+void avd_room_announce_speaking(avd_room *r, avd_avatar *a, int speaking, uint64_t time)
+{
+    a->speaking = speaking;
+    avp_msg m = {.type = AVP_MSG_SPEAKING};
+    m.speaking = (avp_speaking){.avatar = a->id, .speaking = speaking, .time = time};
+    broadcast_msg(r, &m, NULL);
+    if (a->owner)
+        avd_cluster_speaking(r, a, time);
+}
+
 /* ==== Events ==== */
 
 void avd_room_event(avd_room *r, avd_avatar *a, const avp_event *ev)
 {
+    if (a->owner)
+        avd_cluster_event(r, ev);
     a->has_state = 1;
     a->segment = ev->segment;
     a->frame = ev->frame;
@@ -179,6 +234,7 @@ void avd_room_flush(avd_room *r)
         free(buf);
     }
     r->npending = 0;
+    avd_cluster_flush(r);
 }
 
 uint8_t *avd_room_snapshot(const avd_room *r, size_t *len)

@@ -23,8 +23,11 @@ typedef struct avd_avatar {
     int has_state;
     uint32_t segment, frame;
     uint64_t start_us;
-    avd_session *owner;
+    avd_session *owner;       /* NULL: a remote avatar, served by another node (cluster.h) */
+    uint64_t seen_us;         /* remote avatars: last word from their node */
 } avd_avatar;
+
+struct avd_cluster_room;
 
 typedef struct avd_room {
     char *name;
@@ -40,6 +43,9 @@ typedef struct avd_room {
     /* events decided since the last flush, sent as one frame */
     avp_event *pending;
     int npending, cappending;
+    /* cluster mode (cluster.h): NULL without it */
+    struct avd_cluster_room *cl;
+    uint32_t id_high;         /* the node's bits in every avatar id made here */
 } avd_room;
 
 avd_room *avd_room_new(const char *name, avd_resources *res, int voice_relay);
@@ -50,6 +56,14 @@ void avd_room_leave(avd_room *r, avd_session *s);
 avd_avatar *avd_room_add_avatar(avd_room *r, const char *name, avd_session *owner);
 void avd_room_remove_avatar(avd_room *r, avd_avatar *a);
 avd_avatar *avd_room_find_avatar(avd_room *r, const char *name);
+avd_avatar *avd_room_avatar_by_id(avd_room *r, uint32_t id);
+
+/* An avatar's joined/left/speaking, told to the room's listeners (and, for
+ * a local avatar in cluster mode, to the other nodes). joined skips `except`;
+ * left also removes and frees the avatar. */
+void avd_room_announce_joined(avd_room *r, avd_avatar *a, const avd_session *except);
+void avd_room_announce_left(avd_room *r, avd_avatar *a);
+void avd_room_announce_speaking(avd_room *r, avd_avatar *a, int speaking, uint64_t time);
 
 /* Queues an event for the room's next flush and records it as the avatar's state. */
 void avd_room_event(avd_room *r, avd_avatar *a, const avp_event *ev);

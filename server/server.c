@@ -1,6 +1,7 @@
 /* server: loop, lws context, rooms, workers, signals and shutdown (see server.h). */
 #include "server.h"
 #include "clock.h"
+#include "cluster.h"
 #include "fd_limit.h"
 #include "http.h"
 #include "log.h"
@@ -85,6 +86,8 @@ avd_room *avd_server_room(avd_server *srv, const char *name)
     }
     free(r->library_url);
     r->library_url = strdup("/library/_default/");
+    if (srv->cluster)
+        avd_cluster_attach(srv->cluster, r);
     avd_info("room '%s' created on first join", name);
     return r;
 }
@@ -247,16 +250,10 @@ static void on_housekeeping(uv_timer_t *t)
         avd_room *r = srv->rooms[i];
         for (int k = 0; k < r->navatars; k++) {
             avd_avatar *a = r->avatars[k];
-            if (!a->speaking || now - a->last_audio_us < SPEAKING_TIMEOUT_US)
+            /* a remote avatar's own node says when it stops */
+            if (!a->owner || !a->speaking || now - a->last_audio_us < SPEAKING_TIMEOUT_US)
                 continue;
-            a->speaking = 0;
-            avp_msg m = {.type = AVP_MSG_SPEAKING};
-            m.speaking = (avp_speaking){.avatar = a->id, .speaking = 0, .time = now};
-            avp_error e;
-            char *text = avp_msg_dump(&m, &e);
-            if (text)
-                avd_room_broadcast_text(r, text, NULL);
-            free(text);
+            avd_room_announce_speaking(r, a, 0, now);
         }
     }
 }
@@ -273,6 +270,7 @@ static void finish_shutdown(uv_timer_t *t)
     srv->workers = NULL;
     /* First of the two destroys a foreign-loop context needs: inside the loop. */
     lws_context_destroy(srv->lws);
+    avd_cluster_stop(srv->cluster);
 }
 
 static void begin_shutdown(avd_server *srv, const char *why)
@@ -409,6 +407,11 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
     srv->housekeeping.data = srv;
     uv_timer_start(&srv->housekeeping, on_housekeeping, 250, 250);
     signal(SIGPIPE, SIG_IGN);
+    if (cfg->cluster.enabled) {
+        srv->cluster = avd_cluster_start(&srv->loop, &cfg->cluster, err);
+        for (int i = 0; srv->cluster && i < srv->nrooms; i++)
+            avd_cluster_attach(srv->cluster, srv->rooms[i]);
+    }
     return 0;
 }
 
@@ -422,6 +425,8 @@ int avd_server_run(avd_server *srv)
     int rc = uv_loop_close(&srv->loop);
     if (rc != 0)
         avd_warn("the event loop closed with handles still open (%s)", uv_strerror(rc));
+    avd_cluster_free(srv->cluster);
+    srv->cluster = NULL;
     free_rooms(srv);
     free(srv->sessions);
     avd_info("stopped");

@@ -29,6 +29,7 @@ typedef struct avd_server {
     int port;                     /* the bound port */
     int stopping;
     avd_workers *workers;
+    struct avd_cluster *cluster;  /* NULL without cluster config */
     avd_room **rooms;
     int nrooms, caprooms;
     avd_resources *default_res;   /* for rooms created on join */

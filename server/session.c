@@ -253,17 +253,6 @@ static void send_welcome(avd_session *s)
     free(av);
 }
 
-static void announce_joined(avd_session *s)
-{
-    avp_msg m = {.type = AVP_MSG_JOINED};
-    m.joined.avatar = (avp_avatar){.id = s->avatar->id, .name = s->avatar->name};
-    avp_error e;
-    char *text = avp_msg_dump(&m, &e);
-    if (text)
-        avd_room_broadcast_text(s->room, text, s);
-    free(text);
-}
-
 static int become_speaker(avd_session *s, const avp_hello *h)
 {
     avd_room *r = s->room;
@@ -318,7 +307,7 @@ static void on_hello(avd_session *s, const avp_hello *h)
         atomic_fetch_add(&avd_stats.listeners, 1);
     send_welcome(s);
     if (s->avatar)
-        announce_joined(s);
+        avd_room_announce_joined(r, s->avatar, s);
     avd_info("session %s joined room '%s' as %s%s%s", s->id, r->name, avp_role_name(h->role),
              s->avatar ? " " : "", s->avatar ? s->avatar->name : "");
 }
@@ -327,14 +316,7 @@ static void on_hello(avd_session *s, const avp_hello *h)
 
 static void broadcast_speaking(avd_session *s, int speaking, uint64_t now)
 {
-    s->avatar->speaking = speaking;
-    avp_msg m = {.type = AVP_MSG_SPEAKING};
-    m.speaking = (avp_speaking){.avatar = s->avatar->id, .speaking = speaking, .time = now};
-    avp_error e;
-    char *text = avp_msg_dump(&m, &e);
-    if (text)
-        avd_room_broadcast_text(s->room, text, NULL);
-    free(text);
+    avd_room_announce_speaking(s->room, s->avatar, speaking, now);
 }
 
 static void relay_audio(avd_session *s, const avp_audio *a, uint64_t stamp)
@@ -565,16 +547,8 @@ static void on_closed(avd_session *s)
     if (r) {
         avd_room_leave(r, s);
         if (s->avatar) {
-            uint32_t id = s->avatar->id;
-            avd_room_remove_avatar(r, s->avatar);
+            avd_room_announce_left(r, s->avatar);
             s->avatar = NULL;
-            avp_msg m = {.type = AVP_MSG_LEFT};
-            m.left.avatar = id;
-            avp_error e;
-            char *text = avp_msg_dump(&m, &e);
-            if (text)
-                avd_room_broadcast_text(r, text, NULL);
-            free(text);
         }
     }
     while (s->q_head) {

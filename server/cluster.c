@@ -20,7 +20,6 @@
 
 #include <hiredis/async.h>
 #include <hiredis/hiredis.h>
-#include <hiredis/adapters/libuv.h>
 #include <jansson.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -79,6 +78,69 @@ static void update_gauges(avd_cluster *c)
     atomic_store(&avd_stats.cluster_connected, c->pub_up && c->sub_up);
 }
 
+/* ==== hiredis on the libuv loop ==== */
+
+/* Our own adapter rather than hiredis 0.14's adapters/libuv.h: that one
+ * ignores a poll error (libuv reports a refused connect as status < 0 and
+ * stops the handle), so a reconnect to a Redis that is still down would
+ * wait forever. Here an error hands the socket to hiredis, which reads the
+ * error and calls the connect or disconnect callback. */
+typedef struct uv_events {
+    redisAsyncContext *ac;
+    uv_poll_t poll;
+    int events;
+} uv_events;
+
+static void ev_poll(uv_poll_t *h, int status, int events)
+{
+    uv_events *p = h->data;
+    int ev = status ? p->events : events;
+    if (p->ac && (ev & UV_READABLE))
+        redisAsyncHandleRead(p->ac);
+    if (p->ac && (ev & UV_WRITABLE))
+        redisAsyncHandleWrite(p->ac);
+}
+
+static void ev_set(uv_events *p, int events)
+{
+    p->events = events;
+    if (events)
+        uv_poll_start(&p->poll, events, ev_poll);
+    else
+        uv_poll_stop(&p->poll);
+}
+
+static void ev_add_read(void *d) { ev_set(d, ((uv_events *)d)->events | UV_READABLE); }
+static void ev_del_read(void *d) { ev_set(d, ((uv_events *)d)->events & ~UV_READABLE); }
+static void ev_add_write(void *d) { ev_set(d, ((uv_events *)d)->events | UV_WRITABLE); }
+static void ev_del_write(void *d) { ev_set(d, ((uv_events *)d)->events & ~UV_WRITABLE); }
+static void ev_closed(uv_handle_t *h) { free(h->data); }
+
+static void ev_cleanup(void *d)
+{
+    uv_events *p = d;
+    p->ac = NULL; /* the context is going away */
+    uv_close((uv_handle_t *)&p->poll, ev_closed);
+}
+
+static int ev_attach(redisAsyncContext *ac, uv_loop_t *loop)
+{
+    uv_events *p = calloc(1, sizeof *p);
+    if (!p || uv_poll_init(loop, &p->poll, ac->c.fd) != 0) {
+        free(p);
+        return -1;
+    }
+    p->ac = ac;
+    p->poll.data = p;
+    ac->ev.data = p;
+    ac->ev.addRead = ev_add_read;
+    ac->ev.delRead = ev_del_read;
+    ac->ev.addWrite = ev_add_write;
+    ac->ev.delWrite = ev_del_write;
+    ac->ev.cleanup = ev_cleanup;
+    return 0;
+}
+
 /* ==== Redis plumbing ==== */
 
 static void connect_all(avd_cluster *c);
@@ -95,6 +157,7 @@ static void schedule_retry(avd_cluster *c)
 
 static void log_down(avd_cluster *c, const char *why)
 {
+    avd_debug("cluster: Redis: %s", why);
     if (c->down_logged++)
         return;
     avd_warn("cluster: Redis at %s:%d is unreachable (%s); local rooms go on, retrying with "
@@ -189,7 +252,7 @@ static redisAsyncContext *open_conn(avd_cluster *c, redisConnectCallback *on_con
     redisAsyncContext *ac = redisAsyncConnect(c->cfg->redis_host, c->cfg->redis_port);
     if (!ac)
         return NULL;
-    if (ac->err || redisLibuvAttach(ac, c->loop) != REDIS_OK) {
+    if (ac->err || ev_attach(ac, c->loop) != 0) {
         log_down(c, ac->err ? ac->errstr : "cannot watch its socket");
         redisAsyncFree(ac);
         return NULL;

@@ -74,6 +74,7 @@ integration_tests = {
   'atomic_writes' : [libavatar_dep],
   'cli_generate' : [jansson_dep],
   'loadtest' : [jansson_dep, m_dep],
+  'cluster' : [libavatar_dep, avproto_dep, lws_dep, opus_dep, jansson_dep],
 }
 foreach name, extra_deps : integration_tests
   exe = executable('test_' + name, 'integration' / 'test_' + name + '.c',

@@ -22,6 +22,7 @@ typedef struct wsc_msg {
     int binary;
     size_t len;
     unsigned char *data; /* NUL-terminated for convenience */
+    double at;           /* when it arrived (wsc_now) */
 } wsc_msg;
 
 typedef struct wsc_out {
@@ -70,6 +71,7 @@ static inline void wsc_keep(wsc_client *c, int binary, const unsigned char *p, s
     wsc_msg *m = &c->msgs[c->nmsgs++];
     m->binary = binary;
     m->len = n;
+    m->at = wsc_now();
     m->data = malloc(n + 1);
     memcpy(m->data, p, n);
     m->data[n] = '\0';

@@ -1,0 +1,445 @@
+/* test_cluster: two real daemons (nodes a and b) sharing a room over a real
+ * redis-server this test starts on a loopback port. A speaker on node a
+ * talks AMI speech at real-time pace; a listener on node b receives the same
+ * gesture events (same avatar id, segments, frames and start times) as a
+ * listener on node a, and the extra time the b path takes is measured and
+ * printed (p50/p99); a late joiner on b gets a's avatar in `welcome`; Redis
+ * killed for 2 s and restarted: a's room goes on meanwhile and the flow to b
+ * resumes; node a killed: its avatar leaves on b within the presence timeout.
+ * Skips (77) without redis-server, and fails so under CI=true. */
+#include "av_test.h"
+#include "daemon_harness.h"
+#include "ws_client.h"
+
+#include "av_audio_file.h"
+#include "av_opus.h"
+#include "av_proto.h"
+
+#include <jansson.h>
+#include <fcntl.h>
+
+#define PRESENCE_TTL_S 2
+
+static wsc_world world;
+static daemon_proc node_a, node_b;
+static pid_t redis_pid;
+static int redis_port;
+static const char *dir;
+
+/* ==== Redis ==== */
+
+static int free_port(void)
+{
+    int fd = socket(AF_INET, SOCK_STREAM, 0);
+    struct sockaddr_in a = {.sin_family = AF_INET};
+    inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+    socklen_t n = sizeof a;
+    int port = -1;
+    if (bind(fd, (struct sockaddr *)&a, sizeof a) == 0 &&
+        getsockname(fd, (struct sockaddr *)&a, &n) == 0)
+        port = ntohs(a.sin_port);
+    close(fd);
+    return port;
+}
+
+/* 1 when redis answers PING on its port. */
+static int redis_ping(void)
+{
+    int fd = socket(AF_INET, SOCK_STREAM, 0);
+    struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((uint16_t)redis_port)};
+    inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+    char buf[64] = "";
+    int ok = connect(fd, (struct sockaddr *)&a, sizeof a) == 0 && write(fd, "PING\r\n", 6) == 6;
+    struct pollfd p = {fd, POLLIN, 0};
+    ok = ok && poll(&p, 1, 1000) == 1 && read(fd, buf, sizeof buf - 1) > 0 && !strncmp(buf, "+PONG", 5);
+    close(fd);
+    return ok;
+}
+
+static int start_redis(void)
+{
+    char port[16];
+    snprintf(port, sizeof port, "%d", redis_port);
+    redis_pid = fork();
+    if (redis_pid == 0) {
+        int null = open("/dev/null", O_WRONLY);
+        dup2(null, 1);
+        dup2(null, 2);
+        execlp("redis-server", "redis-server", "--port", port, "--bind", "127.0.0.1", "--save", "",
+               "--appendonly", "no", "--dir", dir, (char *)NULL);
+        _exit(127);
+    }
+    for (int i = 0; i < 100; i++) {
+        if (redis_ping())
+            return 0;
+        usleep(50000);
+    }
+    return -1;
+}
+
+static void kill_redis(void)
+{
+    if (redis_pid > 0) {
+        kill(redis_pid, SIGKILL);
+        waitpid(redis_pid, NULL, 0);
+    }
+    redis_pid = 0;
+}
+
+static void need_redis_server(void)
+{
+    if (system("command -v redis-server >/dev/null 2>&1") == 0)
+        return;
+    const char *ci = getenv("CI");
+    if (ci && strcmp(ci, "true") == 0) {
+        fprintf(stderr, "FAIL: redis-server is missing, and CI=true requires it (setup.sh "
+                "installs it)\n");
+        exit(1);
+    }
+    printf("SKIP: redis-server is missing (Debian: apt-get install redis-server)\n");
+    exit(77);
+}
+
+/* ==== Nodes ==== */
+
+static int start_node(daemon_proc *d, const char *name)
+{
+    char path[4300], text[8192];
+    snprintf(path, sizeof path, "%s/%s.json", dir, name);
+    snprintf(text, sizeof text,
+             "{\"port\": 0, \"workers\": 1, \"look_ahead_ms\": 150,"
+             " \"rooms\": {\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"}},"
+             " \"cluster\": {\"enabled\": true, \"redis\": \"redis://127.0.0.1:%d\","
+             " \"node\": \"%s\", \"presence_ttl_s\": %d}}",
+             daemon_fixture("AVATAR_FIXTURE_CONTROLLER"), daemon_fixture("AVATAR_FIXTURE_MODEL"),
+             redis_port, name, PRESENCE_TTL_S);
+    av_test_write(path, text);
+    const char *args[] = {"--config", path, NULL};
+    return daemon_start(d, args);
+}
+
+/* Waits until the node's /metrics says both Redis connections are up (or down). */
+static int wait_connected(const daemon_proc *d, long want, double secs)
+{
+    double end = wsc_now() + secs;
+    while (wsc_now() < end) {
+        if (daemon_metric(d->port, "avatar_cluster_connected") == want)
+            return 1;
+        wsc_wait(&world, 0.1, NULL, NULL);
+    }
+    return 0;
+}
+
+/* ==== Clients ==== */
+
+static void connect_to(wsc_client *c, const daemon_proc *d, const char *role, const char *avatar)
+{
+    world.port = d->port;
+    wsc_connect(&world, c, NULL);
+    char msg[256];
+    if (avatar)
+        snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"%s\","
+                 "\"avatar\":\"%s\"}", role, avatar);
+    else
+        snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"%s\"}", role);
+    wsc_send_text(c, msg);
+}
+
+typedef struct want { wsc_client *c; const char *needle; int from; } want;
+
+static int has_text(void *ud)
+{
+    want *w = ud;
+    return wsc_find(w->c, w->from, w->needle) >= 0 || w->c->closed;
+}
+
+static int wait_text(wsc_client *c, const char *needle, int from, double secs)
+{
+    want w = {c, needle, from};
+    wsc_wait(&world, secs, has_text, &w);
+    return wsc_find(c, from, needle);
+}
+
+static json_t *welcome_of(wsc_client *c)
+{
+    int i = wait_text(c, "\"welcome\"", 0, 5);
+    return i >= 0 ? json_loads((const char *)c->msgs[i].data, 0, NULL) : NULL;
+}
+
+/* The welcome's avatar object with this id, or NULL. */
+static json_t *welcome_avatar(json_t *w, uint32_t id)
+{
+    json_t *list = json_object_get(json_object_get(w, "room"), "avatars"), *a;
+    size_t i;
+    json_array_foreach(list, i, a)
+        if (json_integer_value(json_object_get(a, "id")) == id)
+            return a;
+    return NULL;
+}
+
+/* Real speech, Opus-encoded like a voice client (24 kb/s, 20 ms). */
+static av_opus_stream speech;
+
+static void load_speech(void)
+{
+    float *pcm;
+    size_t n;
+    int rate;
+    av_error err;
+    av_opus_options o = AV_OPUS_OPTIONS_DEFAULT;
+    if (av_audio_read_all(av_test_data("speech/ami/trn00.wav"), 16000, &pcm, &n, &rate, &err) != 0 ||
+        av_opus_encode(pcm, n, &o, &speech, &err) != 0) {
+        fprintf(stderr, "%s\n", err.msg);
+        exit(1);
+    }
+    free(pcm);
+}
+
+/* Each speaker sends `count` packets from packet `first` (its own part of
+ * the speech) at real-time pace. */
+static void talk(wsc_client **sp, int nsp, int first, int count)
+{
+    double t0 = wsc_now();
+    for (int p = 0; p < count; p++) {
+        for (int s = 0; s < nsp; s++) {
+            int k = (first + p + s * 997) % speech.npackets;
+            avp_audio a = {.flags = p == count - 1 ? AVP_AUDIO_END_OF_TALK : 0, .duration = 960,
+                           .seq = (uint32_t)(first + p), .opus = speech.data + speech.offset[k],
+                           .opus_len = (size_t)speech.len[k]};
+            uint8_t buf[AVP_AUDIO_HEADER + AVP_OPUS_MAX];
+            avp_error e;
+            size_t n = avp_audio_encode(&a, buf, sizeof buf, &e);
+            if (n)
+                wsc_send(sp[s], buf, n, 1);
+        }
+        double due = t0 + (p + 1) * 0.02;
+        if (wsc_now() < due)
+            wsc_wait(&world, due - wsc_now(), NULL, NULL);
+    }
+}
+
+/* ==== Event streams ==== */
+
+typedef struct got { avp_event ev; double at; } got;
+
+/* The avatar's events a client received, in order, with their arrival times. */
+static int events_of(const wsc_client *c, uint32_t avatar, got *out, int cap)
+{
+    int n = 0;
+    avp_event ev[AVP_EVENTS_MAX];
+    for (int i = 0; i < c->nmsgs; i++) {
+        const wsc_msg *m = &c->msgs[i];
+        size_t k;
+        avp_error e;
+        if (!m->binary || m->data[0] != AVP_FRAME_EVENTS ||
+            avp_events_decode(m->data, m->len, ev, AVP_EVENTS_MAX, &k, &e) != 0)
+            continue;
+        for (size_t j = 0; j < k && n < cap; j++)
+            if (ev[j].avatar == avatar)
+                out[n++] = (got){ev[j], m->at};
+    }
+    return n;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+#define MAXEV 4096
+static got ev_a[MAXEV], ev_b[MAXEV];
+
+/* b's listener got exactly a's events (same avatar ids, segments, frames,
+ * start times) of the given avatars, from start time `since` on; prints the
+ * added latency of the b path. */
+static void compare_streams(const wsc_client *la, const wsc_client *lb, const uint32_t *ids,
+                            int nids, uint64_t since, const char *label)
+{
+    static double lat[MAXEV];
+    int matched = 0, mismatched = 0, considered = 0;
+    for (int s = 0; s < nids; s++) {
+        int na = events_of(la, ids[s], ev_a, MAXEV), nb = events_of(lb, ids[s], ev_b, MAXEV);
+        for (int i = 0; i < na; i++) {
+            if (ev_a[i].ev.start_time < since)
+                continue;
+            considered++;
+            int found = -1;
+            for (int k = 0; k < nb && found < 0; k++)
+                if (ev_b[k].ev.start_time == ev_a[i].ev.start_time)
+                    found = k;
+            if (found < 0 || matched == MAXEV)
+                continue;
+            const avp_event *x = &ev_a[i].ev, *y = &ev_b[found].ev;
+            mismatched += x->segment != y->segment || x->frame != y->frame ||
+                          x->flags != y->flags || x->audio_seq != y->audio_seq;
+            lat[matched++] = (ev_b[found].at - ev_a[i].at) * 1000.0;
+        }
+    }
+    CHECK(considered >= 5, "%s: node a's listener got %d events of the speakers", label, considered);
+    CHECK(matched == considered, "%s: node b's listener got %d of node a's %d events", label,
+          matched, considered);
+    CHECK(mismatched == 0, "%s: %d events differ between the nodes", label, mismatched);
+    if (matched) {
+        qsort(lat, (size_t)matched, sizeof *lat, cmp_double);
+        int p99 = (int)(0.99 * (matched - 1) + 0.5);
+        printf("%s: cross-node added latency over %d events: p50 %.2f ms, p99 %.2f ms, "
+               "max %.2f ms\n", label, matched, lat[matched / 2], lat[p99], lat[matched - 1]);
+    }
+}
+
+/* ==== The scenario ==== */
+
+typedef struct left_want { wsc_client *c; char needle[64]; int found; } left_want;
+
+/* The index of b's `left` for the avatar, or -1. */
+static int has_left(void *ud)
+{
+    left_want *w = ud;
+    w->found = -1;
+    for (int i = 0; i < w->c->nmsgs && w->found < 0; i++)
+        if (!w->c->msgs[i].binary && strstr((const char *)w->c->msgs[i].data, "\"left\"") &&
+            strstr((const char *)w->c->msgs[i].data, w->needle))
+            w->found = i;
+    return w->found >= 0;
+}
+
+#define NSP 3
+
+static void test_cluster(void)
+{
+    static const char *names[NSP] = {"alice", "bob", "carol"};
+    wsc_client la, lb, sp[NSP], late, late2;
+    wsc_client *spp[NSP];
+    uint32_t ids[NSP];
+    json_t *ws[NSP];
+    connect_to(&la, &node_a, "listener", NULL);
+    connect_to(&lb, &node_b, "listener", NULL);
+    json_t *wa = welcome_of(&la), *wb = welcome_of(&lb);
+    CHECK(wa && wb, "both listeners are welcomed");
+    for (int s = 0; s < NSP; s++) {
+        spp[s] = &sp[s];
+        connect_to(&sp[s], &node_a, "speaker", names[s]);
+        ws[s] = welcome_of(&sp[s]);
+        ids[s] = (uint32_t)json_integer_value(json_object_get(ws[s], "avatar_id"));
+        CHECK(ids[s] >> 22 != 0, "the avatar id %u carries node a's bits", ids[s]);
+    }
+    /* b's listener is told, with the same ids */
+    int joined = 0;
+    for (int s = 0; s < NSP; s++) {
+        char needle[128];
+        snprintf(needle, sizeof needle, "\"id\":%u,\"name\":\"%s\"", ids[s], names[s]);
+        joined += wait_text(&lb, needle, 0, 5) >= 0 &&
+                  strstr((const char *)lb.msgs[wait_text(&lb, needle, 0, 0)].data, "\"joined\"");
+    }
+    CHECK(joined == NSP, "node b's listener is told node a's %d speakers joined (%d)", NSP, joined);
+
+    /* 6 s of speech: the same events on both nodes. */
+    talk(spp, NSP, 0, 300);
+    wsc_wait(&world, 1.0, NULL, NULL);
+    compare_streams(&la, &lb, ids, NSP, 0, "cluster");
+    CHECK(daemon_metric(node_b.port, "avatar_cluster_remote_avatars") == NSP,
+          "node b's /metrics counts %d remote avatars", NSP);
+    CHECK(daemon_metric(node_b.port, "avatar_cluster_received_total") > 0,
+          "node b's /metrics counts received messages");
+    CHECK(daemon_metric(node_a.port, "avatar_cluster_speakers") == NSP,
+          "node a's /metrics counts the cluster's speakers");
+
+    /* A late joiner on b: a's avatars, with their latest events, in welcome. */
+    connect_to(&late, &node_b, "listener", NULL);
+    json_t *wl = welcome_of(&late);
+    int latest = 0;
+    for (int s = 0; s < NSP; s++) {
+        json_t *av = welcome_avatar(wl, ids[s]);
+        int na = events_of(&la, ids[s], ev_a, MAXEV);
+        latest += av && json_object_get(av, "start_time") && na > 0 &&
+                  (uint64_t)json_integer_value(json_object_get(av, "start_time")) == ev_a[na - 1].ev.start_time &&
+                  (uint32_t)json_integer_value(json_object_get(av, "segment")) == ev_a[na - 1].ev.segment;
+    }
+    CHECK(latest == NSP, "a late joiner on node b gets every avatar's latest event in welcome "
+          "(%d of %d)", latest, NSP);
+    CHECK(daemon_metric(node_a.port, "avatar_cluster_nodes") == 2, "node a sees 2 live nodes");
+
+    /* Redis down for 2 s: node a's room goes on; then the flow to b resumes. */
+    kill_redis();
+    int before = events_of(&la, ids[0], ev_a, MAXEV);
+    talk(spp, NSP, 300, 100);
+    int during = events_of(&la, ids[0], ev_a, MAXEV);
+    CHECK(during > before, "with Redis down, node a's listener still gets events (%d -> %d)",
+          before, during);
+    CHECK(daemon_metric(node_b.port, "avatar_cluster_connected") == 0, "node b knows Redis is down");
+    CHECK(start_redis() == 0, "redis-server restarts");
+    CHECK(wait_connected(&node_a, 1, 10) && wait_connected(&node_b, 1, 10),
+          "both nodes reconnect to the restarted Redis");
+    CHECK(daemon_metric(node_b.port, "avatar_cluster_reconnects_total") >= 1,
+          "node b counts its reconnect");
+    uint64_t resumed = (uint64_t)time(NULL) * 1000000u + 1000000u;
+    talk(spp, NSP, 400, 150);
+    wsc_wait(&world, 1.0, NULL, NULL);
+    compare_streams(&la, &lb, ids, NSP, resumed, "cluster after the Redis restart");
+    connect_to(&late2, &node_b, "listener", NULL);
+    json_t *wl2 = welcome_of(&late2);
+    CHECK(welcome_avatar(wl2, ids[0]) && welcome_avatar(wl2, ids[NSP - 1]),
+          "after the restart a late joiner on b still gets node a's avatars");
+
+    /* Node a dies: its avatars leave on b within the presence timeout. */
+    left_want lw = {.c = &lb};
+    snprintf(lw.needle, sizeof lw.needle, "\"avatar\":%u", ids[0]);
+    CHECK(!has_left(&lw), "alice has not left b yet");
+    double t0 = wsc_now();
+    kill(node_a.pid, SIGKILL);
+    int left = wsc_wait(&world, PRESENCE_TTL_S + 4, has_left, &lw);
+    double took = wsc_now() - t0;
+    CHECK(left, "node b announces alice left after node a died");
+    printf("cluster: node a killed; its avatars left on b after %.2f s (presence_ttl_s %d)\n",
+           took, PRESENCE_TTL_S);
+    CHECK(took < PRESENCE_TTL_S + 2.5, "within the presence timeout (%.2f s)", took);
+    wsc_wait(&world, 0.2, NULL, NULL);
+    CHECK(daemon_metric(node_b.port, "avatar_cluster_remote_avatars") == 0,
+          "node b has no remote avatars left");
+    waitpid(node_a.pid, NULL, 0);
+    close(node_a.out_fd);
+    close(node_a.err_fd);
+
+    json_decref(wa);
+    json_decref(wb);
+    json_decref(wl);
+    json_decref(wl2);
+    wsc_client *all[NSP + 4] = {&la, &lb, &late, &late2};
+    for (int s = 0; s < NSP; s++) {
+        json_decref(ws[s]);
+        all[4 + s] = &sp[s];
+    }
+    for (int i = 0; i < NSP + 4; i++)
+        wsc_close(all[i]);
+    wsc_wait(&world, 0.3, NULL, NULL);
+    for (int i = 0; i < NSP + 4; i++)
+        wsc_client_free(all[i]);
+}
+
+int main(void)
+{
+    setvbuf(stdout, NULL, _IONBF, 0);
+    need_redis_server();
+    load_speech();
+    dir = av_test_tmpdir();
+    redis_port = free_port();
+    if (start_redis() != 0) {
+        CHECK(0, "redis-server starts on port %d", redis_port);
+        return av_test_end();
+    }
+    if (start_node(&node_a, "a") != 0 || start_node(&node_b, "b") != 0) {
+        CHECK(0, "both nodes start");
+        kill_redis();
+        return av_test_end();
+    }
+    wsc_world_init(&world, node_a.port);
+    CHECK(wait_connected(&node_a, 1, 5) && wait_connected(&node_b, 1, 5),
+          "both nodes connect to Redis");
+    test_cluster();
+    CHECK(daemon_stop(&node_b, NULL) == 0, "node b stops cleanly");
+    wsc_world_free(&world);
+    kill_redis();
+    av_opus_stream_free(&speech);
+    return av_test_end();
+}

@@ -304,11 +304,11 @@ static int has_left(void *ud)
     return w->found >= 0;
 }
 
-#define NSP 3
+#define NSP 4
 
 static void test_cluster(void)
 {
-    static const char *names[NSP] = {"alice", "bob", "carol"};
+    static const char *names[NSP] = {"alice", "bob", "carol", "dave"};
     wsc_client la, lb, sp[NSP], late, late2;
     wsc_client *spp[NSP];
     uint32_t ids[NSP];
@@ -334,8 +334,8 @@ static void test_cluster(void)
     }
     CHECK(joined == NSP, "node b's listener is told node a's %d speakers joined (%d)", NSP, joined);
 
-    /* 6 s of speech: the same events on both nodes. */
-    talk(spp, NSP, 0, 300);
+    /* 8 s of speech: the same events on both nodes. */
+    talk(spp, NSP, 0, 400);
     wsc_wait(&world, 1.0, NULL, NULL);
     compare_streams(&la, &lb, ids, NSP, 0, "cluster");
     CHECK(daemon_metric(node_b.port, "avatar_cluster_remote_avatars") == NSP,
@@ -363,7 +363,7 @@ static void test_cluster(void)
     /* Redis down for 2 s: node a's room goes on; then the flow to b resumes. */
     kill_redis();
     int before = events_of(&la, ids[0], ev_a, MAXEV);
-    talk(spp, NSP, 300, 100);
+    talk(spp, NSP, 400, 100);
     int during = events_of(&la, ids[0], ev_a, MAXEV);
     CHECK(during > before, "with Redis down, node a's listener still gets events (%d -> %d)",
           before, during);
@@ -374,7 +374,7 @@ static void test_cluster(void)
     CHECK(daemon_metric(node_b.port, "avatar_cluster_reconnects_total") >= 1,
           "node b counts its reconnect");
     uint64_t resumed = (uint64_t)time(NULL) * 1000000u + 1000000u;
-    talk(spp, NSP, 400, 150);
+    talk(spp, NSP, 500, 150);
     wsc_wait(&world, 1.0, NULL, NULL);
     compare_streams(&la, &lb, ids, NSP, resumed, "cluster after the Redis restart");
     connect_to(&late2, &node_b, "listener", NULL);

@@ -417,12 +417,46 @@ static void test_cluster(void)
         wsc_client_free(all[i]);
 }
 
+/* Bad cluster keys stop the start with the key named; without a cluster
+ * block /metrics has no cluster figures (nothing changes). */
+static void test_cluster_config(void)
+{
+    static const struct { const char *block, *says; } bad[] = {
+        {"{\"enabled\": true, \"redis\": \"http://127.0.0.1:1\", \"node\": \"a\"}", "'cluster.redis'"},
+        {"{\"enabled\": true, \"redis\": \"redis://127.0.0.1:0\", \"node\": \"a\"}", "bad port"},
+        {"{\"enabled\": true, \"redis\": \"redis://127.0.0.1\"}", "needs 'redis' and 'node'"},
+        {"{\"enabled\": true, \"redis\": \"redis://h:1\", \"node\": \"a b\"}", "'cluster.node'"},
+        {"{\"presence_ttl_s\": 1}", "'cluster.presence_ttl_s'"},
+        {"{\"nodes\": 1}", "unknown key 'cluster.nodes'"},
+    };
+    const char *bin = getenv("AVATAR_BIN");
+    char path[4300], text[1024], cmd[8800], out[4096];
+    snprintf(path, sizeof path, "%s/bad.json", dir);
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        snprintf(text, sizeof text, "{\"port\": 0, \"rooms\": {}, \"cluster\": %s}", bad[i].block);
+        av_test_write(path, text);
+        snprintf(cmd, sizeof cmd, "%s/avatard --config %s 2>&1", bin ? bin : "build/server", path);
+        CHECK(av_test_run(cmd, out, sizeof out) == 1 && strstr(out, bad[i].says),
+              "cluster config %s is refused naming %s: %s", bad[i].block, bad[i].says, out);
+    }
+    snprintf(path, sizeof path, "%s/plain.json", dir);
+    av_test_write(path, "{\"port\": 0, \"rooms\": {}}");
+    const char *args[] = {"--config", path, NULL};
+    daemon_proc d;
+    static char buf[1 << 16];
+    CHECK(daemon_start(&d, args) == 0 && http_get(d.port, "/metrics", buf, sizeof buf) == 200 &&
+          strstr(buf, "avatar_connections") && !strstr(buf, "avatar_cluster"),
+          "without a cluster block /metrics has no cluster figures");
+    CHECK(daemon_stop(&d, NULL) == 0, "and the daemon stops cleanly");
+}
+
 int main(void)
 {
     setvbuf(stdout, NULL, _IONBF, 0);
     need_redis_server();
     load_speech();
     dir = av_test_tmpdir();
+    test_cluster_config();
     redis_port = free_port();
     if (start_redis() != 0) {
         CHECK(0, "redis-server starts on port %d", redis_port);

@@ -86,6 +86,19 @@ static void kill_redis(void)
     redis_pid = 0;
 }
 
+/* Whatever way the test ends (a fixture missing exits at once), no
+ * redis-server or node outlives it. */
+static void cleanup_at_exit(void)
+{
+    kill_redis();
+    daemon_proc *nodes[] = {&node_a, &node_b};
+    for (int i = 0; i < 2; i++)
+        if (nodes[i]->pid > 0 && waitpid(nodes[i]->pid, NULL, WNOHANG) == 0) {
+            kill(nodes[i]->pid, SIGKILL);
+            waitpid(nodes[i]->pid, NULL, 0);
+        }
+}
+
 static void need_redis_server(void)
 {
     if (system("command -v redis-server >/dev/null 2>&1") == 0)
@@ -458,6 +471,7 @@ int main(void)
     dir = av_test_tmpdir();
     test_cluster_config();
     redis_port = free_port();
+    atexit(cleanup_at_exit);
     if (start_redis() != 0) {
         CHECK(0, "redis-server starts on port %d", redis_port);
         return av_test_end();

@@ -33,6 +33,7 @@ struct av_gesture {
     /* control */
     int seg, k;                  /* current piece: segment, the end point it stops at */
     double piece_end_s;          /* when the current piece ends; < 0: nothing played yet */
+    int restart;                 /* the next decision is a fresh start (av_gesture_switch) */
 };
 
 /* ==== Prosody → syllables ==== */
@@ -185,8 +186,10 @@ int av_gesture_advance(av_gesture *g, double now, av_gesture_event *out, int max
     push_known_steps(g);
     int speaking = g->pro != NULL;
     int n = 0;
-    if (g->piece_end_s < 0) { /* the first choice of the stream */
-        double start = (now > 0 ? now : 0) + g->opt.look_ahead_s;
+    if (g->piece_end_s < 0 || (g->restart && g->piece_end_s - g->opt.look_ahead_s <= now)) {
+        /* the first choice of the stream, or the first after a switch */
+        double start = g->restart ? g->piece_end_s : (now > 0 ? now : 0) + g->opt.look_ahead_s;
+        g->restart = 0;
         av_decision d = av_policy_start(&g->ctl->policy, predict(g, start));
         g->seg = d.segment;
         g->k = 0;
@@ -290,4 +293,53 @@ size_t av_gesture_state_bytes(const av_gesture *g)
     if (g->pro)
         n += av_prosody_state_bytes(g->pro);
     return n;
+}
+
+/* ==== Switching controllers ==== */
+
+/* The speaker keeps its voice (decoder, prosody, pending syllables) and, when
+ * the new controller was built for the same model, its belief; the piece now
+ * playing plays to its end, and the decision at its end is a fresh start in
+ * the new controller (segment ids of another library mean nothing in it). */
+int av_gesture_switch(av_gesture *g, const av_model *m, const av_controller *c,
+                      const av_library *l, av_error *err)
+{
+    if (c->N != l->nsegments || c->K != m->K)
+        return av_error_set(err, "controller (%d segments, %d states) does not fit the library "
+                            "(%d) or the model (%d)", c->N, c->K, l->nsegments, m->K);
+    int same = m->K == g->K && m->C == g->C && m->grid.dt == g->dt &&
+               strcmp(c->model_hash, g->ctl->model_hash) == 0;
+    if (!same) {
+        av_crf_filter f;
+        double *b[4];
+        size_t n[4] = {(size_t)m->C, (size_t)m->K, (size_t)m->K, (size_t)m->K};
+        int ok = av_crf_filter_init(&f, &m->crf, err) == 0;
+        for (int i = 0; i < 4; i++)
+            b[i] = ok ? malloc(n[i] * sizeof(double)) : NULL;
+        if (!ok || !b[0] || !b[1] || !b[2] || !b[3]) {
+            for (int i = 0; i < 4; i++)
+                free(b[i]);
+            if (ok)
+                av_crf_filter_free(&f);
+            return ok ? av_error_set(err, "out of memory") : -1;
+        }
+        av_crf_filter_free(&g->filter);
+        free(g->phi), free(g->alpha), free(g->pred), free(g->tmp);
+        g->filter = f;
+        g->phi = b[0], g->alpha = b[1], g->pred = b[2], g->tmp = b[3];
+        for (int i = 0; i < m->K; i++)
+            g->alpha[i] = 1.0 / m->K; /* a new model: back to its prior */
+        g->next_step = (long)floor(g->next_step * g->dt / m->grid.dt);
+        g->K = m->K;
+        g->C = m->C;
+        g->dt = m->grid.dt;
+    } else {
+        g->filter.mu = m->crf.mu; /* the same numbers, in the new copy */
+    }
+    g->model = m;
+    g->ctl = c;
+    g->lib = l;
+    if (g->piece_end_s >= 0)
+        g->restart = 1;
+    return 0;
 }

@@ -71,4 +71,13 @@ void av_gesture_last_hop(const av_gesture *g, double *f0_hz, double *intensity_d
 /* Bytes of state of this speaker (decoder included). */
 size_t av_gesture_state_bytes(const av_gesture *g);
 
+/* Moves the speaker to another controller (a config reload) without losing
+ * its voice: decoder, prosody and, when the new controller was built for the
+ * same model, the belief stay (another model: the belief restarts from
+ * uniform). The piece playing now plays to its end; the decision at its end
+ * is a fresh start in the new controller. On error nothing changes. The old
+ * model/controller/library are no longer used once this returns. */
+int av_gesture_switch(av_gesture *g, const av_model *model, const av_controller *ctl,
+                      const av_library *lib, av_error *err);
+
 #endif

@@ -18,6 +18,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 static void usage(FILE *out)
 {
@@ -28,6 +29,13 @@ static void usage(FILE *out)
         "127.0.0.1:8080, one room 'lobby' on the default controller (built by\n"
         "./setup.sh start), no authentication. Every config key is documented in\n"
         "configs/README.md.\n"
+        "\n"
+        "SIGHUP reloads: the config file (or the embedded default) is read again with\n"
+        "the same options; rooms whose controller, model or library changed move to\n"
+        "the new files without dropping a session (speakers switch at their next\n"
+        "decision, listeners get a new welcome when the library changed); a file that\n"
+        "fails to load is logged and the running one stays. listen, port, workers,\n"
+        "web_root and tls need a restart. SIGINT/SIGTERM shut down cleanly.\n"
         "\n"
         "Options:\n"
         "  -c, --config FILE       JSON config (overrides the embedded default)\n"
@@ -46,6 +54,32 @@ static void print_versions(void)
     printf("avatard %s\n  libuv %s, libwebsockets %s, %s, jansson %s, %s\n", AV_VERSION,
            uv_version_string(), lws_get_library_version(), opus_get_version_string(),
            JANSSON_VERSION, sf);
+}
+
+/* What the config is made of: the embedded default, the file, the flags.
+ * Read at start and again on SIGHUP (reload.c), from the thread pool. */
+typedef struct sources {
+    const char *config, *listen, *level;
+    int port, workers;
+} sources;
+
+static int read_config(avd_config *cfg, void *ud, av_error *err)
+{
+    const sources *src = ud;
+    avd_config_default(cfg);
+    if (src->config && avd_config_load_file(cfg, src->config, err) != 0)
+        return -1;
+    if (src->port >= 0)
+        cfg->port = src->port;
+    if (src->workers >= 0)
+        cfg->workers = src->workers;
+    if (src->listen) {
+        free(cfg->listen);
+        cfg->listen = strdup(src->listen);
+    }
+    if (src->level && avd_log_level_parse(src->level, &cfg->log_level) != 0)
+        return av_error_set(err, "--log-level: '%s' is not error, warn, info or debug", src->level);
+    return 0;
 }
 
 static int parse_int(const char *opt, const char *s, int lo, int hi, int *out)
@@ -67,15 +101,15 @@ int main(int argc, char **argv)
         {"listen", required_argument, 0, 'l'}, {"log-level", required_argument, 0, 'L'},
         {"workers", required_argument, 0, 'w'}, {"version", no_argument, 0, 'V'},
         {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
-    const char *config = NULL, *listen = NULL, *level = NULL;
-    int port = -1, workers = -1, c;
+    static sources src = {.port = -1, .workers = -1};
+    int c;
     while ((c = getopt_long(argc, argv, "c:p:l:h", longopts, NULL)) != -1) {
         switch (c) {
-        case 'c': config = optarg; break;
-        case 'p': if (parse_int("--port", optarg, 0, 65535, &port)) return 2; break;
-        case 'l': listen = optarg; break;
-        case 'L': level = optarg; break;
-        case 'w': if (parse_int("--workers", optarg, 0, 256, &workers)) return 2; break;
+        case 'c': src.config = optarg; break;
+        case 'p': if (parse_int("--port", optarg, 0, 65535, &src.port)) return 2; break;
+        case 'l': src.listen = optarg; break;
+        case 'L': src.level = optarg; break;
+        case 'w': if (parse_int("--workers", optarg, 0, 256, &src.workers)) return 2; break;
         case 'V': print_versions(); return 0;
         case 'h': usage(stdout); return 0;
         default: usage(stderr); return 2;
@@ -85,26 +119,20 @@ int main(int argc, char **argv)
         fprintf(stderr, "avatard: unexpected argument '%s'\n", argv[optind]);
         return 2;
     }
+    if (src.level) {
+        avd_log_level l;
+        if (avd_log_level_parse(src.level, &l) != 0) {
+            fprintf(stderr, "avatard: --log-level: '%s' is not error, warn, info or debug\n",
+                    src.level);
+            return 2;
+        }
+    }
     avd_config cfg;
-    avd_config_default(&cfg);
     av_error err;
-    if (config && avd_config_load_file(&cfg, config, &err) != 0) {
+    if (read_config(&cfg, &src, &err) != 0) {
         fprintf(stderr, "avatard: %s\n", err.msg);
         avd_config_free(&cfg);
         return 1;
-    }
-    if (port >= 0)
-        cfg.port = port;
-    if (workers >= 0)
-        cfg.workers = workers;
-    if (listen) {
-        free(cfg.listen);
-        cfg.listen = strdup(listen);
-    }
-    if (level && avd_log_level_parse(level, &cfg.log_level) != 0) {
-        fprintf(stderr, "avatard: --log-level: '%s' is not error, warn, info or debug\n", level);
-        avd_config_free(&cfg);
-        return 2;
     }
     avd_log_set_level(cfg.log_level);
     avd_server srv;
@@ -113,12 +141,14 @@ int main(int argc, char **argv)
         avd_config_free(&cfg);
         return 1;
     }
+    srv.read_config = read_config;
+    srv.read_config_ud = &src;
     if (!cfg.auth_enabled && strcmp(cfg.listen, "127.0.0.1") != 0 &&
         strcmp(cfg.listen, "localhost") != 0 && strcmp(cfg.listen, "::1") != 0)
         avd_warn("authentication is off on %s, which is not a loopback address: anyone who "
                  "can reach it can join any room", cfg.listen);
-    printf("avatard %s: serving %s://%s:%d/\n", AV_VERSION, cfg.tls_cert ? "https" : "http",
-           cfg.listen, srv.port);
+    printf("avatard %s: serving %s://%s:%d/ (pid %d; SIGHUP reloads the config)\n", AV_VERSION,
+           cfg.tls_cert ? "https" : "http", cfg.listen, srv.port, (int)getpid());
     fflush(stdout);
     int rc = avd_server_run(&srv);
     avd_config_free(&cfg);

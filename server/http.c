@@ -146,3 +146,24 @@ void avd_http_mounts_free(struct lws_http_mount *m)
         m = next;
     }
 }
+
+int avd_http_mounts_set_library(struct lws_http_mount *head, const char *room, const char *dir)
+{
+    char point[256];
+    snprintf(point, sizeof point, "/library/%s", room);
+    struct lws_http_mount *m = head, *last = NULL;
+    for (; m; last = m, m = (struct lws_http_mount *)m->mount_next)
+        if (strcmp(m->mountpoint, point) == 0) {
+            char *origin = strdup(dir);
+            if (!origin)
+                return -1;
+            free((char *)m->origin);
+            m->origin = origin;
+            return 0;
+        }
+    m = mount(point, dir, "manifest.json", LWSMPRO_FILE, NULL);
+    if (!m || !last)
+        return -1;
+    last->mount_next = m;
+    return 0;
+}

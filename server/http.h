@@ -29,5 +29,8 @@ struct lws_http_mount *avd_http_mounts(const char *web_root, int nrooms,
                                        const char *const *room_names,
                                        const char *const *library_dirs);
 void avd_http_mounts_free(struct lws_http_mount *m);
+/* Points /library/ROOM at dir from the next request on, adding the mount if
+ * the room is new (a reload; lws walks our list at each request). */
+int avd_http_mounts_set_library(struct lws_http_mount *head, const char *room, const char *dir);
 
 #endif

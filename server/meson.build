@@ -24,6 +24,7 @@ avatard_sources = files(
   'http.c',
   'log.c',
   'metrics.c',
+  'reload.c',
   'resources.c',
   'room.c',
   'server.c',

@@ -107,6 +107,12 @@ char *avd_metrics_render(size_t *len)
     metric(&o, "avatar_relayed_frames_total", "counter", "voice frames relayed to listeners", (long long)atomic_load(&m->relayed_frames));
     metric(&o, "avatar_errors_sent_total", "counter", "error messages sent", (long long)atomic_load(&m->errors_sent));
     metric(&o, "avatar_rate_limited_total", "counter", "audio packets dropped for coming faster than real time", (long long)atomic_load(&m->rate_limited));
+    put(&o, "# HELP avatar_reloads_total config reloads (SIGHUP), by outcome\n# TYPE avatar_reloads_total counter\n"
+        "avatar_reloads_total{result=\"ok\"} %llu\navatar_reloads_total{result=\"failed\"} %llu\n",
+        (unsigned long long)atomic_load(&m->reloads_ok), (unsigned long long)atomic_load(&m->reloads_failed));
+    metric(&o, "avatar_controller_switches_total", "counter", "speakers moved to a reloaded controller", (long long)atomic_load(&m->switches));
+    metric(&o, "avatar_controller_switch_failures_total", "counter", "speakers that could not switch and kept their controller", (long long)atomic_load(&m->switch_failures));
+    metric(&o, "avatar_stale_events_total", "counter", "events of a replaced library not sent after a reload", (long long)atomic_load(&m->stale_events));
     hist(&o, &m->audio);
     hist(&o, &m->decision);
     hist(&o, &m->packet_to_event);

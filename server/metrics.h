@@ -27,6 +27,8 @@ typedef struct avd_metrics {
     atomic_ullong audio_frames_in, bad_frames, events_out, decisions;
     atomic_ullong queue_drops, coalesced, slow_disconnects, relayed_frames;
     atomic_ullong errors_sent, rate_limited;
+    atomic_ullong reloads_ok, reloads_failed;          /* SIGHUP (reload.c) */
+    atomic_ullong switches, switch_failures, stale_events;
     avd_hist audio, decision, packet_to_event;
 } avd_metrics;
 

@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define MAX_LOADED 64
+#define MAX_LOADED AVD_RES_MAX
 static avd_resources *loaded[MAX_LOADED];
 
 static int load(avd_resources *r, const avd_room_config *rc, av_error *err)
@@ -48,34 +48,89 @@ static void unload(avd_resources *r)
     free(r);
 }
 
-avd_resources *avd_resources_get(const avd_room_config *rc, av_error *err)
+int avd_resources_identity(const avd_room_config *rc, char out[AVD_RES_IDENTITY], av_error *err)
 {
-    for (int i = 0; i < MAX_LOADED; i++)
-        if (loaded[i] && strcmp(loaded[i]->controller_path, rc->controller) == 0) {
-            loaded[i]->refs++;
-            return loaded[i];
-        }
-    int slot = -1;
-    for (int i = 0; i < MAX_LOADED && slot < 0; i++)
-        if (!loaded[i])
-            slot = i;
-    if (slot < 0) {
-        av_error_set(err, "more than %d distinct controllers", MAX_LOADED);
-        return NULL;
-    }
+    char hex[AV_HASH_HEX];
+    if (av_sha256_file(rc->controller, hex, err) != 0)
+        return -1;
+    size_t n = strlen(hex) + strlen(rc->model) + (rc->library ? strlen(rc->library) : 0) + 3;
+    char *key = malloc(n);
+    if (!key)
+        return av_error_set(err, "out of memory");
+    snprintf(key, n, "%s|%s|%s", hex, rc->model, rc->library ? rc->library : "");
+    av_sha256_hex(key, strlen(key), out);
+    free(key);
+    return 0;
+}
+
+avd_resources *avd_resources_load(const avd_room_config *rc, av_error *err)
+{
     avd_resources *r = calloc(1, sizeof *r);
     if (!r || !(r->controller_path = strdup(rc->controller))) {
         free(r);
         av_error_set(err, "out of memory");
         return NULL;
     }
-    if (load(r, rc, err) != 0) {
+    if (avd_resources_identity(rc, r->identity, err) != 0 || load(r, rc, err) != 0) {
         av_error_prefix(err, "room '%s'", rc->name ? rc->name : "(default)");
         unload(r);
         return NULL;
     }
     r->refs = 1;
-    loaded[slot] = r;
+    return r;
+}
+
+static int free_slot(void)
+{
+    for (int i = 0; i < MAX_LOADED; i++)
+        if (!loaded[i])
+            return i;
+    return -1;
+}
+
+void avd_resources_adopt(avd_resources *r)
+{
+    int slot = free_slot();
+    if (slot >= 0) /* else it is shared by fewer rooms, that is all */
+        loaded[slot] = r;
+}
+
+int avd_resources_identities(char (*out)[AVD_RES_IDENTITY], int max)
+{
+    int n = 0;
+    for (int i = 0; i < MAX_LOADED && n < max; i++)
+        if (loaded[i])
+            memcpy(out[n++], loaded[i]->identity, AVD_RES_IDENTITY);
+    return n;
+}
+
+avd_resources *avd_resources_find(const char *identity)
+{
+    for (int i = 0; i < MAX_LOADED; i++)
+        if (loaded[i] && strcmp(loaded[i]->identity, identity) == 0) {
+            loaded[i]->refs++;
+            return loaded[i];
+        }
+    return NULL;
+}
+
+avd_resources *avd_resources_get(const avd_room_config *rc, av_error *err)
+{
+    char id[AVD_RES_IDENTITY];
+    if (avd_resources_identity(rc, id, err) != 0) {
+        av_error_prefix(err, "room '%s'", rc->name ? rc->name : "(default)");
+        return NULL;
+    }
+    avd_resources *r = avd_resources_find(id);
+    if (r)
+        return r;
+    if (free_slot() < 0) {
+        av_error_set(err, "more than %d distinct controllers", MAX_LOADED);
+        return NULL;
+    }
+    r = avd_resources_load(rc, err);
+    if (r)
+        avd_resources_adopt(r);
     return r;
 }
 

@@ -31,6 +31,8 @@ typedef struct avd_room {
     char *library_url;        /* "/library/NAME/" */
     avd_resources *res;
     int voice_relay;
+    int created;              /* created on first join (default_room), not from the config */
+    int retired;              /* gone from the config on a reload: no joins, freed when empty */
     avd_session *members;     /* doubly linked through avd_session.prev/next */
     int nmembers;
     avd_session *listeners;   /* the members that receive the room (lprev/lnext): */

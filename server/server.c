@@ -5,6 +5,7 @@
 #include "http.h"
 #include "log.h"
 #include "metrics.h"
+#include "reload.h"
 #include "session.h"
 
 #include "av_proto_msg.h"
@@ -54,7 +55,7 @@ static struct lws_protocols protocols[] = {
 
 /* ==== Rooms ==== */
 
-static avd_room *add_room(avd_server *srv, const char *name, avd_resources *res, int relay)
+avd_room *avd_server_add_room(avd_server *srv, const char *name, avd_resources *res, int relay)
 {
     if (srv->nrooms == srv->caprooms) {
         int cap = srv->caprooms ? srv->caprooms * 2 : 16;
@@ -74,17 +75,18 @@ avd_room *avd_server_room(avd_server *srv, const char *name)
 {
     for (int i = 0; i < srv->nrooms; i++)
         if (strcmp(srv->rooms[i]->name, name) == 0)
-            return srv->rooms[i];
+            return srv->rooms[i]->retired ? NULL : srv->rooms[i];
     if (!srv->cfg->create_rooms || !srv->default_res)
         return NULL;
     srv->default_res->refs++;
-    avd_room *r = add_room(srv, name, srv->default_res, srv->cfg->default_room.voice_relay);
+    avd_room *r = avd_server_add_room(srv, name, srv->default_res, srv->cfg->default_room.voice_relay);
     if (!r) {
         avd_resources_put(srv->default_res);
         return NULL;
     }
     free(r->library_url);
     r->library_url = strdup("/library/_default/");
+    r->created = 1;
     avd_info("room '%s' created on first join", name);
     return r;
 }
@@ -96,7 +98,7 @@ static int load_rooms(avd_server *srv, av_error *err)
         avd_resources *res = avd_resources_get(&cfg->rooms[i], err);
         if (!res)
             return -1;
-        if (!add_room(srv, cfg->rooms[i].name, res, cfg->rooms[i].voice_relay)) {
+        if (!avd_server_add_room(srv, cfg->rooms[i].name, res, cfg->rooms[i].voice_relay)) {
             avd_resources_put(res);
             return av_error_set(err, "out of memory");
         }
@@ -215,6 +217,8 @@ static void on_results(void *ud, avd_result *list)
         avd_session *s = by_key(srv, r->key);
         if (!s || !s->avatar || !s->room)
             continue;
+        if (r->kind == AVD_R_EVENT && avd_reload_stale(s->room, r->res))
+            continue;
         if (r->kind == AVD_R_EVENT) {
             avp_event ev = {.avatar = s->avatar->id, .segment = r->segment, .frame = r->frame,
                             .audio_seq = r->audio_seq, .start_time = r->start_us,
@@ -241,6 +245,7 @@ static void on_housekeeping(uv_timer_t *t)
 {
     avd_server *srv = t->data;
     uint64_t now = avd_now_us();
+    avd_reload_housekeeping(srv);
     for (int i = 0; i < srv->nsessions; i++)
         avd_session_check_timeouts(srv->sessions[i], now);
     for (int i = 0; i < srv->nrooms; i++) {
@@ -285,6 +290,7 @@ static void begin_shutdown(avd_server *srv, const char *why)
     uv_signal_stop(&srv->sigterm);
     uv_close((uv_handle_t *)&srv->sigint, close_cb);
     uv_close((uv_handle_t *)&srv->sigterm, close_cb);
+    avd_reload_stop(srv);
     uv_timer_stop(&srv->housekeeping);
     uv_close((uv_handle_t *)&srv->housekeeping, close_cb);
     for (int i = 0; i < srv->nsessions; i++)
@@ -405,6 +411,7 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
     srv->sigint.data = srv->sigterm.data = srv;
     uv_signal_start(&srv->sigint, on_signal, SIGINT);
     uv_signal_start(&srv->sigterm, on_signal, SIGTERM);
+    avd_reload_init(srv);
     uv_timer_init(&srv->loop, &srv->housekeeping);
     srv->housekeeping.data = srv;
     uv_timer_start(&srv->housekeeping, on_housekeeping, 250, 250);
@@ -424,6 +431,10 @@ int avd_server_run(avd_server *srv)
         avd_warn("the event loop closed with handles still open (%s)", uv_strerror(rc));
     free_rooms(srv);
     free(srv->sessions);
+    if (srv->reloaded_cfg) {
+        avd_config_free(srv->reloaded_cfg);
+        free(srv->reloaded_cfg);
+    }
     avd_info("stopped");
     return 0;
 }

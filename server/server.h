@@ -20,7 +20,7 @@
 typedef struct avd_server {
     const avd_config *cfg;
     uv_loop_t loop;
-    uv_signal_t sigint, sigterm;
+    uv_signal_t sigint, sigterm, sighup;
     uv_timer_t housekeeping;      /* speaking timeouts */
     uv_timer_t shutdown_timer;
     struct lws_context *lws;
@@ -39,17 +39,23 @@ typedef struct avd_server {
     avd_session **sessions;
     int nsessions, capsessions;
     unsigned long long session_serial;
+    /* SIGHUP (reload.c): how to read the config again, and the one read last */
+    int (*read_config)(avd_config *out, void *ud, av_error *err);
+    void *read_config_ud;
+    avd_config *reloaded_cfg;     /* owned; NULL until a reload succeeds */
+    int reloading;
     /* new connections per address in the current second (per-IP rate) */
     struct { char ip[48]; uint32_t count; uint64_t second; } ip_rate[256];
 } avd_server;
 
 /* Loads the rooms, binds and prepares everything; on failure fills err. */
 int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err);
-/* Runs until SIGINT/SIGTERM; returns the exit code. */
+/* Runs until SIGINT/SIGTERM (SIGHUP reloads, see reload.h); returns the exit code. */
 int avd_server_run(avd_server *srv);
 
 /* For sessions (loop thread). */
 avd_room *avd_server_room(avd_server *srv, const char *name);
+avd_room *avd_server_add_room(avd_server *srv, const char *name, avd_resources *res, int relay);
 uint32_t avd_server_register(avd_server *srv, avd_session *s);
 void avd_server_unregister(avd_server *srv, avd_session *s);
 void avd_server_session_opened(avd_server *srv, avd_session *s);

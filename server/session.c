@@ -639,3 +639,5 @@ int avd_session_callback(struct lws *wsi, enum lws_callback_reasons reason, void
     }
     return 0;
 }
+
+void avd_session_welcome(avd_session *s) { send_welcome(s); }

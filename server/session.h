@@ -75,6 +75,8 @@ void avd_session_error(avd_session *s, avp_code code, const char *fmt, ...)
 /* Closes after what is queued has gone out. */
 void avd_session_close(avd_session *s, int code, const char *reason);
 int avd_session_listens(const avd_session *s);
+/* Sends the room's welcome again (its library changed on a reload). */
+void avd_session_welcome(avd_session *s);
 /* Housekeeping: the hello and idle timeouts, token expiry. */
 void avd_session_check_timeouts(avd_session *s, uint64_t now);
 

@@ -16,6 +16,7 @@ struct avd_speaker {
     int worker;
     int index;                       /* in its worker's array */
     av_gesture *g;
+    avd_resources *res;              /* a reference, released on the loop thread */
     uint64_t t0_us;
     uint64_t last_arrival_us;
     uint32_t last_seq;
@@ -23,12 +24,13 @@ struct avd_speaker {
     uint64_t last_telemetry_us;
 };
 
-typedef enum { CMD_AUDIO, CMD_REMOVE } cmd_kind;
+typedef enum { CMD_AUDIO, CMD_REMOVE, CMD_SWITCH } cmd_kind;
 
 typedef struct cmd {
     struct cmd *next;
     cmd_kind kind;
     avd_speaker *s;
+    avd_resources *res;              /* CMD_SWITCH */
     uint64_t stamp_us, arrival_us;
     uint32_t seq;
     int end_of_talk;
@@ -79,6 +81,34 @@ static void post(struct avd_workers *p, avd_result *r)
     uv_async_send(&p->async);
 }
 
+/* Splits out the speakers' released references; drops them after the
+ * other results, which may still refer to them. */
+static avd_result *take_releases(avd_result **list)
+{
+    avd_result *rel = NULL;
+    for (avd_result **pp = list; *pp;) {
+        avd_result *r = *pp;
+        if (r->kind == AVD_R_RELEASE) {
+            *pp = r->next;
+            r->next = rel;
+            rel = r;
+        } else {
+            pp = &r->next;
+        }
+    }
+    return rel;
+}
+
+static void put_releases(avd_result *rel)
+{
+    while (rel) {
+        avd_result *n = rel->next;
+        avd_resources_put(rel->res);
+        free(rel);
+        rel = n;
+    }
+}
+
 static void on_async(uv_async_t *a)
 {
     struct avd_workers *p = a->data;
@@ -86,8 +116,20 @@ static void on_async(uv_async_t *a)
     avd_result *list = p->rhead;
     p->rhead = p->rtail = NULL;
     uv_mutex_unlock(&p->rmutex);
+    avd_result *rel = take_releases(&list);
     if (list)
         p->fn(p->ud, list);
+    put_releases(rel);
+}
+
+static void post_release(struct avd_workers *p, avd_resources *res)
+{
+    avd_result *r = calloc(1, sizeof *r);
+    if (!r)
+        return; /* keeps the resources loaded: a leak, never a use after free */
+    r->kind = AVD_R_RELEASE;
+    r->res = res;
+    post(p, r);
 }
 
 void avd_results_free(avd_result *list)
@@ -141,7 +183,21 @@ static void drop_speaker(worker *w, avd_speaker *s)
         w->speakers[i]->index = i;
     }
     av_gesture_free(s->g);
+    post_release(w->pool, s->res);
     free(s);
+}
+
+static void switch_speaker(worker *w, avd_speaker *s, avd_resources *res)
+{
+    av_error err;
+    if (av_gesture_switch(s->g, &res->model, &res->ctl, &res->lib, &err) != 0) {
+        atomic_fetch_add(&avd_stats.switch_failures, 1);
+        post_release(w->pool, res); /* stays on the old controller */
+        return;
+    }
+    post_release(w->pool, s->res);
+    s->res = res;
+    atomic_fetch_add(&avd_stats.switches, 1);
 }
 
 static void tick_speaker(worker *w, avd_speaker *s, uint64_t now)
@@ -157,6 +213,7 @@ static void tick_speaker(worker *w, avd_speaker *s, uint64_t now)
             break;
         r->kind = AVD_R_EVENT;
         r->key = s->key;
+        r->res = s->res;
         r->segment = (uint32_t)ev[i].segment;
         r->frame = (uint32_t)ev[i].frame;
         r->start_us = s->t0_us + (uint64_t)(ev[i].start_s * 1e6);
@@ -227,6 +284,8 @@ static void worker_main(void *arg)
             list = c->next;
             if (c->kind == CMD_AUDIO)
                 handle_audio(w, c);
+            else if (c->kind == CMD_SWITCH)
+                switch_speaker(w, c->s, c->res);
             else
                 drop_speaker(w, c->s);
             if (c->pooled) {
@@ -301,7 +360,9 @@ avd_workers *avd_workers_start(int n, uv_loop_t *loop, avd_results_fn fn, void *
 static void async_closed(uv_handle_t *h)
 {
     struct avd_workers *p = h->data;
+    avd_result *rel = take_releases(&p->rhead);
     avd_results_free(p->rhead);
+    put_releases(rel);
     uv_mutex_destroy(&p->rmutex);
     free(p->w);
     free(p);
@@ -321,6 +382,8 @@ void avd_workers_stop(avd_workers *p)
             w->head = c->next;
             if (c->kind == CMD_REMOVE)
                 drop_speaker(w, c->s);
+            else if (c->kind == CMD_SWITCH)
+                post_release(p, c->res);
             free(c);
         }
         while (w->free_cmds) {
@@ -340,7 +403,7 @@ void avd_workers_stop(avd_workers *p)
     uv_close((uv_handle_t *)&p->async, async_closed);
 }
 
-avd_speaker *avd_workers_add(avd_workers *p, uint32_t key, const avd_resources *res,
+avd_speaker *avd_workers_add(avd_workers *p, uint32_t key, avd_resources *res,
                              uint64_t t0_us, double look_ahead_s, av_error *err)
 {
     av_gesture_options opt = AV_GESTURE_OPTIONS_DEFAULT;
@@ -356,6 +419,8 @@ avd_speaker *avd_workers_add(avd_workers *p, uint32_t key, const avd_resources *
         return NULL;
     }
     s->key = key;
+    s->res = res;
+    res->refs++;
     s->t0_us = t0_us;
     s->index = -1;
     s->worker = (int)(p->rr++ % (uint32_t)p->n);
@@ -367,6 +432,7 @@ avd_speaker *avd_workers_add(avd_workers *p, uint32_t key, const avd_resources *
         if (!a) {
             uv_mutex_unlock(&w->mutex);
             av_gesture_free(s->g);
+            res->refs--;
             free(s);
             av_error_set(err, "out of memory");
             return NULL;
@@ -419,4 +485,16 @@ void avd_workers_audio(avd_workers *p, avd_speaker *s, const uint8_t *opus, size
     c->pooled = pooled;
     memcpy(c->data, opus, len);
     enqueue(w, c);
+}
+
+void avd_workers_switch(avd_workers *p, avd_speaker *s, avd_resources *res)
+{
+    cmd *c = calloc(1, sizeof *c);
+    if (!c)
+        return; /* stays on its old controller */
+    res->refs++;
+    c->kind = CMD_SWITCH;
+    c->s = s;
+    c->res = res;
+    enqueue(&p->w[s->worker], c);
 }

@@ -17,7 +17,9 @@
 
 #include "resources.h"
 
-typedef enum avd_result_kind { AVD_R_EVENT, AVD_R_TELEMETRY, AVD_R_AUDIO_ERROR } avd_result_kind;
+/* AVD_R_RELEASE never reaches the results callback: the worker pool itself
+ * drops the speaker's reference to `res` on the loop thread (see resources.h). */
+typedef enum avd_result_kind { AVD_R_EVENT, AVD_R_TELEMETRY, AVD_R_AUDIO_ERROR, AVD_R_RELEASE } avd_result_kind;
 
 #define AVD_MAX_STATES 64
 
@@ -26,6 +28,7 @@ typedef struct avd_result {
     struct avd_result *next;
     avd_result_kind kind;
     uint32_t key;
+    avd_resources *res;         /* the controller's (AVD_R_EVENT: that decided it) */
     /* AVD_R_EVENT */
     uint32_t segment, frame;
     uint64_t start_us;
@@ -50,13 +53,17 @@ avd_workers *avd_workers_start(int n, uv_loop_t *loop, avd_results_fn fn, void *
 /* Stops and joins the threads; frees every speaker still added. */
 void avd_workers_stop(avd_workers *w);
 
-/* Returns a handle for the commands below; NULL if av_gesture cannot start. */
-avd_speaker *avd_workers_add(avd_workers *w, uint32_t key, const avd_resources *res,
+/* Returns a handle for the commands below; NULL if av_gesture cannot start.
+ * The speaker holds a reference to res while it uses it. */
+avd_speaker *avd_workers_add(avd_workers *w, uint32_t key, avd_resources *res,
                              uint64_t t0_us, double look_ahead_s, av_error *err);
 void avd_workers_remove(avd_workers *w, avd_speaker *s);
 /* One packet, stamped on the server clock (its first sample), arrived at arrival_us. */
 void avd_workers_audio(avd_workers *w, avd_speaker *s, const uint8_t *opus, size_t len,
                        uint64_t stamp_us, uint64_t arrival_us, uint32_t seq, int end_of_talk);
 void avd_results_free(avd_result *list);
+/* Moves the speaker to res at its next decision (av_gesture_switch), keeping
+ * its session and voice; the old resources are released once it has. */
+void avd_workers_switch(avd_workers *w, avd_speaker *s, avd_resources *res);
 
 #endif

@@ -1,0 +1,344 @@
+/* reload: SIGHUP, config and controller files re-read live (see reload.h). */
+#include "reload.h"
+#include "http.h"
+#include "log.h"
+#include "metrics.h"
+#include "session.h"
+
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* One reload: read and loaded on the thread pool, applied on the loop. */
+typedef struct job {
+    uv_work_t req;
+    avd_server *srv;
+    int ok;
+    av_error err;
+    avd_config *cfg;
+    int nknown;                                 /* identities loaded at SIGHUP */
+    char known[AVD_RES_MAX][AVD_RES_IDENTITY];
+    int n;                                      /* cfg->rooms, then default_room */
+    char id[AVD_MAX_ROOMS + 1][AVD_RES_IDENTITY];
+    avd_resources *fresh[AVD_MAX_ROOMS + 1];    /* loaded for this reload (NULL: known) */
+} job;
+
+static const avd_room_config *job_room(const job *j, int i)
+{
+    return i < j->cfg->nrooms ? &j->cfg->rooms[i] : &j->cfg->default_room;
+}
+
+static int job_knows(const job *j, int i)
+{
+    for (int k = 0; k < j->nknown; k++)
+        if (strcmp(j->known[k], j->id[i]) == 0)
+            return 1;
+    for (int k = 0; k < i; k++)
+        if (strcmp(j->id[k], j->id[i]) == 0)
+            return 1; /* loaded (or known) for an earlier room */
+    return 0;
+}
+
+static void job_free(job *j)
+{
+    for (int i = 0; i < j->n; i++)
+        avd_resources_put(j->fresh[i]);
+    if (j->cfg) {
+        avd_config_free(j->cfg);
+        free(j->cfg);
+    }
+    free(j);
+}
+
+/* ==== On the thread pool: read and load ==== */
+
+static void work(uv_work_t *req)
+{
+    job *j = req->data;
+    if (j->srv->read_config(j->cfg, j->srv->read_config_ud, &j->err) != 0)
+        return;
+    j->n = j->cfg->nrooms + (j->cfg->create_rooms ? 1 : 0);
+    for (int i = 0; i < j->n; i++) {
+        const avd_room_config *rc = job_room(j, i);
+        if (avd_resources_identity(rc, j->id[i], &j->err) != 0) {
+            av_error_prefix(&j->err, "room '%s'", rc->name ? rc->name : "(default)");
+            return;
+        }
+        if (job_knows(j, i))
+            continue;
+        if (!(j->fresh[i] = avd_resources_load(rc, &j->err)))
+            return;
+    }
+    j->ok = 1;
+}
+
+/* ==== On the loop: apply ==== */
+
+/* The resources for room config i, with a reference for the caller. */
+static avd_resources *resolve(job *j, int i)
+{
+    avd_resources *r = avd_resources_find(j->id[i]);
+    for (int k = 0; !r && k < j->n; k++)
+        if (j->fresh[k] && strcmp(j->id[k], j->id[i]) == 0)
+            (r = j->fresh[k])->refs++;
+    if (!r) { /* known at SIGHUP, freed since: load it here */
+        av_error err;
+        if (!(r = avd_resources_load(job_room(j, i), &err)))
+            avd_error("reload: %s; the room keeps its files", err.msg);
+        else
+            avd_resources_adopt(r);
+    }
+    return r;
+}
+
+static void switch_room(avd_server *srv, avd_room *room, avd_resources *res)
+{
+    avd_resources *old = room->res;
+    int lib_changed = strcmp(old->library_hash, res->library_hash) != 0;
+    if (strcmp(old->library_dir, res->library_dir) != 0 &&
+        avd_http_mounts_set_library(srv->mounts, room->created ? "_default" : room->name,
+                                    res->library_dir) != 0)
+        avd_error("reload: room '%s': cannot serve the new library %s", room->name,
+                  res->library_dir);
+    room->res = res;
+    int speakers = 0;
+    for (avd_session *m = room->members; m; m = m->next)
+        if (m->speaker) {
+            avd_workers_switch(srv->workers, m->speaker, res);
+            speakers++;
+        }
+    if (lib_changed) {
+        /* What the avatars play now is of the old library: the next events say. */
+        for (int i = 0; i < room->navatars; i++)
+            room->avatars[i]->has_state = 0;
+        for (avd_session *m = room->listeners; m; m = m->lnext)
+            if (avd_session_listens(m))
+                avd_session_welcome(m);
+    }
+    avd_info("room '%s': now on controller %s (library %s%s); %d speakers switch at their "
+             "next decision", room->name, res->controller_path, res->library_dir,
+             lib_changed ? ", changed: listeners welcomed again" : ", unchanged", speakers);
+    avd_resources_put(old);
+}
+
+static avd_room *find_room(avd_server *srv, const char *name)
+{
+    for (int i = 0; i < srv->nrooms; i++)
+        if (strcmp(srv->rooms[i]->name, name) == 0)
+            return srv->rooms[i];
+    return NULL;
+}
+
+static void apply_room(avd_server *srv, job *j, int i)
+{
+    const avd_room_config *rc = &j->cfg->rooms[i];
+    avd_resources *res = resolve(j, i);
+    if (!res)
+        return;
+    avd_room *room = find_room(srv, rc->name);
+    if (!room) {
+        room = avd_server_add_room(srv, rc->name, res, rc->voice_relay);
+        if (!room || avd_http_mounts_set_library(srv->mounts, rc->name, res->library_dir) != 0)
+            avd_error("reload: cannot open room '%s' (out of memory)", rc->name);
+        if (!room)
+            avd_resources_put(res);
+        else
+            avd_info("room '%s' opened (new in the config)", rc->name);
+        return;
+    }
+    if (room->retired)
+        avd_info("room '%s' is back in the config: open for joins again", room->name);
+    room->retired = 0;
+    if (room->created) { /* made on a join, now in the config: its own library URL */
+        char *url = malloc(strlen(rc->name) + 16);
+        if (url) {
+            sprintf(url, "/library/%s/", rc->name);
+            free(room->library_url);
+            room->library_url = url;
+            avd_http_mounts_set_library(srv->mounts, rc->name, room->res->library_dir);
+        }
+        room->created = 0;
+    }
+    room->voice_relay = rc->voice_relay;
+    if (room->res == res)
+        avd_resources_put(res);
+    else
+        switch_room(srv, room, res);
+}
+
+static void apply_default(avd_server *srv, job *j)
+{
+    avd_resources *res = j->cfg->create_rooms ? resolve(j, j->cfg->nrooms) : NULL;
+    if (j->cfg->create_rooms && !res)
+        return;
+    avd_resources *old = srv->default_res;
+    srv->default_res = res;
+    if (res && res != old && (!old || strcmp(old->library_dir, res->library_dir) != 0) &&
+        avd_http_mounts_set_library(srv->mounts, "_default", res->library_dir) != 0)
+        avd_error("reload: cannot serve the default room's library");
+    if (res && old && res != old) {
+        for (int i = 0; i < srv->nrooms; i++)
+            if (srv->rooms[i]->created) {
+                res->refs++;
+                switch_room(srv, srv->rooms[i], res);
+            }
+    }
+    avd_resources_put(old);
+}
+
+/* Rooms gone from the config take no new joins and close once empty. */
+static void retire_missing(avd_server *srv, const avd_config *cfg)
+{
+    for (int i = 0; i < srv->nrooms; i++) {
+        avd_room *r = srv->rooms[i];
+        int keep = r->created ? cfg->create_rooms : avd_config_room(cfg, r->name) != NULL;
+        if (keep || r->retired)
+            continue;
+        r->retired = 1;
+        avd_info("room '%s' is no longer in the config: no new joins; it closes when its %d "
+                 "members have left", r->name, r->nmembers);
+    }
+}
+
+static int str_differs(const char *a, const char *b)
+{
+    return (!a != !b) || (a && strcmp(a, b) != 0);
+}
+
+static void keep_str(const char *key, char **now, char *const *was)
+{
+    if (!str_differs(*now, *was))
+        return;
+    avd_warn("reload: '%s' changed: it needs a restart; keeping '%s'", key, *was ? *was : "");
+    free(*now);
+    *now = *was ? strdup(*was) : NULL;
+}
+
+static void keep_int(const char *key, int *now, int was)
+{
+    if (*now == was)
+        return;
+    avd_warn("reload: '%s' changed (%d): it needs a restart; keeping %d", key, *now, was);
+    *now = was;
+}
+
+/* What the listener, the vhost and the threads were made with stays. */
+static void keep_restart_settings(const avd_config *was, avd_config *now)
+{
+    keep_str("listen", &now->listen, &was->listen);
+    keep_int("port", &now->port, was->port);
+    keep_int("workers", &now->workers, was->workers);
+    keep_str("web_root", &now->web_root, &was->web_root);
+    keep_str("tls.cert", &now->tls_cert, &was->tls_cert);
+    keep_str("tls.key", &now->tls_key, &was->tls_key);
+}
+
+static void apply(avd_server *srv, job *j)
+{
+    keep_restart_settings(srv->cfg, j->cfg);
+    for (int i = 0; i < j->n; i++)
+        if (j->fresh[i])
+            avd_resources_adopt(j->fresh[i]);
+    for (int i = 0; i < j->cfg->nrooms; i++)
+        apply_room(srv, j, i);
+    apply_default(srv, j);
+    retire_missing(srv, j->cfg);
+    avd_config *old = srv->reloaded_cfg;
+    srv->cfg = srv->reloaded_cfg = j->cfg;
+    j->cfg = NULL;
+    if (old) {
+        avd_config_free(old);
+        free(old);
+    }
+    avd_log_set_level(srv->cfg->log_level);
+}
+
+static void after_work(uv_work_t *req, int status)
+{
+    job *j = req->data;
+    avd_server *srv = j->srv;
+    srv->reloading = 0;
+    if (status == 0 && !srv->stopping) {
+        if (j->ok) {
+            apply(srv, j);
+            atomic_fetch_add(&avd_stats.reloads_ok, 1);
+            avd_info("reload done: %d rooms", srv->nrooms);
+        } else {
+            atomic_fetch_add(&avd_stats.reloads_failed, 1);
+            avd_error("reload failed: %s; the running config and files stay", j->err.msg);
+        }
+    }
+    job_free(j);
+}
+
+/* ==== Signal, stale events, retired rooms ==== */
+
+static void on_sighup(uv_signal_t *h, int signum)
+{
+    (void)signum;
+    avd_server *srv = h->data;
+    if (srv->stopping)
+        return;
+    if (!srv->read_config) {
+        avd_warn("SIGHUP: this server was started without a config reader; nothing to reload");
+        return;
+    }
+    if (srv->reloading) {
+        avd_warn("SIGHUP: a reload is still running; send it again when it is done");
+        return;
+    }
+    job *j = calloc(1, sizeof *j);
+    if (j)
+        j->cfg = calloc(1, sizeof *j->cfg);
+    if (!j || !j->cfg) {
+        free(j);
+        avd_error("SIGHUP: out of memory; nothing reloaded");
+        return;
+    }
+    j->srv = srv;
+    j->req.data = j;
+    j->nknown = avd_resources_identities(j->known, AVD_RES_MAX);
+    avd_info("SIGHUP: reloading the config and the rooms' files");
+    srv->reloading = 1;
+    if (uv_queue_work(&srv->loop, &j->req, work, after_work) != 0) {
+        srv->reloading = 0;
+        job_free(j);
+        avd_error("SIGHUP: cannot start the reload");
+    }
+}
+
+void avd_reload_init(avd_server *srv)
+{
+    uv_signal_init(&srv->loop, &srv->sighup);
+    srv->sighup.data = srv;
+    uv_signal_start(&srv->sighup, on_sighup, SIGHUP);
+}
+
+static void closed(uv_handle_t *h) { (void)h; }
+
+void avd_reload_stop(avd_server *srv)
+{
+    uv_signal_stop(&srv->sighup);
+    uv_close((uv_handle_t *)&srv->sighup, closed);
+}
+
+int avd_reload_stale(const avd_room *r, const avd_resources *res)
+{
+    if (!res || res == r->res || strcmp(res->library_hash, r->res->library_hash) == 0)
+        return 0;
+    atomic_fetch_add(&avd_stats.stale_events, 1);
+    return 1;
+}
+
+void avd_reload_housekeeping(avd_server *srv)
+{
+    for (int i = 0; i < srv->nrooms; i++) {
+        avd_room *r = srv->rooms[i];
+        if (!r->retired || r->nmembers)
+            continue;
+        avd_info("room '%s' closed (retired and empty)", r->name);
+        srv->rooms[i--] = srv->rooms[--srv->nrooms];
+        avd_room_free(r);
+    }
+}

@@ -18,7 +18,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 static void usage(FILE *out)
 {
@@ -147,8 +146,8 @@ int main(int argc, char **argv)
         strcmp(cfg.listen, "localhost") != 0 && strcmp(cfg.listen, "::1") != 0)
         avd_warn("authentication is off on %s, which is not a loopback address: anyone who "
                  "can reach it can join any room", cfg.listen);
-    printf("avatard %s: serving %s://%s:%d/ (pid %d; SIGHUP reloads the config)\n", AV_VERSION,
-           cfg.tls_cert ? "https" : "http", cfg.listen, srv.port, (int)getpid());
+    printf("avatard %s: serving %s://%s:%d/\n", AV_VERSION, cfg.tls_cert ? "https" : "http",
+           cfg.listen, srv.port);
     fflush(stdout);
     int rc = avd_server_run(&srv);
     avd_config_free(&cfg);

@@ -68,6 +68,7 @@ integration_tests = {
   'model_realdata' : [jansson_dep, m_dep],
   'daemon_http' : [],
   'daemon_ws' : [libavatar_dep, avproto_dep, lws_dep, opus_dep, jansson_dep, m_dep],
+  'daemon_reload' : [libavatar_dep, avproto_dep, lws_dep, opus_dep, jansson_dep, m_dep],
   'daemon_auth' : [avproto_dep, lws_dep],
   'daemon_limits' : [avproto_dep, lws_dep],
   'daemon_tls' : [lws_dep],

@@ -309,6 +309,9 @@ typedef struct lt_conn {
     double offset_us, best_rtt_us;
     double next_ping;
     lt_avmap avatars;
+    /* a churning listener (--churn): joins, stays a while, leaves, again */
+    int churn, churn_counted;
+    double leave_at;
 } lt_conn;
 
 struct lt_run {
@@ -318,7 +321,7 @@ struct lt_run {
     struct lws_context *ctx;
     lws_sorted_usec_list_t tick;
     lt_conn *conn;
-    int nconn, nspeakers, nlisteners;
+    int nconn, nspeakers, nlisteners, nchurn;  /* churners are the last nchurn */
     lt_avmap ours;          /* avatar id -> our speaker session */
     const lt_inputs *in;
     double t0;              /* monotonic start */
@@ -327,6 +330,7 @@ struct lt_run {
     /* figures */
     long frames_sent, frames_dropped, events, relay_frames, late, errors, disconnects;
     long bad_segment, out_of_order, silent;
+    long churn_connects, churn_disconnects;
     float *lat;
     size_t nlat, caplat;
     char first_error[300];
@@ -721,6 +725,46 @@ static void conn_start(lt_run *r, lt_conn *c)
     }
 }
 
+/* ==== Listener churn ==== */
+
+/* Each churning listener is welcomed, stays 1-10 s, closes, and a new one
+ * takes its slot right away, until the end of the run; while in, it checks
+ * what it receives like any listener. A slot is reused only after our own
+ * close completed (lws calls no more for it); one the server closed stays
+ * closed, counted as a disconnect. */
+static void churn_reset(lt_conn *c, double t)
+{
+    lt_run *r = c->run;
+    int index = c->index;
+    conn_free(c);
+    memset(c, 0, sizeof *c);
+    c->run = r;
+    c->index = index;
+    c->churn = 1;
+    c->connect_at = t + 0.05;
+}
+
+static void churn_tick(lt_run *r, double t)
+{
+    for (int i = r->nconn - r->nchurn; i < r->nconn; i++) {
+        lt_conn *c = &r->conn[i];
+        if (c->state == LT_WELCOMED && !c->churn_counted) {
+            c->churn_counted = 1;
+            r->churn_connects++;
+            c->leave_at = t + 1 + 9 * (rand_r(&r->rng) / (double)RAND_MAX);
+        }
+        if (r->stopping)
+            continue;
+        if (c->state == LT_WELCOMED && !c->closing && t >= c->leave_at) {
+            c->closing = 1;
+            lws_callback_on_writable(c->wsi);
+        } else if (c->state == LT_CLOSED && c->closing) {
+            r->churn_disconnects++;
+            churn_reset(c, t);
+        }
+    }
+}
+
 /* ==== The run ==== */
 
 /* Queues the speaker's packets due by `t` (s after the start). */
@@ -817,6 +861,7 @@ static void run_loop(lt_run *r)
         if (r->stopping && (all_closed(r) || t >= close_by))
             break;
         every_second(r, now);
+        churn_tick(r, t);
         if (tty && t - last_progress >= 0.5) {
             progress(r, t < r->duration ? t : r->duration);
             last_progress = t;
@@ -834,7 +879,7 @@ static int run_setup(lt_run *r, int nspeakers, int nlisteners)
 {
     r->nspeakers = nspeakers;
     r->nlisteners = nlisteners;
-    r->nconn = nspeakers + nlisteners;
+    r->nconn = nspeakers + nlisteners + r->nchurn;
     r->conn = calloc((size_t)r->nconn, sizeof *r->conn);
     if (!r->conn)
         return -1;
@@ -845,6 +890,11 @@ static int run_setup(lt_run *r, int nspeakers, int nlisteners)
         c->index = i;
         if (i < nlisteners)
             continue; /* listeners connect first, at 0 */
+        if (i >= nlisteners + nspeakers) { /* churners join over the first second */
+            c->churn = 1;
+            c->connect_at = (double)(i - nlisteners - nspeakers) / r->nchurn;
+            continue;
+        }
         int s = i - nlisteners, copy = s / nv;
         c->is_speaker = 1;
         c->voice = &r->in->voice[s % nv];
@@ -916,6 +966,9 @@ static void print_summary(lt_run *r, double seconds, int as_json)
             (json_int_t)r->relay_frames, "violations", "bad_segment", (json_int_t)r->bad_segment,
             "out_of_order", (json_int_t)r->out_of_order, "silent", (json_int_t)r->silent,
             "first_error", r->first_error[0] ? r->first_error : NULL);
+        json_object_set_new(o, "churn_listeners", json_integer(r->nchurn));
+        json_object_set_new(o, "churn_connects", json_integer(r->churn_connects));
+        json_object_set_new(o, "churn_disconnects", json_integer(r->churn_disconnects));
         json_dumpf(o, stdout, JSON_INDENT(2) | JSON_REAL_PRECISION(6));
         putchar('\n');
         json_decref(o);
@@ -937,6 +990,9 @@ static void print_summary(lt_run *r, double seconds, int as_json)
     printf("  errors              %ld%s%s\n", r->errors, r->first_error[0] ? ", first: " : "",
            r->first_error);
     printf("  disconnects         %ld\n", r->disconnects);
+    if (r->nchurn)
+        printf("  churn               %d listeners: %ld joins, %ld leaves\n", r->nchurn,
+               r->churn_connects, r->churn_disconnects);
 }
 
 /* ==== Command line ==== */
@@ -945,7 +1001,8 @@ static void usage(FILE *out)
 {
     fprintf(out,
         "usage: avatar loadtest --url ws://HOST:PORT/ --speakers N --listeners M --duration S\n"
-        "                       [--ramp S] [--jitter MS] [--room R] [--json] INPUT...\n"
+        "                       [--ramp S] [--jitter MS] [--churn K] [--room R] [--json]\n"
+        "                       INPUT...\n"
         "\n"
         "Replays recorded voices against a running avatard as N speaking avatars, with M\n"
         "listening sessions checking what the daemon sends, for S seconds (then 1 s of\n"
@@ -968,6 +1025,9 @@ static void usage(FILE *out)
         "  --duration S     seconds of talking (required, > 0, at most 86400)\n"
         "  --ramp S         spread the speakers' joins over S seconds (default 0)\n"
         "  --jitter MS      delay each packet by up to MS ms at random (default 0)\n"
+        "  --churn K        K more listeners that keep joining, staying 1-10 s at random\n"
+        "                   and leaving, all run long (checked like the others; counted\n"
+        "                   as churn joins/leaves)\n"
         "  --room R         the room (default lobby)\n"
         "  --json           the summary as JSON on stdout\n"
         "  -h, --help       this text\n"
@@ -1008,7 +1068,7 @@ static int parse_url(const char *url, char **host, int *port, char **path)
 int cmd_loadtest(int argc, char **argv)
 {
     enum { O_URL = 1, O_SPK, O_LIS, O_DUR, O_RAMP, O_JIT, O_ROOM, O_JSON, O_CONV, O_RTTM, O_VOICE,
-           O_VOICES };
+           O_VOICES, O_CHURN };
     static const struct option longopts[] = {
         {"url", required_argument, 0, O_URL}, {"speakers", required_argument, 0, O_SPK},
         {"listeners", required_argument, 0, O_LIS}, {"duration", required_argument, 0, O_DUR},
@@ -1016,9 +1076,10 @@ int cmd_loadtest(int argc, char **argv)
         {"room", required_argument, 0, O_ROOM}, {"json", no_argument, 0, O_JSON},
         {"conversation", required_argument, 0, O_CONV}, {"rttm", required_argument, 0, O_RTTM},
         {"voice", required_argument, 0, O_VOICE}, {"voices", required_argument, 0, O_VOICES},
+        {"churn", required_argument, 0, O_CHURN},
         {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
     const char *url = NULL, *room = "lobby", *conv = NULL;
-    int nspk = -1, nlis = -1, as_json = 0, c, rc = CLI_USAGE;
+    int nspk = -1, nlis = -1, nchurn = 0, as_json = 0, c, rc = CLI_USAGE;
     double duration = 0, ramp = 0, jitter = 0;
     lt_inputs in = {0};
     optind = 1;
@@ -1032,6 +1093,7 @@ int cmd_loadtest(int argc, char **argv)
         case O_RAMP: bad = cli_parse_double(CMD, "--ramp", optarg, &ramp); break;
         case O_JIT: bad = cli_parse_double(CMD, "--jitter", optarg, &jitter); break;
         case O_ROOM: room = optarg; break;
+        case O_CHURN: bad = cli_parse_int(CMD, "--churn", optarg, &nchurn); break;
         case O_JSON: as_json = 1; break;
         case O_CONV:
             if (conv) {
@@ -1081,7 +1143,7 @@ int cmd_loadtest(int argc, char **argv)
                         "0 <= --jitter <= 1000");
         goto done;
     }
-    if (nspk + nlis == 0 || nspk + nlis > 100000) {
+    if (nchurn < 0 || nspk + nlis + nchurn == 0 || nspk + nlis + nchurn > 100000) {
         cli_usage_error(CMD, "need 1 to 100000 sessions in all");
         goto done;
     }
@@ -1104,6 +1166,7 @@ int cmd_loadtest(int argc, char **argv)
     r.ramp = ramp;
     r.jitter_ms = jitter;
     r.in = &in;
+    r.nchurn = nchurn;
     r.rng = (unsigned)getpid() ^ (unsigned)time(NULL);
     if (run_setup(&r, nspk, nlis) != 0) {
         fprintf(stderr, "avatar %s: cannot set up the client (out of memory or sockets)\n", CMD);

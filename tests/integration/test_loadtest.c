@@ -22,7 +22,7 @@ static void short_run(int port, const char *wav, const char *rttm)
     char cmd[16384], out[1 << 16];
     long frames0 = daemon_metric(port, "avatar_audio_frames_in_total");
     snprintf(cmd, sizeof cmd, "%s loadtest --url ws://127.0.0.1:%d/ --speakers 3 --listeners 2 "
-             "--duration 6 --ramp 0.5 --conversation %s --rttm %s --json", cli_bin(), port, wav, rttm);
+             "--churn 2 --duration 6 --ramp 0.5 --conversation %s --rttm %s --json", cli_bin(), port, wav, rttm);
     int rc = av_test_run(cmd, out, sizeof out);
     CHECK(rc == 0, "loadtest exit %d: %s", rc, out);
     json_t *o = json_loads(out, 0, NULL);
@@ -31,6 +31,10 @@ static void short_run(int port, const char *wav, const char *rttm)
         return;
     CHECK(num(o, "speakers") == 3 && num(o, "listeners") == 2, "counts of sessions");
     CHECK(fabs(num(o, "seconds") - 6) < 0.5, "seconds %g", num(o, "seconds"));
+    CHECK(num(o, "churn_listeners") == 2 && num(o, "churn_connects") >= 2 &&
+          num(o, "churn_disconnects") <= num(o, "churn_connects"),
+          "churning listeners joined (%g) and left (%g)", num(o, "churn_connects"),
+          num(o, "churn_disconnects"));
     double sent = num(o, "audio_frames_sent"), events = num(o, "events_received");
     /* trn00's speakers talk about 1.9 s of its first 6 s (RTTM); at most 6 s x 3 x 50/s */
     CHECK(sent >= 50 && sent <= 3 * 300 + 3, "audio frames sent %g", sent);

@@ -55,6 +55,7 @@ export class Connection {
           this.welcome = msg;
           this.backoff = 500;
           this.clock.fromWelcome(msg.server_time);
+          clearInterval(this.pinger); // a second welcome: the room's library changed
           this.pinger = setInterval(() => this.ping(), PING_MS);
           this.ping();
           this.h.state(`joined ${msg.room.name} as ${msg.role}`, 'ok');

@@ -59,6 +59,9 @@ test('default_controller', executable('test_default_controller',
     'unit' / 'test_default_controller.c',
     include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
   suite : 'unit', env : test_env, depends : [default_controller])
+test('gesture_switch', executable('test_gesture_switch', 'unit' / 'test_gesture_switch.c',
+    include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
+  suite : 'unit', env : test_env, depends : [default_controller])
 
 
 # Integration: the built binaries, run as a user would.

@@ -4,14 +4,16 @@
 # hand on a quiet machine (issue 11's soak is 30 minutes at 70 % of measured
 # capacity).
 #
-# Starts build/server/avatard on the default controller (the embedded
-# default, any free port), runs `avatar loadtest` against it with the AMI
-# voices for SOAK_SECONDS, samples the daemon's RSS (VmRSS) and open file
-# descriptors at the start (once every speaker has joined), every
-# SOAK_SAMPLE_S and at the end, then prints the table and a verdict: RSS and
-# fds flat (end within SOAK_RSS_SLACK_KB / SOAK_FD_SLACK of the first sample
-# after the ramp), zero loadtest errors, disconnects and violations, no
-# "error" line in the daemon's log. Exit 0 when all hold.
+# Starts build/server/avatard on the default controller (room 'lobby', any
+# free port, voice relay off as in the capacity benchmark the speaker count
+# comes from), runs `avatar loadtest` against it with the AMI voices for
+# SOAK_SECONDS, samples the daemon's RSS (VmRSS) and open file descriptors
+# before, at the start (every speaker joined, then SOAK_WARMUP_S for queues
+# and pools to reach their size), every SOAK_SAMPLE_S and after the load,
+# then prints the table and a verdict: under load RSS and fds flat (last
+# sample within SOAK_RSS_SLACK_KB / SOAK_FD_SLACK of the start), after it the
+# fds back to the idle count; zero loadtest errors, disconnects and
+# violations; no "error" line in the daemon's log. Exit 0 when all hold.
 #
 # Environment (defaults in brackets):
 #   SOAK_SECONDS [1800]   length of the load
@@ -21,6 +23,8 @@
 #   SOAK_CHURN [8]        churning listeners (each joins, stays 1-10 s, leaves)
 #   SOAK_RAMP [30]        seconds over which the speakers join
 #   SOAK_SAMPLE_S [60]    seconds between samples
+#   SOAK_WARMUP_S [60]    seconds after the last join before the start sample
+#   SOAK_RELAY [false]    relay the voices to the listeners
 #   SOAK_RSS_SLACK_KB [16384], SOAK_FD_SLACK [8]   allowed growth
 #   SOAK_BUILD [build]    the build directory
 #   SOAK_VOICES [../shared/data/speech/ami]   the voices (--voices)
@@ -33,19 +37,27 @@ listeners=${SOAK_LISTENERS:-4}
 churn=${SOAK_CHURN:-8}
 ramp=${SOAK_RAMP:-30}
 sample_s=${SOAK_SAMPLE_S:-60}
+warmup=${SOAK_WARMUP_S:-60}
+relay=${SOAK_RELAY:-false}
 rss_slack=${SOAK_RSS_SLACK_KB:-16384}
 fd_slack=${SOAK_FD_SLACK:-8}
 build=${SOAK_BUILD:-$here/build}
 voices=${SOAK_VOICES:-$here/../shared/data/speech/ami}
 out=${SOAK_OUT:-$(mktemp -d /tmp/avatar-soak.XXXXXX)}
 [ "$ramp" -lt "$seconds" ] || ramp=$((seconds / 4))
+[ $((ramp + warmup + 10)) -lt "$seconds" ] || warmup=$(( (seconds - ramp) / 4 ))
 for f in "$build/server/avatard" "$build/server/avatar"; do
     [ -x "$f" ] || { echo "soak: $f is missing: build first (ninja -C build)" >&2; exit 2; }
 done
 [ -d "$voices" ] || { echo "soak: no voices at $voices (SOAK_VOICES)" >&2; exit 2; }
 mkdir -p "$out"
 
-"$build/server/avatard" --port 0 --log-level warn >"$out/avatard.out" 2>"$out/avatard.log" &
+cat >"$out/avatard.json" <<EOF
+{"port": 0, "log_level": "warn",
+ "rooms": {"lobby": {"controller": "$build/configs/default-controller.avc",
+                     "model": "$here/configs/default/model.avm", "voice_relay": $relay}}}
+EOF
+"$build/server/avatard" --config "$out/avatard.json" >"$out/avatard.out" 2>"$out/avatard.log" &
 dpid=$!
 lpid=
 cleanup() {
@@ -83,11 +95,14 @@ lpid=$!
 # first, then ramps); "start" is sampled then, "run" every sample_s after.
 t0=$(date +%s)
 first=
+joined=
 next=0
 while kill -0 "$lpid" 2>/dev/null; do
     t=$(( $(date +%s) - t0 ))
-    if [ -z "$first" ]; then
-        if [ "$(gauge avatar_speakers)" = "$speakers" ]; then
+    if [ -z "$joined" ]; then
+        [ "$(gauge avatar_speakers)" = "$speakers" ] && joined=$t && sample joined "$t"
+    elif [ -z "$first" ]; then
+        if [ "$t" -ge $((joined + warmup)) ] && [ "$(gauge avatar_speakers)" = "$speakers" ]; then
             sample start "$t"; first=$t; next=$((t + sample_s))
         fi
     elif [ "$t" -ge "$next" ] && [ "$(gauge avatar_speakers)" = "$speakers" ]; then
@@ -111,7 +126,8 @@ end=$(awk '$1 == "end" {print $3, $4}' "$out/samples.txt")
 set -- $start $last $idle $end
 ok=1
 if [ $# -lt 8 ]; then
-    echo "verdict: no sample under full load (not every speaker joined)"; ok=0
+    echo "verdict: no sample under full load (not every speaker joined, or the run is" \
+         "shorter than the warm-up)"; ok=0
 else
     rss_growth=$(( $3 - $1 )); fd_growth=$(( $4 - $2 )); fd_left=$(( $8 - $6 ))
     end_rss=$(( $7 - $3 ))

@@ -59,6 +59,9 @@ test('default_controller', executable('test_default_controller',
     'unit' / 'test_default_controller.c',
     include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
   suite : 'unit', env : test_env, depends : [default_controller])
+test('gesture_switch', executable('test_gesture_switch', 'unit' / 'test_gesture_switch.c',
+    include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
+  suite : 'unit', env : test_env, depends : [default_controller])
 
 
 # Integration: the built binaries, run as a user would.
@@ -68,6 +71,7 @@ integration_tests = {
   'model_realdata' : [jansson_dep, m_dep],
   'daemon_http' : [],
   'daemon_ws' : [libavatar_dep, avproto_dep, lws_dep, opus_dep, jansson_dep, m_dep],
+  'daemon_reload' : [libavatar_dep, avproto_dep, lws_dep, opus_dep, jansson_dep, m_dep],
   'daemon_auth' : [avproto_dep, lws_dep],
   'daemon_limits' : [avproto_dep, lws_dep],
   'daemon_tls' : [lws_dep],

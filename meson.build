@@ -30,6 +30,8 @@ opus_dep    = dependency('opus')
 lws_dep     = dependency('libwebsockets')
 jansson_dep = dependency('jansson')
 sndfile_dep = dependency('sndfile')
+# Keyword spotting (issue 10): PocketSphinx, optional (meson_options.txt 'keywords').
+pocketsphinx_dep = dependency('pocketsphinx', required : get_option('keywords'))
 
 # Where the real data lives (never committed, see ../shared/data/README.md).
 shared_data = get_option('shared_data')
@@ -41,6 +43,13 @@ conf = configuration_data()
 conf.set_quoted('AV_VERSION', meson.project_version())
 conf.set_quoted('AV_SOURCE_ROOT', meson.project_source_root())
 conf.set_quoted('AV_BUILD_ROOT', meson.project_build_root())
+if pocketsphinx_dep.found()
+  ps_modeldir = pocketsphinx_dep.get_variable(pkgconfig : 'modeldir',
+                                              default_value : '/usr/share/pocketsphinx/model')
+  conf.set('AV_HAVE_KEYWORDS', 1)
+  conf.set_quoted('AV_KEYWORDS_MODEL_DIR', ps_modeldir / 'en-us' / 'en-us')
+  conf.set_quoted('AV_KEYWORDS_DICT', ps_modeldir / 'en-us' / 'cmudict-en-us.dict')
+endif
 configure_file(output : 'av_config.h', configuration : conf)
 config_inc = include_directories('.')
 

@@ -51,6 +51,10 @@ lib_sources = files(
 
 libcrypto_dep = dependency('libcrypto')
 lib_deps = [m_dep, jansson_dep, thread_dep, libcrypto_dep, opus_dep, sndfile_dep]
+if pocketsphinx_dep.found()
+  lib_sources += files('av_keywords.c')
+  lib_deps += pocketsphinx_dep
+endif
 
 libavatar = static_library('avatar', lib_sources,
   include_directories : config_inc,

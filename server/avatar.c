@@ -19,6 +19,7 @@ static const struct command {
     {"library", cmd_library, "build, generate and inspect motion libraries (BVH clips -> segments)"},
     {"render", cmd_render, "draw BVH frames as stick figures into a PNG"},
     {"prosody", cmd_prosody, "syllables, pitch and intensity of a recording"},
+    {"keywords", cmd_keywords, "spoken keywords in a recording (the daemon's spotter)"},
     {"model", cmd_model, "train, evaluate and inspect inference models (motion x speech)"},
     {"controller", cmd_controller, "build and inspect gesture controllers (library x model)"},
     {"synth", cmd_synth, "animate a recording with a controller (offline or online) as BVH"},

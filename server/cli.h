@@ -32,5 +32,6 @@ int cmd_prosody(int argc, char **argv);
 int cmd_render(int argc, char **argv);
 int cmd_model(int argc, char **argv);
 int cmd_loadtest(int argc, char **argv);
+int cmd_keywords(int argc, char **argv);
 
 #endif

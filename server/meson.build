@@ -10,6 +10,7 @@ avatar_cli_sources = files(
   'cmd_render.c',
   'cmd_model.c',
   'cmd_loadtest.c',
+  'cmd_keywords.c',
   'fd_limit.c',
 )
 

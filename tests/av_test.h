@@ -61,6 +61,19 @@ static inline const char *av_test_data(const char *rel)
     return path;
 }
 
+/* Skips the test (77) for a missing prerequisite, named by `reason`, except
+ * under CI=true, where every prerequisite must be installed: a failure. */
+static inline void av_test_skip(const char *reason)
+{
+    const char *ci = getenv("CI");
+    if (ci && strcmp(ci, "true") == 0) {
+        fprintf(stderr, "FAIL: %s, and CI=true requires it\n", reason);
+        exit(1);
+    }
+    printf("SKIP: %s\n", reason);
+    exit(77);
+}
+
 /* A fresh empty directory for this test's files (under $AVATAR_TEST_TMP). */
 static inline const char *av_test_tmpdir(void)
 {

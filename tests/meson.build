@@ -45,6 +45,7 @@ unit_tests = {
   'render' : [],
   'gen_realdata' : [],
   'rttm' : [],
+  'keywords' : [],
 }
 
 foreach name, extra_deps : unit_tests

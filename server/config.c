@@ -37,16 +37,32 @@ void avd_config_default(avd_config *cfg)
     cfg->default_room.controller = strdup(AV_BUILD_ROOT "/configs/default-controller.avc");
     cfg->default_room.model = strdup(AV_SOURCE_ROOT "/configs/default/model.avm");
     cfg->default_room.voice_relay = 1;
+    cfg->default_room.keyword_threshold = AVD_KEYWORD_THRESHOLD;
     cfg->nrooms = 1;
     avd_room_config *r = &cfg->rooms[0];
     r->name = strdup("lobby");
     r->controller = strdup(cfg->default_room.controller);
     r->model = strdup(cfg->default_room.model);
     r->voice_relay = 1;
+    r->keyword_threshold = AVD_KEYWORD_THRESHOLD;
+}
+
+static void keywords_free(avd_room_config *r)
+{
+    for (int i = 0; i < r->nkeywords; i++) {
+        free(r->keywords[i].word);
+        for (int j = 0; j < r->keywords[i].ngestures; j++)
+            free(r->keywords[i].gestures[j]);
+        free(r->keywords[i].gestures);
+    }
+    free(r->keywords);
+    r->keywords = NULL;
+    r->nkeywords = 0;
 }
 
 static void room_free(avd_room_config *r)
 {
+    keywords_free(r);
     free(r->name);
     free(r->controller);
     free(r->model);
@@ -135,6 +151,72 @@ static int get_path(loader *L, json_t *v, const char *key, char **out)
     return 0;
 }
 
+/* ==== Keywords ==== */
+
+/* "keywords": {"hello": ["wave"], ...}: the words to spot, each with the
+ * gestures that carry its meaning (checked against the library later). */
+static int get_keywords(loader *L, json_t *v, const char *key, avd_room_config *r)
+{
+    if (!json_is_object(v) || json_object_size(v) > AVD_MAX_KEYWORDS)
+        return av_error_set(L->err, "%s: key '%s' must be an object of at most %d words -> "
+                            "arrays of gesture names", L->path, key, AVD_MAX_KEYWORDS);
+    keywords_free(r);
+    r->keywords = calloc(json_object_size(v) + 1, sizeof *r->keywords);
+    if (!r->keywords)
+        return av_error_set(L->err, "out of memory");
+    const char *w;
+    json_t *g;
+    json_object_foreach(v, w, g) {
+        avd_keyword *k = &r->keywords[r->nkeywords++];
+        k->word = strdup(w);
+        if (!w[0] || strlen(w) > 64 || !json_is_array(g))
+            return av_error_set(L->err, "%s: key '%s.%s': a word of 1 to 64 characters -> "
+                                "an array of gesture names", L->path, key, w);
+        k->gestures = calloc(json_array_size(g) + 1, sizeof *k->gestures);
+        size_t i;
+        json_t *name;
+        json_array_foreach(g, i, name) {
+            if (!json_is_string(name) || !json_string_value(name)[0])
+                return av_error_set(L->err, "%s: key '%s.%s[%zu]' must be a gesture name",
+                                    L->path, key, w, i);
+            k->gestures[k->ngestures++] = strdup(json_string_value(name));
+        }
+    }
+    return 0;
+}
+
+static int get_threshold(loader *L, json_t *v, const char *key, double *out)
+{
+    if (!json_is_number(v) || !(json_number_value(v) > 0 && json_number_value(v) <= 1e100))
+        return av_error_set(L->err, "%s: key '%s' must be a number in (0, 1e100] (e.g. "
+                            "1e-15; smaller spots more)", L->path, key);
+    *out = json_number_value(v);
+    return 0;
+}
+
+/* "keyword_thresholds": {"hello": 1e-20}: words of "keywords" only. */
+static int get_keyword_thresholds(loader *L, json_t *v, const char *key, avd_room_config *r)
+{
+    if (!json_is_object(v))
+        return av_error_set(L->err, "%s: key '%s' must be an object of word -> threshold",
+                            L->path, key);
+    const char *w;
+    json_t *t;
+    char sub[320];
+    json_object_foreach(v, w, t) {
+        int i = 0;
+        while (i < r->nkeywords && strcmp(r->keywords[i].word, w) != 0)
+            i++;
+        snprintf(sub, sizeof sub, "%s.%s", key, w);
+        if (i == r->nkeywords)
+            return av_error_set(L->err, "%s: key '%s': '%s' is not one of the room's "
+                                "keywords", L->path, sub, w);
+        if (get_threshold(L, t, sub, &r->keywords[i].threshold) != 0)
+            return -1;
+    }
+    return 0;
+}
+
 /* ==== Sections ==== */
 
 static int load_room(loader *L, json_t *o, const char *ctx, avd_room_config *r)
@@ -155,12 +237,20 @@ static int load_room(loader *L, json_t *o, const char *ctx, avd_room_config *r)
             rc = get_path(L, v, key, &r->library);
         else if (strcmp(k, "voice_relay") == 0)
             rc = get_bool(L, v, key, &r->voice_relay);
+        else if (strcmp(k, "keywords") == 0)
+            rc = get_keywords(L, v, key, r);
+        else if (strcmp(k, "keyword_threshold") == 0)
+            rc = get_threshold(L, v, key, &r->keyword_threshold);
+        else if (strcmp(k, "keyword_thresholds") == 0)
+            rc = 0; /* after the loop: they name words of "keywords" */
         else
             rc = av_error_set(L->err, "%s: unknown key '%s'", L->path, key);
         if (rc)
             return -1;
     }
-    return 0;
+    json_t *thr = json_object_get(o, "keyword_thresholds");
+    snprintf(key, sizeof key, "%s.keyword_thresholds", ctx);
+    return thr ? get_keyword_thresholds(L, thr, key, r) : 0;
 }
 
 static int load_rooms(loader *L, json_t *o, avd_config *cfg)
@@ -181,6 +271,7 @@ static int load_rooms(loader *L, json_t *o, avd_config *cfg)
         avd_room_config *r = &cfg->rooms[cfg->nrooms++];
         r->name = strdup(name);
         r->voice_relay = 1;
+        r->keyword_threshold = AVD_KEYWORD_THRESHOLD;
         char ctx[128];
         snprintf(ctx, sizeof ctx, "rooms.%s", name);
         if (load_room(L, v, ctx, r) != 0)

@@ -13,12 +13,26 @@
 
 #define AVD_MAX_ROOMS 256
 
+/* A spoken keyword and the library's gestures that carry its meaning (issue 10). */
+typedef struct avd_keyword {
+    char *word;           /* a dictionary word or phrase, as clients see it */
+    double threshold;     /* its spotting threshold; 0: the room's keyword_threshold */
+    int ngestures;
+    char **gestures;      /* gesture names of the room's library */
+} avd_keyword;
+
+#define AVD_MAX_KEYWORDS 64
+#define AVD_KEYWORD_THRESHOLD 1e-15
+
 typedef struct avd_room_config {
     char *name;
     char *controller;     /* controller file */
     char *model;          /* model file the controller was built for */
     char *library;        /* library directory (default: the controller's) */
     int voice_relay;      /* relay speakers' Opus to listeners (default 1) */
+    int nkeywords;        /* "keywords": word -> gestures; none: no spotting */
+    avd_keyword *keywords;
+    double keyword_threshold; /* default 1e-15 */
 } avd_room_config;
 
 typedef enum avd_log_level { AVD_LOG_ERROR, AVD_LOG_WARN, AVD_LOG_INFO, AVD_LOG_DEBUG } avd_log_level;

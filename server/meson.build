@@ -23,6 +23,7 @@ avatard_sources = files(
   'config.c',
   'fd_limit.c',
   'http.c',
+  'keywords.c',
   'log.c',
   'metrics.c',
   'resources.c',

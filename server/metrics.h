@@ -26,6 +26,7 @@ typedef struct avd_metrics {
     atomic_ullong connections_total, connections_refused;
     atomic_ullong audio_frames_in, bad_frames, events_out, decisions;
     atomic_ullong queue_drops, coalesced, slow_disconnects, relayed_frames;
+    atomic_ullong keywords;          /* keyword messages sent (issue 10) */
     atomic_ullong errors_sent, rate_limited;
     avd_hist audio, decision, packet_to_event;
 } avd_metrics;

@@ -39,6 +39,7 @@ void avd_room_free(avd_room *r)
     free(r->name);
     free(r->library_url);
     avd_resources_put(r->res);
+    avd_keywords_room_free(r->keywords);
     atomic_fetch_sub(&avd_stats.rooms, 1);
     free(r);
 }

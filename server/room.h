@@ -11,6 +11,7 @@
 #include <stdint.h>
 
 #include "av_proto.h"
+#include "keywords.h"
 #include "resources.h"
 
 typedef struct avd_session avd_session;
@@ -31,6 +32,7 @@ typedef struct avd_room {
     char *library_url;        /* "/library/NAME/" */
     avd_resources *res;
     int voice_relay;
+    avd_room_keywords *keywords; /* spotted in its voices (NULL: none) */
     avd_session *members;     /* doubly linked through avd_session.prev/next */
     int nmembers;
     avd_session *listeners;   /* the members that receive the room (lprev/lnext): */

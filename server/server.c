@@ -83,6 +83,11 @@ avd_room *avd_server_room(avd_server *srv, const char *name)
         avd_resources_put(srv->default_res);
         return NULL;
     }
+    av_error err;
+    err.msg[0] = 0;
+    r->keywords = avd_keywords_room_new(&srv->cfg->default_room, name, &err);
+    if (!r->keywords && srv->cfg->default_room.nkeywords && err.msg[0])
+        avd_warn("%s", err.msg); /* checked at start: the room goes on without */
     free(r->library_url);
     r->library_url = strdup("/library/_default/");
     avd_info("room '%s' created on first join", name);
@@ -96,14 +101,24 @@ static int load_rooms(avd_server *srv, av_error *err)
         avd_resources *res = avd_resources_get(&cfg->rooms[i], err);
         if (!res)
             return -1;
-        if (!add_room(srv, cfg->rooms[i].name, res, cfg->rooms[i].voice_relay)) {
+        avd_room *r = add_room(srv, cfg->rooms[i].name, res, cfg->rooms[i].voice_relay);
+        if (!r) {
             avd_resources_put(res);
             return av_error_set(err, "out of memory");
         }
+        err->msg[0] = 0;
+        r->keywords = avd_keywords_room_new(&cfg->rooms[i], r->name, err);
+        if (!r->keywords && err->msg[0])
+            return -1;
     }
     if (cfg->create_rooms) {
         srv->default_res = avd_resources_get(&cfg->default_room, err);
         if (!srv->default_res)
+            return -1;
+        err->msg[0] = 0; /* created rooms' keywords: checked now, built per room */
+        avd_room_keywords *check = avd_keywords_room_new(&cfg->default_room, "default_room", err);
+        avd_keywords_room_free(check);
+        if (!check && err->msg[0])
             return -1;
     }
     return 0;
@@ -225,6 +240,8 @@ static void on_results(void *ud, avd_result *list)
                 avd_hist_record(&avd_stats.packet_to_event, (now - r->last_arrival_us) * 1e-6);
         } else if (r->kind == AVD_R_TELEMETRY) {
             send_telemetry(s, r);
+        } else if (r->kind == AVD_R_KEYWORD) {
+            avd_keywords_send(s, r);
         } else {
             avd_session_error(s, AVP_ERR_BAD_AUDIO, "%s", r->message);
         }

@@ -245,6 +245,8 @@ static void send_welcome(avd_session *s)
     w->library.hash = r->res->library_hash;
     w->library.fps = r->res->fps;
     w->library.segments = (uint32_t)r->res->lib.nsegments;
+    w->keywords = r->keywords ? r->keywords->names : NULL;
+    w->nkeywords = r->keywords ? (size_t)r->keywords->n : 0;
     avp_error e;
     char *text = avp_msg_dump(&m, &e);
     if (!text)
@@ -285,7 +287,7 @@ static int become_speaker(avd_session *s, const avp_hello *h)
     }
     av_error err;
     s->key = avd_server_register(s->srv, s);
-    s->speaker = avd_workers_add(s->srv->workers, s->key, r->res, avd_now_us(),
+    s->speaker = avd_workers_add(s->srv->workers, s->key, r->res, r->keywords, avd_now_us(),
                                  cfg->look_ahead_ms / 1000.0, &err);
     if (!s->speaker) {
         avd_session_error(s, AVP_ERR_INTERNAL, "cannot start a controller: %s", err.msg);

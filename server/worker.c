@@ -2,6 +2,7 @@
 #include "worker.h"
 #include "av_gesture.h"
 #include "clock.h"
+#include "log.h"
 #include "metrics.h"
 
 #include <stdlib.h>
@@ -21,6 +22,8 @@ struct avd_speaker {
     uint32_t last_seq;
     int speaking;
     uint64_t last_telemetry_us;
+    const avd_room_keywords *kw;     /* the room's keywords (NULL: none) */
+    avd_kws *kws;                    /* their spotter, made by the worker thread */
 };
 
 typedef enum { CMD_AUDIO, CMD_REMOVE } cmd_kind;
@@ -106,6 +109,43 @@ static double stream_s(const avd_speaker *s, uint64_t us)
     return us > s->t0_us ? (double)(us - s->t0_us) * 1e-6 : 0;
 }
 
+/* ==== Keywords ==== */
+
+static void post_keywords(worker *w, avd_speaker *s, const avd_kws_hit *h, int n)
+{
+    for (int i = 0; i < n; i++) {
+        avd_result *r = calloc(1, sizeof *r);
+        if (!r)
+            return;
+        r->kind = AVD_R_KEYWORD;
+        r->key = s->key;
+        r->word = h[i].word;
+        r->start_us = s->t0_us + (uint64_t)(h[i].start_s * 1e6);
+        r->word_end_us = s->t0_us + (uint64_t)(h[i].end_s * 1e6);
+        r->time_us = avd_now_us();
+        post(w->pool, r);
+    }
+}
+
+/* The speaker's spotter hears the packet too; one that fails is switched off
+ * (the gestures go on). */
+static void spot_keywords(worker *w, avd_speaker *s, const cmd *c)
+{
+    avd_kws_hit h[16];
+    av_error err;
+    int n = avd_kws_audio(s->kws, c->data, c->len, stream_s(s, c->stamp_us), c->end_of_talk, h,
+                          16, &err);
+    if (n < 0) {
+        avd_warn("keyword spotting off for speaker %u: %s", s->key, err.msg);
+        avd_kws_free(s->kws);
+        s->kws = NULL;
+        return;
+    }
+    post_keywords(w, s, h, n);
+}
+
+/* ==== The worker thread, audio ==== */
+
 static void handle_audio(worker *w, cmd *c)
 {
     avd_speaker *s = c->s;
@@ -131,6 +171,8 @@ static void handle_audio(worker *w, cmd *c)
     s->speaking = !c->end_of_talk;
     if (c->end_of_talk)
         av_gesture_end_of_talk(s->g);
+    if (s->kws && rc == 0)
+        spot_keywords(w, s, c);
 }
 
 static void drop_speaker(worker *w, avd_speaker *s)
@@ -141,6 +183,7 @@ static void drop_speaker(worker *w, avd_speaker *s)
         w->speakers[i]->index = i;
     }
     av_gesture_free(s->g);
+    avd_kws_free(s->kws);
     free(s);
 }
 
@@ -190,6 +233,9 @@ static void tick_speaker(worker *w, avd_speaker *s, uint64_t now)
 
 static int push_speaker(worker *w, avd_speaker *s)
 {
+    av_error err;
+    if (s->kw && !(s->kws = avd_kws_new(s->kw, &err)))
+        avd_warn("no keyword spotting for speaker %u: %s", s->key, err.msg);
     if (w->nspeakers == w->cap) {
         int cap = w->cap ? w->cap * 2 : 64;
         avd_speaker **a = realloc(w->speakers, (size_t)cap * sizeof *a);
@@ -341,7 +387,8 @@ void avd_workers_stop(avd_workers *p)
 }
 
 avd_speaker *avd_workers_add(avd_workers *p, uint32_t key, const avd_resources *res,
-                             uint64_t t0_us, double look_ahead_s, av_error *err)
+                             const avd_room_keywords *kw, uint64_t t0_us, double look_ahead_s,
+                             av_error *err)
 {
     av_gesture_options opt = AV_GESTURE_OPTIONS_DEFAULT;
     opt.look_ahead_s = look_ahead_s;
@@ -356,6 +403,7 @@ avd_speaker *avd_workers_add(avd_workers *p, uint32_t key, const avd_resources *
         return NULL;
     }
     s->key = key;
+    s->kw = kw;
     s->t0_us = t0_us;
     s->index = -1;
     s->worker = (int)(p->rr++ % (uint32_t)p->n);

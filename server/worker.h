@@ -15,9 +15,13 @@
 #include <stdint.h>
 #include <uv.h>
 
+#include "keywords.h"
 #include "resources.h"
 
-typedef enum avd_result_kind { AVD_R_EVENT, AVD_R_TELEMETRY, AVD_R_AUDIO_ERROR } avd_result_kind;
+typedef enum avd_result_kind {
+    AVD_R_EVENT, AVD_R_TELEMETRY, AVD_R_AUDIO_ERROR,
+    AVD_R_KEYWORD                /* a spotted keyword (keywords.h) */
+} avd_result_kind;
 
 #define AVD_MAX_STATES 64
 
@@ -39,6 +43,10 @@ typedef struct avd_result {
     float belief[AVD_MAX_STATES];
     /* AVD_R_AUDIO_ERROR */
     char message[200];
+    /* AVD_R_KEYWORD: word (index into the room's keywords), from start_us to
+     * word_end_us on the server clock; time_us: when the worker spotted it */
+    int word;
+    uint64_t word_end_us;
 } avd_result;
 
 typedef void (*avd_results_fn)(void *ud, avd_result *list);
@@ -50,9 +58,11 @@ avd_workers *avd_workers_start(int n, uv_loop_t *loop, avd_results_fn fn, void *
 /* Stops and joins the threads; frees every speaker still added. */
 void avd_workers_stop(avd_workers *w);
 
-/* Returns a handle for the commands below; NULL if av_gesture cannot start. */
+/* Returns a handle for the commands below; NULL if av_gesture cannot start.
+ * kw: the room's keywords to spot in this voice (NULL: none). */
 avd_speaker *avd_workers_add(avd_workers *w, uint32_t key, const avd_resources *res,
-                             uint64_t t0_us, double look_ahead_s, av_error *err);
+                             const avd_room_keywords *kw, uint64_t t0_us, double look_ahead_s,
+                             av_error *err);
 void avd_workers_remove(avd_workers *w, avd_speaker *s);
 /* One packet, stamped on the server clock (its first sample), arrived at arrival_us. */
 void avd_workers_audio(avd_workers *w, avd_speaker *s, const uint8_t *opus, size_t len,

@@ -1,0 +1,172 @@
+/* keywords: a room's spoken keywords in the daemon (see keywords.h). */
+#include "keywords.h"
+#include "av_config.h"
+#include "av_proto_msg.h"
+#include "log.h"
+#include "metrics.h"
+#include "room.h"
+#include "session.h"
+#include "worker.h"
+
+#include <opus.h>
+#include <stdlib.h>
+#include <string.h>
+
+#ifdef AV_HAVE_KEYWORDS
+#include "av_keywords.h"
+#endif
+
+/* ==== The room's set (loop thread) ==== */
+
+avd_room_keywords *avd_keywords_room_new(const avd_room_config *rc, const char *room,
+                                         av_error *err)
+{
+    if (rc->nkeywords == 0)
+        return NULL;
+#ifndef AV_HAVE_KEYWORDS
+    (void)err;
+    avd_warn("room '%s': %d keywords ignored: this avatard was built without keyword "
+             "spotting (pocketsphinx was absent at build time)", room, rc->nkeywords);
+    return NULL;
+#else
+    av_keyword_spec w[AVD_MAX_KEYWORDS];
+    for (int i = 0; i < rc->nkeywords; i++)
+        w[i] = (av_keyword_spec){rc->keywords[i].word, rc->keywords[i].threshold};
+    av_keywords_options opt = AV_KEYWORDS_OPTIONS_DEFAULT;
+    opt.threshold = rc->keyword_threshold;
+    avd_room_keywords *k = calloc(1, sizeof *k);
+    const char **names = calloc((size_t)rc->nkeywords, sizeof *names);
+    av_keywords_set *set = k && names ? av_keywords_set_new(w, rc->nkeywords, &opt, err) : NULL;
+    if (!set) {
+        if (!k || !names)
+            av_error_set(err, "out of memory");
+        else
+            av_error_prefix(err, "room '%s'", room);
+        free(k);
+        free(names);
+        return NULL;
+    }
+    for (int i = 0; i < rc->nkeywords; i++)
+        names[i] = rc->keywords[i].word;
+    *k = (avd_room_keywords){.config = rc, .set = set, .names = names, .n = rc->nkeywords};
+    return k;
+#endif
+}
+
+void avd_keywords_room_free(avd_room_keywords *k)
+{
+    if (!k)
+        return;
+#ifdef AV_HAVE_KEYWORDS
+    av_keywords_set_free(k->set);
+#endif
+    free(k->names);
+    free(k);
+}
+
+/* ==== The message (loop thread) ==== */
+
+void avd_keywords_send(avd_session *s, const avd_result *r)
+{
+    const avd_room_keywords *k = s->room->keywords;
+    if (!k || r->word < 0 || r->word >= k->n)
+        return;
+    avp_msg m = {.type = AVP_MSG_KEYWORD};
+    m.keyword = (avp_keyword){.avatar = s->avatar->id, .word = k->names[r->word],
+                              .time = r->start_us, .end_time = r->word_end_us};
+    avp_error e;
+    char *text = avp_msg_dump(&m, &e);
+    if (text)
+        avd_room_broadcast_text(s->room, text, NULL);
+    else
+        avd_error("keyword message for room '%s': %s", s->room->name, e.msg);
+    free(text);
+    atomic_fetch_add(&avd_stats.keywords, 1);
+}
+
+/* ==== One speaker's spotter (worker thread) ==== */
+
+#ifdef AV_HAVE_KEYWORDS
+
+#define MAX_FRAME 1920               /* 120 ms at 16 kHz, Opus's longest packet */
+
+struct avd_kws {
+    OpusDecoder *dec;
+    av_keywords *k;
+};
+
+avd_kws *avd_kws_new(const avd_room_keywords *k, av_error *err)
+{
+    avd_kws *s = calloc(1, sizeof *s);
+    int rc = OPUS_ALLOC_FAIL;
+    if (s)
+        s->dec = opus_decoder_create(AV_KEYWORDS_RATE, 1, &rc);
+    if (!s || !s->dec) {
+        av_error_set(err, "keywords: Opus decoder: %s", opus_strerror(rc));
+        free(s);
+        return NULL;
+    }
+    s->k = av_keywords_new(k->set, err);
+    if (!s->k) {
+        avd_kws_free(s);
+        return NULL;
+    }
+    return s;
+}
+
+void avd_kws_free(avd_kws *s)
+{
+    if (!s)
+        return;
+    if (s->dec)
+        opus_decoder_destroy(s->dec);
+    av_keywords_free(s->k);
+    free(s);
+}
+
+int avd_kws_audio(avd_kws *s, const uint8_t *opus, size_t len, double t, int end_of_talk,
+                  avd_kws_hit *out, int max, av_error *err)
+{
+    av_keyword_hit h[16];
+    int n = 0;
+    if (max > 16)
+        max = 16;
+    if (len) {
+        float pcm[MAX_FRAME];
+        int m = opus_decode_float(s->dec, opus, (opus_int32)len, pcm, MAX_FRAME, 0);
+        if (m < 0)
+            return av_error_set(err, "keywords: Opus: %s", opus_strerror(m));
+        n = av_keywords_feed(s->k, pcm, (size_t)m, t, h, max, err);
+        if (n < 0)
+            return -1;
+    }
+    if (end_of_talk) {
+        int e = av_keywords_end_of_talk(s->k, h + n, max - n, err);
+        if (e < 0)
+            return -1;
+        n += e;
+    }
+    for (int i = 0; i < n; i++)
+        out[i] = (avd_kws_hit){h[i].word, h[i].start_s, h[i].end_s};
+    return n;
+}
+
+#else
+
+avd_kws *avd_kws_new(const avd_room_keywords *k, av_error *err)
+{
+    (void)k;
+    av_error_set(err, "built without keyword spotting");
+    return NULL;
+}
+
+void avd_kws_free(avd_kws *s) { (void)s; }
+
+int avd_kws_audio(avd_kws *s, const uint8_t *opus, size_t len, double t, int end_of_talk,
+                  avd_kws_hit *out, int max, av_error *err)
+{
+    (void)s, (void)opus, (void)len, (void)t, (void)end_of_talk, (void)out, (void)max;
+    return av_error_set(err, "built without keyword spotting");
+}
+
+#endif

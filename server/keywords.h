@@ -1,0 +1,61 @@
+/* keywords: a room's spoken keywords in the daemon (issue 10).
+ *
+ * Three places, one file. The loop thread builds a room's spotter set from
+ * its config (avd_keywords_room_new) and, when a worker reports a spotted
+ * keyword, broadcasts the `keyword` message to the room (avd_keywords_send).
+ * A worker thread owns each speaker's spotter (avd_kws): its own Opus
+ * decoder at 16 kHz (the gesture controller's decoder keeps its PCM to
+ * itself) and a PocketSphinx decoder, created on the worker so loading the
+ * acoustic model (about 20 ms) never blocks the network loop.
+ *
+ * Without pocketsphinx at build time a room's keywords are validated as
+ * config and then ignored with a warning: the room works, spots nothing,
+ * and its welcome lists no keywords.
+ */
+#ifndef AVD_KEYWORDS_H
+#define AVD_KEYWORDS_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "av_error.h"
+#include "config.h"
+
+struct av_keywords_set;
+struct avd_result;
+struct avd_session;
+
+/* A room's keywords, read-only once built, shared by its speakers' spotters.
+ * word i of `set` is config->keywords[i] (its gestures: config->keywords[i].gestures). */
+typedef struct avd_room_keywords {
+    const avd_room_config *config;
+    struct av_keywords_set *set;
+    const char **names;               /* config's words, for welcome */
+    int n;
+} avd_room_keywords;
+
+/* NULL with no error when the room has no keywords or spotting is not built in. */
+avd_room_keywords *avd_keywords_room_new(const avd_room_config *rc, const char *room,
+                                         av_error *err);
+void avd_keywords_room_free(avd_room_keywords *k);
+
+/* Loop thread: the `keyword` message for an AVD_R_KEYWORD result, to the room. */
+void avd_keywords_send(struct avd_session *speaker, const struct avd_result *r);
+
+/* ==== One speaker's spotter (worker thread) ==== */
+
+typedef struct avd_kws avd_kws;
+
+typedef struct avd_kws_hit {
+    int word;                        /* index into the room's keywords */
+    double start_s, end_s;           /* on the speaker's stream clock */
+} avd_kws_hit;
+
+avd_kws *avd_kws_new(const avd_room_keywords *k, av_error *err);
+void avd_kws_free(avd_kws *s);
+/* One Opus packet starting at stream time t (len 0: none); end_of_talk closes
+ * the spurt. Writes up to max hits; returns how many, or -1 (err). */
+int avd_kws_audio(avd_kws *s, const uint8_t *opus, size_t len, double t, int end_of_talk,
+                  avd_kws_hit *out, int max, av_error *err);
+
+#endif

@@ -75,6 +75,8 @@ integration_tests = {
   'atomic_writes' : [libavatar_dep],
   'cli_generate' : [jansson_dep],
   'loadtest' : [jansson_dep, m_dep],
+  'daemon_keywords' : [libavatar_dep, avproto_dep, lws_dep, jansson_dep],
+  'cli_keywords' : [jansson_dep],
 }
 foreach name, extra_deps : integration_tests
   exe = executable('test_' + name, 'integration' / 'test_' + name + '.c',

@@ -1,0 +1,207 @@
+/* test_daemon_keywords: spoken keywords through the real daemon (issue 10).
+ * A speaker streams Opus of real speech with a keyword in it (PocketSphinx's
+ * "go forward ten meters", encoded like a voice client) at real-time pace;
+ * a listener in the room gets a `keyword` message for "forward", naming the
+ * speaker's avatar, soon after the talk; a word not said never comes; a room
+ * without keywords sends none and lists none; a bad keyword config stops
+ * the start with a message naming the room and the word. */
+#include "kws_fixture.h"
+#include "daemon_harness.h"
+#include "ws_client.h"
+
+#include "av_opus.h"
+#include "av_proto.h"
+
+#include <jansson.h>
+
+static wsc_world world;
+static daemon_proc daemon_;
+static av_opus_stream speech;
+
+static void write_config(const char *path, const char *lobby_extra)
+{
+    char text[8192];
+    const char *ctl = daemon_fixture("AVATAR_FIXTURE_CONTROLLER");
+    const char *model = daemon_fixture("AVATAR_FIXTURE_MODEL");
+    snprintf(text, sizeof text,
+             "{\"port\": 0, \"workers\": 2, \"limits\": {\"audio_burst_ms\": 60000},"
+             " \"rooms\": {\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"%s},"
+             " \"quiet\": {\"controller\": \"%s\", \"model\": \"%s\"}}}",
+             ctl, model, lobby_extra, ctl, model);
+    av_test_write(path, text);
+}
+
+/* ==== Helpers ==== */
+
+typedef struct want { wsc_client *c; const char *needle; } want;
+
+static int has_text(void *ud)
+{
+    want *w = ud;
+    return wsc_find(w->c, 0, w->needle) >= 0 || w->c->closed;
+}
+
+static int wait_text(wsc_client *c, const char *needle, double secs)
+{
+    want w = {c, needle};
+    wsc_wait(&world, secs, has_text, &w);
+    return wsc_find(c, 0, needle);
+}
+
+static json_t *message(wsc_client *c, int i)
+{
+    return i >= 0 ? json_loadb((const char *)c->msgs[i].data, c->msgs[i].len, 0, NULL) : NULL;
+}
+
+static void join(wsc_client *c, const char *room, const char *role, const char *avatar)
+{
+    char msg[256];
+    snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"%s\",\"role\":\"%s\"%s%s%s}", room,
+             role, avatar ? ",\"avatar\":\"" : "", avatar ? avatar : "", avatar ? "\"" : "");
+    if (wsc_connect(&world, c, AVP_SUBPROTOCOL) != 0) {
+        CHECK(0, "connects");
+        return;
+    }
+    wsc_send_text(c, msg);
+}
+
+/* The whole recording at real-time pace, the last packet ending the talk. */
+static void talk(wsc_client *c)
+{
+    double t0 = wsc_now();
+    for (int p = 0; p < speech.npackets; p++) {
+        avp_audio a = {.flags = p == speech.npackets - 1 ? AVP_AUDIO_END_OF_TALK : 0,
+                       .duration = 960, .seq = (uint32_t)p,
+                       .opus = speech.data + speech.offset[p], .opus_len = (size_t)speech.len[p]};
+        uint8_t buf[AVP_AUDIO_HEADER + AVP_OPUS_MAX];
+        avp_error e;
+        size_t n = avp_audio_encode(&a, buf, sizeof buf, &e);
+        if (n)
+            wsc_send(c, buf, n, 1);
+        double due = t0 + (p + 1) * 0.02;
+        if (wsc_now() < due)
+            wsc_wait(&world, due - wsc_now(), NULL, NULL);
+    }
+}
+
+static int welcome_lists(wsc_client *c, const char *word)
+{
+    json_t *w = message(c, wait_text(c, "\"welcome\"", 5));
+    json_t *k = json_object_get(w, "keywords");
+    int found = 0;
+    size_t i;
+    json_t *v;
+    json_array_foreach(k, i, v)
+        found |= json_is_string(v) && strcmp(json_string_value(v), word) == 0;
+    json_decref(w);
+    return found;
+}
+
+/* ==== Tests ==== */
+
+static void test_keyword_event(void)
+{
+    wsc_client lis = {0}, spk = {0};
+    join(&lis, "lobby", "listener", NULL);
+    CHECK(welcome_lists(&lis, "forward") && welcome_lists(&lis, "hello"),
+          "the lobby's welcome lists its keywords");
+    join(&spk, "lobby", "speaker", "ada");
+    json_t *jw = message(&lis, wait_text(&lis, "\"joined\"", 5));
+    json_int_t ada = json_integer_value(json_object_get(json_object_get(jw, "avatar"), "id"));
+    json_decref(jw);
+    CHECK(wait_text(&spk, "\"welcome\"", 5) >= 0, "the speaker is welcomed");
+    talk(&spk);
+    double t_end = wsc_now();
+    int i = wait_text(&lis, "\"keyword\"", 3);
+    double waited = wsc_now() - t_end;
+    CHECK(i >= 0, "the listener gets a keyword message within 3 s of the talk's end");
+    json_t *k = message(&lis, i);
+    if (k) {
+        const char *word = json_string_value(json_object_get(k, "word"));
+        json_int_t t0 = json_integer_value(json_object_get(k, "time"));
+        json_int_t t1 = json_integer_value(json_object_get(k, "end_time"));
+        CHECK(word && strcmp(word, "forward") == 0, "the word is 'forward': %s", word);
+        CHECK(json_integer_value(json_object_get(k, "avatar")) == ada, "it names ada's avatar");
+        CHECK(t1 > t0 && t1 - t0 > 200000 && t1 - t0 < 1500000,
+              "it lasts like a spoken word: %.3f s", (t1 - t0) * 1e-6);
+        printf("keyword '%s' (%.2f s long) arrived %.2f s after the talk's end\n", word,
+               (t1 - t0) * 1e-6, waited);
+    }
+    json_decref(k);
+    wsc_wait(&world, 0.5, NULL, NULL);
+    CHECK(wsc_find(&lis, 0, "\"word\":\"hello\"") < 0, "'hello' was not said, and not sent");
+    wsc_close(&spk);
+    wsc_close(&lis);
+    wsc_wait(&world, 0.3, NULL, NULL);
+    wsc_client_free(&spk);
+    wsc_client_free(&lis);
+}
+
+static void test_room_without_keywords(void)
+{
+    wsc_client lis = {0}, spk = {0};
+    join(&lis, "quiet", "listener", NULL);
+    CHECK(!welcome_lists(&lis, "forward"), "a room without keywords lists none");
+    join(&spk, "quiet", "speaker", "bo");
+    CHECK(wait_text(&spk, "\"welcome\"", 5) >= 0, "the speaker is welcomed");
+    talk(&spk);
+    CHECK(wait_text(&lis, "\"speaking\":false", 3) >= 0, "the talk ends as before");
+    wsc_wait(&world, 0.5, NULL, NULL);
+    CHECK(wsc_find(&lis, 0, "\"keyword\"") < 0, "and no keyword message comes");
+    wsc_close(&spk);
+    wsc_close(&lis);
+    wsc_wait(&world, 0.3, NULL, NULL);
+    wsc_client_free(&spk);
+    wsc_client_free(&lis);
+}
+
+/* avatard with this lobby config must refuse to start, saying `fragment`. */
+static void refuses(const char *dir, const char *lobby_extra, const char *fragment)
+{
+    char cfg[4300], cmd[9000], out[4096];
+    snprintf(cfg, sizeof cfg, "%s/bad.json", dir);
+    write_config(cfg, lobby_extra);
+    snprintf(cmd, sizeof cmd, "timeout 20 '%s/avatard' --config '%s' --port 0 2>&1",
+             getenv("AVATAR_BIN"), cfg);
+    int st = av_test_run(cmd, out, sizeof out);
+    CHECK(st != 0 && st != 124, "a bad keyword config stops the start (%d): %s", st, lobby_extra);
+    CHECK_ERR(out, fragment);
+}
+
+int main(void)
+{
+    setvbuf(stdout, NULL, _IONBF, 0);
+    kws_require_spotter();
+    size_t n;
+    float *pcm = kws_goforward(&n);
+    av_opus_options o = AV_OPUS_OPTIONS_DEFAULT;
+    av_error err;
+    if (av_opus_encode(pcm, n, &o, &speech, &err) != 0) {
+        fprintf(stderr, "%s\n", err.msg);
+        return 1;
+    }
+    free(pcm);
+    const char *dir = av_test_tmpdir();
+    refuses(dir, ", \"keywords\": {\"qzxvword\": [\"wave\"]}", "qzxvword");
+    refuses(dir, ", \"keywords\": {\"hello\": [\"wave\"]}, \"keyword_thresholds\": {\"bye\": 1e-9}",
+            "'bye' is not one of the room's keywords");
+    char cfg[4200];
+    snprintf(cfg, sizeof cfg, "%s/avatard.json", dir);
+    write_config(cfg, ", \"keywords\": {\"forward\": [\"point\"], \"hello\": [\"wave\"]},"
+                      " \"keyword_thresholds\": {\"forward\": 1e-15}");
+    const char *args[] = {"--config", cfg, NULL};
+    if (daemon_start(&daemon_, args) != 0) {
+        CHECK(0, "the daemon starts with a room with keywords");
+        return av_test_end();
+    }
+    wsc_world_init(&world, daemon_.port);
+    test_keyword_event();
+    test_room_without_keywords();
+    char metrics[65536];
+    CHECK(http_get(daemon_.port, "/metrics", metrics, sizeof metrics) > 0 &&
+          strstr(metrics, "avatar_keywords_total 1"), "/metrics counts the keyword");
+    wsc_world_free(&world);
+    CHECK(daemon_stop(&daemon_, NULL) == 0, "the daemon stops cleanly");
+    av_opus_stream_free(&speech);
+    return av_test_end();
+}

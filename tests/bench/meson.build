@@ -9,6 +9,7 @@ benchmarks = {
   'quality' : ['bench_quality', [], 600, []],
   'daemon' : ['bench_daemon', [avproto_dep, lws_dep, opus_dep], 600,
               [avatard_exe, default_controller]],
+  'keywords' : ['bench_keywords', [opus_dep], 600, []],
   'capacity' : ['bench_capacity', [jansson_dep, opus_dep], 900,
                 [avatar_exe, avatard_exe, default_controller]],
 }

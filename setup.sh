@@ -16,7 +16,8 @@ cd "$(dirname "$0")"
 
 APT_PACKAGES=(gcc libc6-dev pkg-config meson ninja-build
               libuv1-dev libopus-dev libwebsockets-dev libjansson-dev libsndfile1-dev libssl-dev
-              python3 nodejs openssl)
+              python3 nodejs openssl
+              libpocketsphinx-dev pocketsphinx-en-us) # keyword spotting (meson option 'keywords')
 
 install_deps() {
     local missing=() p
@@ -59,7 +60,7 @@ start)
     exec ./build/server/avatard "${@:2}"
     ;;
 test)
-    install_deps chromium
+    install_deps chromium pocketsphinx-testdata espeak-ng # browser; keyword-spotting speech
     npm_deps client-web tests/browser
     build
     exec meson test -C build --print-errorlogs "${@:2}"

@@ -57,6 +57,7 @@ function onMessage(msg) {
     if (a) { a.speaking = msg.speaking; showSpeaking(a); }
     return;
   }
+  case 'keyword': return showKeyword(msg);
   case 'error': return note(`server: ${msg.name}: ${msg.message}`);
   case 'closed': return clearAvatars();
   default:
@@ -88,6 +89,10 @@ function addAvatar(info) {
   a.label = document.createElement('div');
   a.label.className = 'label';
   a.label.textContent = a.name;
+  a.caption = document.createElement('div');
+  a.caption.className = 'caption';
+  a.caption.hidden = true;
+  a.label.append(a.caption);
   ui.labels.append(a.label);
   showSpeaking(a);
   if (library) dress(a);
@@ -107,10 +112,22 @@ function removeAvatar(id) {
   hearer.remove(id);
   a.row.remove();
   a.label.remove();
+  clearTimeout(a.captionTimer);
   avatars.delete(id);
 }
 
 function clearAvatars() { for (const id of [...avatars.keys()]) removeAvatar(id); }
+
+// A spotted keyword (issue 10): the word under the avatar's name, briefly.
+const CAPTION_MS = 2000;
+function showKeyword(k) {
+  const a = avatars.get(k.avatar);
+  if (!a) return;
+  a.caption.textContent = k.word;
+  a.caption.hidden = false;
+  clearTimeout(a.captionTimer);
+  a.captionTimer = setTimeout(() => { a.caption.hidden = true; }, CAPTION_MS);
+}
 
 function showSpeaking(a) {
   a.row.classList.toggle('speaking', !!a.speaking);

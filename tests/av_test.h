@@ -39,28 +39,6 @@ static inline int av_test_end(void)
     return av_test_failures ? 1 : 0;
 }
 
-/* Path under the real-data folder, or exits: 77 (skip) on a user's machine,
- * 1 (fail) when CI=true. The returned string is static. */
-static inline const char *av_test_data(const char *rel)
-{
-    static char path[4096];
-    const char *root = getenv("AVATAR_SHARED_DATA");
-    if (!root)
-        root = "../shared/data";
-    snprintf(path, sizeof path, "%s/%s", root, rel);
-    struct stat st;
-    if (stat(path, &st) != 0) {
-        const char *ci = getenv("CI");
-        if (ci && strcmp(ci, "true") == 0) {
-            fprintf(stderr, "FAIL: real data %s is missing, and CI=true requires it\n", path);
-            exit(1);
-        }
-        printf("SKIP: real data %s is missing (see ../shared/data/README.md)\n", path);
-        exit(77);
-    }
-    return path;
-}
-
 /* Skips the test (77) for a missing prerequisite, named by `reason`, except
  * under CI=true, where every prerequisite must be installed: a failure. */
 static inline void av_test_skip(const char *reason)
@@ -72,6 +50,25 @@ static inline void av_test_skip(const char *reason)
     }
     printf("SKIP: %s\n", reason);
     exit(77);
+}
+
+/* Path under the real-data folder, or exits: 77 (skip) on a user's machine,
+ * 1 (fail) when CI=true. The returned string is static. */
+static inline const char *av_test_data(const char *rel)
+{
+    static char path[4096];
+    const char *root = getenv("AVATAR_SHARED_DATA");
+    if (!root)
+        root = "../shared/data";
+    snprintf(path, sizeof path, "%s/%s", root, rel);
+    struct stat st;
+    if (stat(path, &st) != 0) {
+        char reason[4200];
+        snprintf(reason, sizeof reason, "real data %s is missing (see ../shared/data/README.md)",
+                 path);
+        av_test_skip(reason);
+    }
+    return path;
 }
 
 /* A fresh empty directory for this test's files (under $AVATAR_TEST_TMP). */

@@ -17,7 +17,8 @@ cd "$(dirname "$0")"
 APT_PACKAGES=(gcc libc6-dev pkg-config meson ninja-build
               libuv1-dev libopus-dev libwebsockets-dev libjansson-dev libsndfile1-dev libssl-dev
               libhiredis-dev
-              python3 nodejs openssl)
+              python3 nodejs openssl
+              libpocketsphinx-dev pocketsphinx-en-us) # keyword spotting (meson option 'keywords')
 
 install_deps() {
     local missing=() p
@@ -60,7 +61,8 @@ start)
     exec ./build/server/avatard "${@:2}"
     ;;
 test)
-    install_deps chromium redis-server # redis-server: the cluster test starts its own
+    # browser; the cluster test's own redis-server; keyword-spotting speech
+    install_deps chromium redis-server pocketsphinx-testdata espeak-ng
     npm_deps client-web tests/browser
     build
     exec meson test -C build --print-errorlogs "${@:2}"

@@ -26,6 +26,7 @@ typedef struct avd_metrics {
     atomic_ullong connections_total, connections_refused;
     atomic_ullong audio_frames_in, bad_frames, events_out, decisions;
     atomic_ullong queue_drops, coalesced, merged_frames, slow_disconnects, relayed_frames;
+    atomic_ullong keywords;          /* keyword messages sent (issue 10) */
     atomic_ullong errors_sent, rate_limited;
     atomic_ullong reloads_ok, reloads_failed;          /* SIGHUP (reload.c) */
     atomic_ullong switches, switch_failures, stale_events;

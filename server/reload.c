@@ -1,6 +1,7 @@
 /* reload: SIGHUP, config and controller files re-read live (see reload.h). */
 #include "reload.h"
 #include "http.h"
+#include "keywords.h"
 #include "log.h"
 #include "metrics.h"
 #include "session.h"
@@ -141,10 +142,15 @@ static void apply_room(avd_server *srv, job *j, int i)
         room = avd_server_add_room(srv, rc->name, res, rc->voice_relay);
         if (!room || avd_http_mounts_set_library(srv->mounts, rc->name, res->library_dir) != 0)
             avd_error("reload: cannot open room '%s' (out of memory)", rc->name);
-        if (!room)
+        if (!room) {
             avd_resources_put(res);
-        else
-            avd_info("room '%s' opened (new in the config)", rc->name);
+            return;
+        }
+        av_error e = {0};
+        room->keywords = avd_keywords_room_new(rc, room->name, &e);
+        if (!room->keywords && e.msg[0])
+            avd_error("reload: room '%s': %s (it spots no keywords)", rc->name, e.msg);
+        avd_info("room '%s' opened (new in the config)", rc->name);
         return;
     }
     if (room->retired)
@@ -338,6 +344,15 @@ void avd_reload_housekeeping(avd_server *srv)
         if (!r->retired || r->nmembers)
             continue;
         avd_info("room '%s' closed (retired and empty)", r->name);
+        if (r->keywords) {
+            avd_room_keywords **k = realloc(srv->old_keywords,
+                                            (size_t)(srv->nold_keywords + 1) * sizeof *k);
+            if (k) {
+                srv->old_keywords = k;
+                k[srv->nold_keywords++] = r->keywords;
+                r->keywords = NULL;
+            }
+        }
         srv->rooms[i--] = srv->rooms[--srv->nrooms];
         avd_room_free(r);
     }

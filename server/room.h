@@ -11,6 +11,7 @@
 #include <stdint.h>
 
 #include "av_proto.h"
+#include "keywords.h"
 #include "resources.h"
 
 typedef struct avd_session avd_session;
@@ -36,6 +37,7 @@ typedef struct avd_room {
     int voice_relay;
     int created;              /* created on first join (default_room), not from the config */
     int retired;              /* gone from the config on a reload: no joins, freed when empty */
+    avd_room_keywords *keywords; /* spotted in its voices (NULL: none) */
     avd_session *members;     /* doubly linked through avd_session.prev/next */
     int nmembers;
     avd_session *listeners;   /* the members that receive the room (lprev/lnext): */

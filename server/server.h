@@ -45,6 +45,10 @@ typedef struct avd_server {
     int (*read_config)(avd_config *out, void *ud, av_error *err);
     void *read_config_ud;
     avd_config *reloaded_cfg;     /* owned; NULL until a reload succeeds */
+    /* keyword sets of retired rooms: a worker may still be starting a spotter
+     * from one, so they are freed only after the workers stop */
+    avd_room_keywords **old_keywords;
+    int nold_keywords;
     int reloading;
     /* new connections per address in the current second (per-IP rate) */
     struct { char ip[48]; uint32_t count; uint64_t second; } ip_rate[256];

@@ -45,6 +45,7 @@ unit_tests = {
   'render' : [],
   'gen_realdata' : [],
   'rttm' : [],
+  'keywords' : [],
 }
 
 foreach name, extra_deps : unit_tests
@@ -79,6 +80,8 @@ integration_tests = {
   'cli_generate' : [jansson_dep],
   'loadtest' : [jansson_dep, m_dep],
   'cluster' : [libavatar_dep, avproto_dep, lws_dep, opus_dep, jansson_dep],
+  'daemon_keywords' : [libavatar_dep, avproto_dep, lws_dep, jansson_dep],
+  'cli_keywords' : [jansson_dep],
 }
 foreach name, extra_deps : integration_tests
   exe = executable('test_' + name, 'integration' / 'test_' + name + '.c',

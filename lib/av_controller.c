@@ -15,6 +15,8 @@
 #define SEC_DELTA AV_FOURCC('D', 'E', 'L', 'T')
 #define SEC_VALUES AV_FOURCC('V', 'A', 'L', 'U')
 #define SEC_CANDS AV_FOURCC('C', 'A', 'N', 'D')
+#define SEC_TONES AV_FOURCC('T', 'O', 'N', 'E')
+#define SEC_GESTURES AV_FOURCC('G', 'E', 'S', 'T')
 #define E AV_MAX_ENDPOINTS
 
 int av_norm_equal(const av_norm *a, const av_norm *b)
@@ -77,7 +79,149 @@ int av_controller_build(av_controller *ctl, const av_library *lib, const char *l
     return rc;
 }
 
+/* ==== Gestures and tones ==== */
+
+int av_controller_add_gestures(av_controller *ctl, const av_library *lib, const char *list,
+                               const int *stroke_frame, double window_fraction,
+                               av_error *err)
+{
+    if (lib->nsegments != ctl->N)
+        return av_error_set(err, "library '%s' has %d segments, the controller %d", lib->name,
+                            lib->nsegments, ctl->N);
+    char (*names)[AV_SEM_NAME_MAX] = NULL;
+    int n = 0;
+    if (av_sem_parse_list(lib, list, &names, &n, err) != 0)
+        return -1;
+    av_succ s;
+    int rc = av_succ_init(&s, lib, &ctl->succ, err);
+    if (rc == 0) {
+        av_semantic sem;
+        rc = av_semantic_build(&sem, &s, names, n, stroke_frame, window_fraction, err);
+        av_succ_free(&s);
+        if (rc == 0) {
+            av_semantic_free(&ctl->sem);
+            ctl->sem = sem;
+        }
+    }
+    free(names);
+    return rc;
+}
+
+int av_controller_add_tones(av_controller *ctl, const av_library *lib, const av_states *st,
+                            const av_norm *model_norm, const av_toneset *ts,
+                            av_mdp_progress_fn progress, void *ud, av_error *err)
+{
+    int N = ctl->N, K = ctl->K, M = ts->n;
+    if (ctl->ntones)
+        return av_error_set(err, "the controller has tones already");
+    if (M == 0)
+        return 0;
+    av_policy *tables = calloc((size_t)M + 1, sizeof *tables);
+    double *mu = malloc((size_t)K * st->dim * sizeof *mu);
+    double *cov = malloc((size_t)K * st->dim * st->dim * sizeof *cov);
+    double *y = malloc((size_t)N * AV_NPARAMS * sizeof *y);
+    ctl->tone_delta = malloc((size_t)M * N * K * sizeof *ctl->tone_delta);
+    ctl->tone_names = calloc((size_t)M, sizeof *ctl->tone_names);
+    av_succ s;
+    int rc = tables && mu && cov && y && ctl->tone_delta && ctl->tone_names
+                 ? 0 : av_error_set(err, "out of memory");
+    if (rc == 0)
+        rc = av_succ_init(&s, lib, &ctl->succ, err);
+    int solved = 0;
+    if (rc == 0) {
+        for (int a = 0; a < N; a++)
+            memcpy(y + a * AV_NPARAMS, lib->segments[a].param, sizeof lib->segments[a].param);
+        tables[0] = ctl->policy;
+        for (int m = 0; rc == 0 && m < M; m++) {
+            av_states toned;
+            av_style_states(&ts->tones[m], model_norm, st, mu, cov, &toned);
+            double *dm = ctl->tone_delta + (size_t)m * N * K;
+            rc = av_delta_compute(&toned, y, N, AV_DELTA_POINTS, dm, err);
+            if (rc == 0)
+                rc = av_mdp_solve(&s, st, dm, &ctl->mdp, progress, ud, &tables[m + 1], err);
+            if (rc != 0)
+                av_error_prefix(err, "tone '%s'", ts->tones[m].name);
+            else
+                solved++;
+        }
+        av_succ_free(&s);
+    }
+    if (rc == 0) {
+        rc = av_policy_merge(tables, M + 1, &ctl->policy, err);
+        for (int m = 0; m < M; m++)
+            snprintf(ctl->tone_names[m], AV_TONE_NAME_MAX, "%s", ts->tones[m].name);
+        ctl->ntones = rc == 0 ? M : 0;
+    } else {
+        for (int m = 1; m <= solved; m++)
+            av_policy_free(&tables[m]);
+    }
+    if (rc != 0) { /* on a failed merge the neutral policy is gone too */
+        free(ctl->tone_delta);
+        free(ctl->tone_names);
+        ctl->tone_delta = NULL;
+        ctl->tone_names = NULL;
+    }
+    free(tables); free(mu); free(cov); free(y);
+    return rc;
+}
+
+int av_controller_tone_count(const av_controller *ctl) { return ctl->ntones; }
+
+const char *av_controller_tone_name(const av_controller *ctl, int m)
+{
+    return m >= 0 && m < ctl->ntones ? ctl->tone_names[m] : NULL;
+}
+
+int av_controller_tone_find(const av_controller *ctl, const char *name)
+{
+    for (int m = 0; m < ctl->ntones; m++)
+        if (strcmp(ctl->tone_names[m], name) == 0)
+            return m;
+    return -1;
+}
+
+int av_controller_gesture_count(const av_controller *ctl) { return ctl->sem.ngestures; }
+
+const char *av_controller_gesture_name(const av_controller *ctl, int g)
+{
+    return g >= 0 && g < ctl->sem.ngestures ? ctl->sem.names[g] : NULL;
+}
+
+int av_controller_gesture_find(const av_controller *ctl, const char *name)
+{
+    for (int g = 0; g < ctl->sem.ngestures; g++)
+        if (strcmp(ctl->sem.names[g], name) == 0)
+            return g;
+    return -1;
+}
+
 /* ==== Save ==== */
+
+static void write_gestures(av_bfw *w, const av_semantic *sem)
+{
+    av_bfw_section(w, SEC_GESTURES);
+    av_bfw_i32(w, sem->ngestures);
+    av_bfw_i32(w, sem->ninst);
+    av_bfw_i32(w, sem->nrows);
+    av_bfw_f64(w, sem->window_fraction);
+    for (int g = 0; g < sem->ngestures; g++)
+        av_bfw_str(w, sem->names[g]);
+    for (int g = 0; g <= sem->ngestures; g++)
+        av_bfw_i32(w, sem->inst_start[g]);
+    for (int q = 0; q < sem->ninst; q++) {
+        const av_sem_instance *in = &sem->inst[q];
+        av_bfw_i32(w, in->gesture);
+        av_bfw_i32(w, in->clip);
+        av_bfw_i32(w, in->stroke_frame);
+        av_bfw_i32(w, in->stroke_segment);
+        av_bfw_i32(w, in->window_first);
+    }
+    size_t cells = (size_t)sem->nrows * sem->ninst;
+    for (size_t q = 0; q < cells; q++) {
+        av_bfw_i32(w, sem->entry_frame[q]);
+        av_bfw_f32(w, sem->entry_S[q]);
+    }
+}
 
 int av_controller_save(const av_controller *ctl, const char *path, av_error *err)
 {
@@ -106,6 +250,12 @@ int av_controller_save(const av_controller *ctl, const char *path, av_error *err
     av_bfw_f64(&w, (double)p->entries_before);
     av_bfw_f64(&w, (double)p->entries_after);
 
+    av_bfw_section(&w, SEC_TONES);
+    av_bfw_i32(&w, ctl->ntones);
+    for (int m = 0; m < ctl->ntones; m++)
+        av_bfw_str(&w, ctl->tone_names[m]);
+    av_bfw_f64s(&w, ctl->tone_delta, (size_t)ctl->ntones * ctl->N * ctl->K);
+
     av_bfw_section(&w, SEC_SEGS);
     for (int a = 0; a < ctl->N; a++)
         av_bfw_i32(&w, p->nend[a]);
@@ -116,8 +266,8 @@ int av_controller_save(const av_controller *ctl, const char *path, av_error *err
     av_bfw_section(&w, SEC_DELTA);
     av_bfw_f64s(&w, ctl->delta, (size_t)ctl->N * ctl->K);
     av_bfw_section(&w, SEC_VALUES);
-    av_bfw_f32s(&w, p->U, (size_t)ctl->N * ctl->K);
-    av_bfw_f32s(&w, p->cont, (size_t)R * ctl->K);
+    av_bfw_f32s(&w, p->U, (size_t)p->ntables * ctl->N * ctl->K);
+    av_bfw_f32s(&w, p->cont, (size_t)p->ntables * R * ctl->K);
     av_bfw_bytes(&w, p->cont_ok, (size_t)R);
     av_bfw_section(&w, SEC_CANDS);
     av_bfw_u32(&w, (uint32_t)p->row_start[R]);
@@ -127,6 +277,7 @@ int av_controller_save(const av_controller *ctl, const char *path, av_error *err
         av_bfw_i32(&w, p->cand[c]);
         av_bfw_f32(&w, p->cand_S[c]);
     }
+    write_gestures(&w, &ctl->sem);
     return av_bfw_commit(&w, path, err);
 }
 
@@ -168,10 +319,104 @@ static int read_meta(av_bfcur *c, av_controller *ctl)
                ? -1 : 0;
 }
 
+static int read_tones(const av_bfr *r, av_controller *ctl, av_error *err)
+{
+    av_bfcur c;
+    if (av_bfr_section(r, SEC_TONES, &c, err) != 0)
+        return -1;
+    int M = av_bfc_i32(&c);
+    if (c.bad || M < 0 || M > 1000)
+        return av_error_set(err, "%s: corrupted controller: bad tone count", r->path);
+    ctl->ntones = M;
+    ctl->policy.ntables = M + 1;
+    ctl->tone_names = calloc((size_t)(M ? M : 1), sizeof *ctl->tone_names);
+    ctl->tone_delta = malloc((size_t)(M ? M : 1) * ctl->N * ctl->K * sizeof *ctl->tone_delta);
+    if (!ctl->tone_names || !ctl->tone_delta)
+        return av_error_set(err, "%s: out of memory", r->path);
+    for (int m = 0; m < M; m++) {
+        char *name = av_bfc_str(&c);
+        int ok = name && strlen(name) < AV_TONE_NAME_MAX;
+        if (ok)
+            snprintf(ctl->tone_names[m], AV_TONE_NAME_MAX, "%s", name);
+        free(name);
+        if (!ok)
+            return av_error_set(err, "%s: corrupted controller: bad tone name", r->path);
+    }
+    if ((size_t)(c.end - c.p) != 8 * (size_t)M * ctl->N * ctl->K)
+        return av_error_set(err, "%s: corrupted controller: tone δ table has the wrong size",
+                            r->path);
+    av_bfc_f64s(&c, ctl->tone_delta, (size_t)M * ctl->N * ctl->K);
+    return 0;
+}
+
+static int read_gestures(const av_bfr *r, av_controller *ctl, av_error *err)
+{
+    av_semantic *sem = &ctl->sem;
+    av_bfcur c;
+    if (av_bfr_section(r, SEC_GESTURES, &c, err) != 0)
+        return -1;
+    sem->ngestures = av_bfc_i32(&c);
+    sem->ninst = av_bfc_i32(&c);
+    sem->nrows = av_bfc_i32(&c);
+    sem->window_fraction = av_bfc_f64(&c);
+    if (c.bad || sem->ngestures < 0 || sem->ninst < 0 || sem->ngestures > 100000 ||
+        sem->ninst > 100000 || (sem->ngestures && sem->nrows != ctl->N * E))
+        return av_error_set(err, "%s: corrupted controller: bad gesture counts", r->path);
+    size_t cells = (size_t)sem->nrows * sem->ninst;
+    sem->names = calloc((size_t)sem->ngestures + 1, sizeof *sem->names);
+    sem->inst_start = malloc(((size_t)sem->ngestures + 1) * sizeof *sem->inst_start);
+    sem->inst = malloc(((size_t)sem->ninst + 1) * sizeof *sem->inst);
+    sem->entry_frame = malloc((cells + 1) * sizeof *sem->entry_frame);
+    sem->entry_S = malloc((cells + 1) * sizeof *sem->entry_S);
+    if (!sem->names || !sem->inst_start || !sem->inst || !sem->entry_frame || !sem->entry_S)
+        return av_error_set(err, "%s: out of memory", r->path);
+    for (int g = 0; g < sem->ngestures; g++) {
+        char *name = av_bfc_str(&c);
+        int ok = name && name[0] && strlen(name) < AV_SEM_NAME_MAX;
+        if (ok)
+            snprintf(sem->names[g], AV_SEM_NAME_MAX, "%s", name);
+        free(name);
+        if (!ok)
+            return av_error_set(err, "%s: corrupted controller: bad gesture name", r->path);
+    }
+    for (int g = 0; g <= sem->ngestures; g++) {
+        sem->inst_start[g] = av_bfc_i32(&c);
+        if (sem->inst_start[g] < (g ? sem->inst_start[g - 1] : 0) ||
+            sem->inst_start[g] > sem->ninst)
+            return av_error_set(err, "%s: corrupted controller: gesture instances out of order",
+                                r->path);
+    }
+    if ((size_t)(c.end - c.p) != 20 * (size_t)sem->ninst + 8 * cells)
+        return av_error_set(err, "%s: corrupted controller: gesture table has the wrong size",
+                            r->path);
+    for (int q = 0; q < sem->ninst; q++) {
+        av_sem_instance *in = &sem->inst[q];
+        in->gesture = av_bfc_i32(&c);
+        in->clip = av_bfc_i32(&c);
+        in->stroke_frame = av_bfc_i32(&c);
+        in->stroke_segment = av_bfc_i32(&c);
+        in->window_first = av_bfc_i32(&c);
+        if (in->gesture < 0 || in->gesture >= sem->ngestures || in->clip < 0 ||
+            in->stroke_segment < 0 || in->stroke_segment >= ctl->N ||
+            in->window_first > in->stroke_frame || in->window_first < 0)
+            return av_error_set(err, "%s: corrupted controller: gesture instance %d out of "
+                                "range", r->path, q);
+    }
+    for (size_t q = 0; q < cells; q++) {
+        sem->entry_frame[q] = av_bfc_i32(&c);
+        sem->entry_S[q] = av_bfc_f32(&c);
+        const av_sem_instance *in = &sem->inst[q % (size_t)sem->ninst];
+        if (sem->entry_frame[q] < in->window_first || sem->entry_frame[q] > in->stroke_frame)
+            return av_error_set(err, "%s: corrupted controller: entry frame out of its "
+                                "window", r->path);
+    }
+    return 0;
+}
+
 static int read_tables(const av_bfr *r, av_controller *ctl, av_error *err)
 {
     av_policy *p = &ctl->policy;
-    size_t N = (size_t)ctl->N, K = (size_t)ctl->K, R = N * E;
+    size_t N = (size_t)ctl->N, K = (size_t)ctl->K, R = N * E, nt = (size_t)p->ntables;
     av_bfcur c;
     if (av_bfr_section(r, SEC_SEGS, &c, err) != 0)
         return -1;
@@ -182,8 +427,8 @@ static int read_tables(const av_bfr *r, av_controller *ctl, av_error *err)
     p->end_frame = malloc(R * sizeof *p->end_frame);
     p->ell = malloc(R * sizeof *p->ell);
     ctl->delta = malloc(N * K * sizeof *ctl->delta);
-    p->U = malloc(N * K * sizeof *p->U);
-    p->cont = malloc(R * K * sizeof *p->cont);
+    p->U = malloc(nt * N * K * sizeof *p->U);
+    p->cont = malloc(nt * R * K * sizeof *p->cont);
     p->cont_ok = malloc(R);
     p->row_start = malloc((R + 1) * sizeof *p->row_start);
     if (!p->nend || !p->end_frame || !p->ell || !ctl->delta || !p->U || !p->cont ||
@@ -206,11 +451,11 @@ static int read_tables(const av_bfr *r, av_controller *ctl, av_error *err)
     av_bfc_f64s(&c, ctl->delta, N * K);
     if (av_bfr_section(r, SEC_VALUES, &c, err) != 0)
         return -1;
-    if ((size_t)(c.end - c.p) != 4 * N * K + 4 * R * K + R)
+    if ((size_t)(c.end - c.p) != nt * (4 * N * K + 4 * R * K) + R)
         return av_error_set(err, "%s: corrupted controller: value table has the wrong size",
                             r->path);
-    av_bfc_f32s(&c, p->U, N * K);
-    av_bfc_f32s(&c, p->cont, R * K);
+    av_bfc_f32s(&c, p->U, nt * N * K);
+    av_bfc_f32s(&c, p->cont, nt * R * K);
     memcpy(p->cont_ok, c.p, R);
     if (av_bfr_section(r, SEC_CANDS, &c, err) != 0)
         return -1;
@@ -249,7 +494,11 @@ int av_controller_load(av_controller *ctl, const char *path, av_error *err)
     if (rc == 0 && read_meta(&c, ctl) != 0)
         rc = av_error_set(err, "%s: corrupted controller: bad metadata", path);
     if (rc == 0)
+        rc = read_tones(&r, ctl, err);
+    if (rc == 0)
         rc = read_tables(&r, ctl, err);
+    if (rc == 0)
+        rc = read_gestures(&r, ctl, err);
     av_bfr_close(&r);
     if (rc != 0)
         av_controller_free(ctl);
@@ -261,6 +510,9 @@ void av_controller_free(av_controller *ctl)
     free(ctl->library_path);
     free(ctl->library_name);
     free(ctl->delta);
+    free(ctl->tone_names);
+    free(ctl->tone_delta);
+    av_semantic_free(&ctl->sem);
     av_policy_free(&ctl->policy);
     memset(ctl, 0, sizeof *ctl);
 }

@@ -9,17 +9,27 @@
  * stale hash) or another library, and a library normalised with W, B other
  * than the model's is refused at build time (METHOD.md §2).
  *
- * File: av_binfile container, kind "CTRL", sections META (hashes, paths,
- * parameters), SEGS (end points, lengths), DELT (δ), VALU (U, continue
- * values), CAND (surviving candidates).
+ * Beyond prosody (METHOD.md §7), a controller may carry named semantic
+ * gestures (av_semantic.h: which gestures a keyword or a request can call
+ * for, their instances, and where each can be entered from every end point)
+ * and tones (av_style.h: one extra value table per tone, blended at run
+ * time). Both are added after the neutral build.
+ *
+ * File (version 2): av_binfile container, kind "CTRL", sections META (hashes,
+ * paths, parameters), TONE (tone names, their δ), SEGS (end points, lengths),
+ * DELT (δ), VALU (U, continue values of every table), CAND (surviving
+ * candidates, the union over tables), GEST (gesture names, instances, the
+ * entry table). Version 1 files are refused: rebuild them.
  */
 #ifndef AV_CONTROLLER_H
 #define AV_CONTROLLER_H
 
 #include "av_hash.h"
 #include "av_mdp.h"
+#include "av_semantic.h"
+#include "av_style.h"
 
-#define AV_CONTROLLER_VERSION 1
+#define AV_CONTROLLER_VERSION 2
 
 typedef struct av_controller {
     char *library_path;              /* library directory, as given at build */
@@ -30,7 +40,11 @@ typedef struct av_controller {
     av_mdp_params mdp;
     int N, K;
     double *delta;                   /* N × K */
-    av_policy policy;
+    av_policy policy;                /* policy.ntables = 1 + ntones */
+    int ntones;
+    char (*tone_names)[AV_TONE_NAME_MAX];
+    double *tone_delta;              /* ntones × N × K: δ^m */
+    av_semantic sem;                 /* sem.ngestures = 0: none */
 } av_controller;
 
 /* Checks that lib was normalised like the model (norm), computes δ, solves
@@ -40,6 +54,27 @@ int av_controller_build(av_controller *ctl, const av_library *lib, const char *l
                         const av_states *st, const char *model_hash,
                         const av_succ_params *succ, const av_mdp_params *mdp,
                         av_mdp_progress_fn progress, void *ud, av_error *err);
+
+/* Adds the semantic gestures `list` ("all" or comma-separated names; see
+ * av_sem_parse_list) to a built controller for the same library. Strokes:
+ * per clip or NULL; window_fraction <= 0: the default. Replaces any. */
+int av_controller_add_gestures(av_controller *ctl, const av_library *lib, const char *list,
+                               const int *stroke_frame, double window_fraction,
+                               av_error *err);
+
+/* Adds one value table per tone of ts (δ^m on the toned states, value
+ * iteration, joint candidates) to a built neutral controller. model_norm: the
+ * normalisation of the model's states (the library's). */
+int av_controller_add_tones(av_controller *ctl, const av_library *lib, const av_states *st,
+                            const av_norm *model_norm, const av_toneset *ts,
+                            av_mdp_progress_fn progress, void *ud, av_error *err);
+
+int av_controller_tone_count(const av_controller *ctl);
+const char *av_controller_tone_name(const av_controller *ctl, int m); /* NULL out of range */
+int av_controller_tone_find(const av_controller *ctl, const char *name); /* -1: none */
+int av_controller_gesture_count(const av_controller *ctl);
+const char *av_controller_gesture_name(const av_controller *ctl, int g);
+int av_controller_gesture_find(const av_controller *ctl, const char *name);
 
 int av_controller_save(const av_controller *ctl, const char *path, av_error *err);
 int av_controller_load(av_controller *ctl, const char *path, av_error *err);

@@ -536,6 +536,7 @@ int av_mdp_solve(const av_succ *succ, const av_states *st, const double *delta,
     size_t RK = (size_t)s.R * s.K;
     pol->N = s.N;
     pol->K = s.K;
+    pol->ntables = 1;
     pol->nend = malloc((size_t)s.N * sizeof *pol->nend);
     pol->end_frame = malloc((size_t)s.R * sizeof *pol->end_frame);
     pol->ell = malloc((size_t)s.R * sizeof *pol->ell);
@@ -621,6 +622,67 @@ void av_policy_free(av_policy *p)
     memset(p, 0, sizeof *p);
 }
 
+/* ==== Several tables ==== */
+
+int av_policy_merge(av_policy *t, int n, av_policy *out, av_error *err)
+{
+    memset(out, 0, sizeof *out);
+    int N = t[0].N, K = t[0].K, R = N * E;
+    size_t NK = (size_t)N * K, RK = (size_t)R * K;
+    *out = t[0];
+    out->ntables = n;
+    out->U = malloc((size_t)n * NK * sizeof *out->U);
+    out->cont = malloc((size_t)n * RK * sizeof *out->cont);
+    out->row_start = malloc((size_t)(R + 1) * sizeof *out->row_start);
+    int64_t cap = 0;
+    for (int m = 0; m < n; m++)
+        cap += t[m].row_start[R];
+    out->cand = malloc((size_t)(cap ? cap : 1) * sizeof *out->cand);
+    out->cand_S = malloc((size_t)(cap ? cap : 1) * sizeof *out->cand_S);
+    char *seen = calloc((size_t)N, 1);
+    int rc = out->U && out->cont && out->row_start && out->cand && out->cand_S && seen ? 0 : -1;
+    int64_t total = 0;
+    for (int r = 0; rc == 0 && r < R; r++) {
+        out->row_start[r] = total;
+        int64_t first = total;
+        for (int m = 0; m < n; m++) {
+            if (m > 0)
+                out->cont_ok[r] |= t[m].cont_ok[r];
+            for (int64_t c = t[m].row_start[r]; c < t[m].row_start[r + 1]; c++)
+                if (!seen[t[m].cand[c]]) {
+                    seen[t[m].cand[c]] = 1;
+                    out->cand[total] = t[m].cand[c];
+                    out->cand_S[total++] = t[m].cand_S[c];
+                }
+        }
+        for (int64_t c = first; c < total; c++)
+            seen[out->cand[c]] = 0;
+    }
+    if (rc == 0) {
+        out->row_start[R] = total;
+        out->entries_after = total;
+        for (int r = 0; r < R; r++)
+            out->entries_after += out->cont_ok[r];
+        for (int m = 0; m < n; m++) {
+            memcpy(out->U + m * NK, t[m].U, NK * sizeof *out->U);
+            memcpy(out->cont + m * RK, t[m].cont, RK * sizeof *out->cont);
+        }
+        out->seconds = 0;
+        for (int m = 0; m < n; m++)
+            out->seconds += t[m].seconds;
+    }
+    free(seen);
+    /* out took table 0's nend, end_frame, ell and cont_ok. */
+    t[0].nend = NULL, t[0].end_frame = NULL, t[0].ell = NULL, t[0].cont_ok = NULL;
+    for (int m = 0; m < n; m++)
+        av_policy_free(&t[m]);
+    if (rc != 0) {
+        av_policy_free(out);
+        return av_error_set(err, "out of memory joining %d value tables", n);
+    }
+    return 0;
+}
+
 /* ==== Run time ==== */
 
 static double dotf(const float *v, const double *alpha, int K)
@@ -631,16 +693,55 @@ static double dotf(const float *v, const double *alpha, int K)
     return s;
 }
 
-av_decision av_policy_decide(const av_policy *pol, int a, int k, const double *alpha)
+/* Σ_m mix(m) α · v^m for a vector at offset off in each table (stride apart). */
+static double dotmix(const float *base, size_t stride, size_t off, const double *alpha,
+                     const double *mix, int nt, int K)
+{
+    if (!mix)
+        return dotf(base + off, alpha, K);
+    double s = 0;
+    for (int m = 0; m < nt; m++)
+        if (mix[m] != 0)
+            s += mix[m] * dotf(base + m * stride + off, alpha, K);
+    return s;
+}
+
+double av_policy_value(const av_policy *pol, int b, int k, const double *alpha,
+                       const double *mix)
 {
     int K = pol->K;
+    if (k < 0)
+        return dotmix(pol->U, (size_t)pol->N * K, (size_t)b * K, alpha, mix, pol->ntables, K);
+    return dotmix(pol->cont, (size_t)pol->N * E * K, ((size_t)b * E + k) * K, alpha, mix,
+                  pol->ntables, K);
+}
+
+av_decision av_policy_decide_mix(const av_policy *pol, int a, int k, const double *alpha,
+                                 const double *mix)
+{
     long r = (long)a * E + k;
     av_decision best = {.segment = -1, .value = DBL_MAX};
     if (k + 1 < pol->nend[a] && pol->cont_ok[r])
-        best = (av_decision){a, 1, k + 1, dotf(pol->cont + r * K, alpha, K)};
+        best = (av_decision){a, 1, k + 1, av_policy_value(pol, a, k, alpha, mix)};
     for (int64_t c = pol->row_start[r]; c < pol->row_start[r + 1]; c++) {
         int b = pol->cand[c];
-        double v = pol->cand_S[c] + dotf(pol->U + (size_t)b * K, alpha, K);
+        double v = pol->cand_S[c] + av_policy_value(pol, b, -1, alpha, mix);
+        if (v < best.value)
+            best = (av_decision){b, 0, 0, v};
+    }
+    return best;
+}
+
+av_decision av_policy_decide(const av_policy *pol, int a, int k, const double *alpha)
+{
+    return av_policy_decide_mix(pol, a, k, alpha, NULL);
+}
+
+av_decision av_policy_start_mix(const av_policy *pol, const double *alpha, const double *mix)
+{
+    av_decision best = {.segment = 0, .value = DBL_MAX};
+    for (int b = 0; b < pol->N; b++) {
+        double v = av_policy_value(pol, b, -1, alpha, mix);
         if (v < best.value)
             best = (av_decision){b, 0, 0, v};
     }
@@ -649,13 +750,7 @@ av_decision av_policy_decide(const av_policy *pol, int a, int k, const double *a
 
 av_decision av_policy_start(const av_policy *pol, const double *alpha)
 {
-    av_decision best = {.segment = 0, .value = DBL_MAX};
-    for (int b = 0; b < pol->N; b++) {
-        double v = dotf(pol->U + (size_t)b * pol->K, alpha, pol->K);
-        if (v < best.value)
-            best = (av_decision){b, 0, 0, v};
-    }
-    return best;
+    return av_policy_start_mix(pol, alpha, NULL);
 }
 
 av_decision av_policy_decide_full(const av_policy *pol, const av_succ *succ, int a, int k,

@@ -39,14 +39,17 @@ typedef struct av_mdp_params {
  * (segment a, end point k): row index a * AV_MAX_ENDPOINTS + k. */
 typedef struct av_policy {
     int N, K;
+    int ntables;          /* value tables: 1 (neutral) + one per tone (av_style.h) */
     int *nend;            /* N: end points per segment */
     int *end_frame;       /* N × AV_MAX_ENDPOINTS: clip frames of the end points */
     int *ell;             /* N × AV_MAX_ENDPOINTS: sub-segment lengths in steps */
-    float *U;             /* N × K: value of switching into a' (without S) */
-    float *cont;          /* rows × K: value of continuing (unused for last end points) */
-    uint8_t *cont_ok;     /* rows: continuing survived culling */
+    float *U;             /* ntables × N × K: value of switching into a' (without S) */
+    float *cont;          /* ntables × rows × K: value of continuing (unused for last
+                           * end points) */
+    uint8_t *cont_ok;     /* rows: continuing survived culling (in some table) */
     int64_t *row_start;   /* rows + 1: offsets into cand / cand_S */
-    int32_t *cand;        /* surviving switch targets a' per row */
+    int32_t *cand;        /* surviving switch targets a' per row: the union over the
+                           * tables of each table's survivors */
     float *cand_S;        /* their S(a, f_k, a') */
     /* statistics of the build */
     int sweeps;
@@ -73,10 +76,30 @@ typedef struct av_decision {
     double value;         /* Σ α Q of the choice */
 } av_decision;
 
-/* Run-time choice at (a, k) for belief alpha (K values summing to 1). */
+/* Run-time choice at (a, k) for belief alpha (K values summing to 1), on the
+ * neutral table (table 0). */
 av_decision av_policy_decide(const av_policy *pol, int a, int k, const double *alpha);
 /* First choice of a stream (no segment playing): argmin α · U. */
 av_decision av_policy_start(const av_policy *pol, const double *alpha);
+
+/* The same on the blend V = Σ_m mix(m) V^m of the tables (mix: ntables
+ * weights summing to 1; NULL = the neutral table). Candidates are the union
+ * of every table's survivors, so for a single table (mix = e_m) the choice
+ * is exactly that table's; for a blend it is the best of those survivors
+ * (a choice culled in every table by different rivals could in principle win
+ * a blend; it is not considered). */
+av_decision av_policy_decide_mix(const av_policy *pol, int a, int k, const double *alpha,
+                                 const double *mix);
+av_decision av_policy_start_mix(const av_policy *pol, const double *alpha, const double *mix);
+
+/* α · V for the value of switching into b (without S), or, when k >= 0, of
+ * continuing b after its end point k, on the blend mix (NULL = neutral). */
+double av_policy_value(const av_policy *pol, int b, int k, const double *alpha,
+                       const double *mix);
+
+/* Joins single-table policies built for the same succ (the neutral one
+ * first) into one multi-table policy; the inputs are freed. */
+int av_policy_merge(av_policy *tables, int n, av_policy *out, av_error *err);
 /* The same choice over every candidate, unculled (for tests): needs succ. */
 av_decision av_policy_decide_full(const av_policy *pol, const av_succ *succ, int a, int k,
                                   const double *alpha);

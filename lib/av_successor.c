@@ -76,10 +76,11 @@ int av_succ_init(av_succ *s, const av_library *lib, const av_succ_params *p, av_
     s->p = p ? *p : def;
     if (lib->nclips == 0 || lib->nsegments == 0)
         return av_error_set(err, "library '%s' has no segments", lib->name);
-    int joints[3 * AV_MAX_EFFECTORS];
+    int *joints = s->joints;
     int nj = compared_joints(lib, joints, 3 * AV_MAX_EFFECTORS);
     int by_effector = nj < 0;
     nj = abs(nj);
+    s->by_effector = by_effector;
     s->fdim = 3 * nj;
     int N = lib->nsegments;
     s->nend = malloc((size_t)N * sizeof *s->nend);
@@ -140,6 +141,16 @@ double av_succ_switch(const av_succ *s, int a, int k, int b)
     cost += x->next >= 0 ? av_succ_dseg(s, x->next, b) : jump + s->p.missing_neighbour;
     cost += y->prev >= 0 ? av_succ_dseg(s, a, y->prev) : jump + s->p.missing_neighbour;
     return cost;
+}
+
+void av_succ_pose_at(const av_succ *s, int clip, int frame, float *out)
+{
+    pose_feature(s->lib, clip, frame, s->joints, s->fdim / 3, s->by_effector, out);
+}
+
+double av_succ_pose_distance(const av_succ *s, const float *a, const float *b)
+{
+    return pose_distance(a, b, s->fdim);
 }
 
 void av_succ_lengths(const av_succ *s, double step_s, int *ell)

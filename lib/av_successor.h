@@ -41,6 +41,8 @@ typedef struct av_succ {
     int *end_frame;     /* nseg × AV_MAX_ENDPOINTS: clip frame of each end point */
     float *first_pose;  /* nseg × fdim */
     float *end_pose;    /* nseg × AV_MAX_ENDPOINTS × fdim */
+    int joints[3 * AV_MAX_EFFECTORS]; /* the compared joints (or effector slots) */
+    int by_effector;    /* 1: joints[] are effector slots (clips differ in skeleton) */
 } av_succ;
 
 int av_succ_init(av_succ *s, const av_library *lib, const av_succ_params *p, av_error *err);
@@ -51,6 +53,12 @@ double av_succ_dseg(const av_succ *s, int a, int b);
 double av_succ_switch(const av_succ *s, int a, int k, int b);
 /* Mean joint distance (m) between end point k of a and the first frame of b. */
 double av_succ_pose_jump(const av_succ *s, int a, int k, int b);
+
+/* The compared pose at any frame of a clip (fdim floats), and the mean
+ * joint distance (m) between two such poses: for entering a segment
+ * mid-way (semantic gestures, av_semantic.h). */
+void av_succ_pose_at(const av_succ *s, int clip, int frame, float *out);
+double av_succ_pose_distance(const av_succ *s, const float *a, const float *b);
 
 /* Sub-segment lengths in inference steps of Δ = step_s seconds, for every
  * (segment, end point): ell is nseg × AV_MAX_ENDPOINTS, 0 for unused slots.

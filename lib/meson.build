@@ -17,6 +17,8 @@ lib_sources = files(
   'av_mdp.c',
   'av_dpsynth.c',
   'av_controller.c',
+  'av_semantic.c',
+  'av_style.c',
   'av_linalg.c',
   'av_kmeans.c',
   'av_chain.c',

@@ -207,7 +207,7 @@ static void write_gestures(av_bfw *w, const av_semantic *sem)
     for (int g = 0; g < sem->ngestures; g++)
         av_bfw_str(w, sem->names[g]);
     for (int g = 0; g <= sem->ngestures; g++)
-        av_bfw_i32(w, sem->inst_start[g]);
+        av_bfw_i32(w, sem->inst_start ? sem->inst_start[g] : 0);
     for (int q = 0; q < sem->ninst; q++) {
         const av_sem_instance *in = &sem->inst[q];
         av_bfw_i32(w, in->gesture);

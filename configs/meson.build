@@ -1,7 +1,11 @@
 # The embedded default, built with the project: the project-authored humanoid
 # library, normalised with the default model's W, B, and the controller for
 # that pair. `avatard` with no arguments runs them (server/config.c), and the
-# daemon's tests use them. Both take about a second to build.
+# daemon's tests use them. The controller carries every semantic gesture of
+# the library and the tones of default/tones.json (fitted from the
+# Bandai-Namco styles and committed, so the build needs no data; see
+# default/PROVENANCE.md). The library takes about a second, the controller a
+# few (one value table per tone).
 default_model = meson.current_source_dir() / 'default' / 'model.avm'
 default_library_dir = meson.current_build_dir() / 'default-library'
 
@@ -15,8 +19,8 @@ default_library = custom_target('default_library',
 
 default_controller = custom_target('default_controller',
   output : 'default-controller.avc',
-  input : files('default/model.avm'),
+  input : files('default/model.avm', 'default/tones.json'),
   depends : default_library,
-  command : [avatar_exe, 'controller', 'build', '-o', '@OUTPUT@', '--model', '@INPUT@',
-             '--library', default_library_dir],
+  command : [avatar_exe, 'controller', 'build', '-o', '@OUTPUT@', '--model', '@INPUT0@',
+             '--library', default_library_dir, '--gestures', 'all', '--tones', '@INPUT1@'],
   build_by_default : true)

@@ -23,7 +23,7 @@
 #define JOINT_SPEED_MAX 330.0 /* deg/s, peak joint speed of a move, under the check's 15/frame */
 
 enum { KIND_IDLE, KIND_BEAT, KIND_PRESENT, KIND_SPREAD, KIND_POINT, KIND_WAVE, KIND_SHRUG,
-       KIND_NOD, KIND_CYCLE };
+       KIND_NOD, KIND_CYCLE, KIND_SHAKE };
 enum { HAND_LEFT = 1, HAND_RIGHT = 2, HAND_BOTH = 3 };
 
 typedef struct spec {
@@ -528,6 +528,27 @@ static void unit_nod(author *A, const spec *sp)
         retract(A, HAND_BOTH, 0);
 }
 
+/* A head shake ("no"): the head turns left and right a few times, each swing
+ * a little smaller, the hands resting. */
+static void unit_shake(author *A, const spec *sp)
+{
+    (void)sp;
+    double t = sync_arms(A), amp = R(12, 20);
+    int swings = 3 + av_rng_int(&A->rng, 3), side = av_rng_chance(&A->rng, 0.5) ? 1 : -1;
+    body_hold(A, &A->body, t);
+    for (int k = 0; k < swings; k++, side = -side) {
+        double dur = R(0.18, 0.26);
+        body_set(A, &A->body, t + dur, AV_BODY_HEAD_RY, side * amp);
+        if (k == 0)
+            add_stroke(A, t, t + dur);
+        t += dur;
+        amp *= R(0.75, 0.9);
+    }
+    body_set(A, &A->body, t + 0.25, AV_BODY_HEAD_RY, 0);
+    for (int s = 0; s < 2; s++)
+        arm_hold(A, s, t + 0.35 - A->tarm[s]);
+}
+
 /* Cyclic gesture (searching for a word, "and so on"): the hand(s) roll
  * forward circles in front of the body, never stopping until the last. */
 static void unit_cycle(author *A, const spec *sp)
@@ -740,6 +761,7 @@ static void perform(author *A, const spec *sp)
     case KIND_WAVE: unit_wave(A, sp); break;
     case KIND_SHRUG: unit_shrug(A, sp); break;
     case KIND_CYCLE: unit_cycle(A, sp); break;
+    case KIND_SHAKE: unit_shake(A, sp); break;
     default: unit_nod(A, sp); break;
     }
     for (int s = 0; s < 2; s++)
@@ -752,13 +774,14 @@ static void perform(author *A, const spec *sp)
 }
 
 static const char *const KIND_NAMES[] = {"idle", "beat", "present", "spread", "point",
-                                         "wave", "shrug", "nod", "cycle"};
+                                         "wave", "shrug", "nod", "cycle", "shake"};
 static const char *const HAND_NAMES[] = {"none", "left", "right", "both"};
 
 static void clip_labels(av_gen_clip *c, const spec *sp)
 {
     snprintf(c->kind, sizeof c->kind, "%s", KIND_NAMES[sp->kind]);
-    int hands = sp->kind == KIND_IDLE || sp->kind == KIND_NOD ? 0 : sp->hands;
+    int hands = sp->kind == KIND_IDLE || sp->kind == KIND_NOD || sp->kind == KIND_SHAKE
+                    ? 0 : sp->hands;
     snprintf(c->hand, sizeof c->hand, "%s", HAND_NAMES[hands]);
     if (sp->kind == KIND_BEAT) {
         snprintf(c->amplitude, sizeof c->amplitude, "%s", AMP_NAMES[sp->amp]);
@@ -823,6 +846,8 @@ static const spec FIXED[] = {
     {KIND_SHRUG, HAND_BOTH, 0, 0, 0, 2},
     {KIND_NOD, 0, 0, 0, 0, 0},        {KIND_NOD, 0, 0, 0, 0, 1},
     {KIND_NOD, 0, 0, 0, 0, 2},
+    {KIND_SHAKE, 0, 0, 0, 0, 0},      {KIND_SHAKE, 0, 0, 0, 0, 1},
+    {KIND_SHAKE, 0, 0, 0, 0, 2},
     {KIND_PRESENT, HAND_RIGHT, 0, 0, 0, 0}, {KIND_PRESENT, HAND_RIGHT, 0, 0, 0, 1},
     {KIND_PRESENT, HAND_LEFT, 0, 0, 0, 0}, {KIND_PRESENT, HAND_BOTH, 0, 0, 0, 0},
     {KIND_PRESENT, HAND_BOTH, 0, 0, 0, 1},

@@ -2,6 +2,7 @@
 #include "av_gesture.h"
 #include "av_prosody.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -10,6 +11,7 @@
 #define MAX_PENDING 64          /* syllables known but not yet on the grid */
 #define MAX_PREDICT_STEPS 120   /* α · T^m, m capped (8 s at Δ = 1/15) */
 #define SPURT_GAP_S 0.1         /* audio this much after the last ends: a new spurt */
+#define MAX_LABEL 64            /* gestures in one label */
 
 struct av_gesture {
     const av_model *model;
@@ -32,7 +34,15 @@ struct av_gesture {
     double *phi, *alpha, *pred, *tmp;
     /* control */
     int seg, k;                  /* current piece: segment, the end point it stops at */
+    int piece_from;              /* clip frame the current piece starts at */
     double piece_end_s;          /* when the current piece ends; < 0: nothing played yet */
+    /* semantic label (METHOD.md §7) */
+    int label[MAX_LABEL], nlabel; /* pending gestures; nlabel = 0: none */
+    unsigned label_src;
+    double label_t;
+    int commit_seg;              /* play the clip through this segment first; -1: free */
+    /* style: the blend of the value tables, NULL = neutral */
+    double *mix, *mix_buf;
 };
 
 /* ==== Prosody → syllables ==== */
@@ -168,12 +178,152 @@ static const double *predict(av_gesture *g, double t)
 
 /* ==== Decisions ==== */
 
-static double piece_seconds(const av_gesture *g, int seg, int k)
+static double piece_seconds(const av_gesture *g)
 {
-    const av_lib_segment *s = &g->lib->segments[seg];
-    const int *ef = g->ctl->policy.end_frame + seg * E;
-    int from = k == 0 ? s->first : ef[k - 1] + 1;
-    return (ef[k] - from + 1) * g->lib->clips[s->clip].frame_time;
+    const av_lib_segment *s = &g->lib->segments[g->seg];
+    int to = g->ctl->policy.end_frame[g->seg * E + g->k];
+    return (to - g->piece_from + 1) * g->lib->clips[s->clip].frame_time;
+}
+
+static int piece_first_frame(const av_gesture *g, int seg, int k)
+{
+    return k == 0 ? g->lib->segments[seg].first : g->ctl->policy.end_frame[seg * E + k - 1] + 1;
+}
+
+/* A possible entry into a label's gesture. */
+typedef struct entry {
+    int inst, frame, seg, k;
+    double value;
+} entry;
+
+/* The best entry among the label's instances from end point k of segment a
+ * (a < 0: nothing plays yet, every instance entered at its window's start
+ * for free): S' + the neutral-label value of the sub-segment f'_start falls
+ * in (U, or the continue value of the end point before it). */
+static entry best_entry(const av_gesture *g, int a, int k, const double *alpha)
+{
+    const av_semantic *sem = &g->ctl->sem;
+    const av_policy *pol = &g->ctl->policy;
+    entry best = {.inst = -1, .value = DBL_MAX};
+    size_t row = (size_t)(a < 0 ? 0 : a * E + k) * sem->ninst;
+    for (int l = 0; l < g->nlabel; l++)
+        for (int q = sem->inst_start[g->label[l]]; q < sem->inst_start[g->label[l] + 1]; q++) {
+            const av_sem_instance *in = &sem->inst[q];
+            entry e = {q, a < 0 ? in->window_first : sem->entry_frame[row + q], 0, 0, 0};
+            av_sem_locate(g->lib, pol->nend, pol->end_frame, in->clip, e.frame, &e.seg, &e.k);
+            double S = a < 0 ? 0 : sem->entry_S[row + q];
+            e.value = S + av_policy_value(pol, e.seg, e.k - 1, alpha, g->mix);
+            if (e.value < best.value)
+                best = e;
+        }
+    return best;
+}
+
+static av_gesture_event make_event(const av_gesture *g, double start, double now, int speaking,
+                                   unsigned flags)
+{
+    int first = g->lib->segments[g->seg].first;
+    return (av_gesture_event){g->seg, g->piece_from - first, start, now, speaking,
+                              flags | (speaking ? AV_GESTURE_EV_SPEAKING : 0), -1, -1};
+}
+
+/* Serves the pending label if it should be now; 1 if it entered a gesture. */
+static int serve_label(av_gesture *g, int a, int k, const double *alpha, double plain,
+                       double start, double now, int speaking, av_gesture_event *out)
+{
+    if (!g->nlabel)
+        return 0;
+    int request = g->label_src == AV_GESTURE_SRC_REQUEST;
+    if (!request && now - g->label_t > g->opt.keyword_expiry_s) {
+        g->nlabel = 0; /* the word is long past */
+        return 0;
+    }
+    entry e = best_entry(g, a, k, alpha);
+    if (e.inst < 0 || (!request && e.value > plain + g->opt.keyword_cost))
+        return 0;
+    const av_sem_instance *in = &g->ctl->sem.inst[e.inst];
+    unsigned flags = request ? AV_GESTURE_EV_REQUESTED : AV_GESTURE_EV_KEYWORD;
+    if (a >= 0 && k + 1 < g->ctl->policy.nend[a])
+        flags |= AV_GESTURE_EV_INTERRUPT;
+    g->seg = e.seg;
+    g->k = e.k;
+    g->piece_from = e.frame;
+    g->commit_seg = in->stroke_segment;
+    g->nlabel = 0;
+    *out = make_event(g, start, now, speaking, flags);
+    out->gesture = in->gesture;
+    out->stroke_s = start + (in->stroke_frame - e.frame) * g->lib->clips[in->clip].frame_time;
+    return 1;
+}
+
+/* While committed, the clip plays on through the stroke segment; 1 if this
+ * decision was forced (a switch into the next segment emits an event). */
+static int follow_commit(av_gesture *g, double start, double now, int speaking,
+                         av_gesture_event *out, int *emitted)
+{
+    *emitted = 0;
+    if (g->commit_seg < 0)
+        return 0;
+    const av_lib_segment *s = &g->lib->segments[g->seg];
+    if (g->k + 1 < g->ctl->policy.nend[g->seg]) {
+        g->k++;
+        g->piece_from = g->ctl->policy.end_frame[g->seg * E + g->k - 1] + 1;
+        return 1;
+    }
+    if (g->seg == g->commit_seg || s->next < 0) {
+        g->commit_seg = -1; /* the stroke is played: the policy is free again */
+        return 0;
+    }
+    g->seg = s->next;
+    g->k = 0;
+    g->piece_from = g->lib->segments[g->seg].first;
+    *out = make_event(g, start, now, speaking, 0);
+    *emitted = 1;
+    return 1;
+}
+
+static int first_decision(av_gesture *g, double now, int speaking, av_gesture_event *out)
+{
+    double start = (now > 0 ? now : 0) + g->opt.look_ahead_s;
+    const double *alpha = predict(g, start);
+    av_decision d = av_policy_start_mix(&g->ctl->policy, alpha, g->mix);
+    if (!serve_label(g, -1, 0, alpha, d.value, start, now, speaking, out)) {
+        g->seg = d.segment;
+        g->k = 0;
+        g->piece_from = g->lib->segments[g->seg].first;
+        *out = make_event(g, start, now, speaking, 0);
+    }
+    g->piece_end_s = start + piece_seconds(g);
+    return 1;
+}
+
+/* The decision at the end of the current piece; 1 if it emitted an event. */
+static int next_decision(av_gesture *g, double now, int speaking, av_gesture_event *out)
+{
+    double start = g->piece_end_s;
+    int emitted = 0;
+    if (!follow_commit(g, start, now, speaking, out, &emitted)) {
+        const double *alpha = predict(g, start);
+        int a = g->seg, k = g->k;
+        av_decision d = av_policy_decide_mix(&g->ctl->policy, a, k, alpha, g->mix);
+        if (d.segment < 0) /* cannot happen with a valid controller; stay put */
+            d = (av_decision){a, 0, 0, 0};
+        if (serve_label(g, a, k, alpha, d.value, start, now, speaking, out)) {
+            emitted = 1;
+        } else if (d.continues) {
+            g->k = d.end_point;
+            g->piece_from = piece_first_frame(g, a, g->k);
+        } else {
+            unsigned flags = k + 1 < g->ctl->policy.nend[a] ? AV_GESTURE_EV_INTERRUPT : 0;
+            g->seg = d.segment;
+            g->k = 0;
+            g->piece_from = g->lib->segments[g->seg].first;
+            *out = make_event(g, start, now, speaking, flags);
+            emitted = 1;
+        }
+    }
+    g->piece_end_s = start + piece_seconds(g);
+    return emitted;
 }
 
 int av_gesture_advance(av_gesture *g, double now, av_gesture_event *out, int max)
@@ -185,32 +335,64 @@ int av_gesture_advance(av_gesture *g, double now, av_gesture_event *out, int max
     push_known_steps(g);
     int speaking = g->pro != NULL;
     int n = 0;
-    if (g->piece_end_s < 0) { /* the first choice of the stream */
-        double start = (now > 0 ? now : 0) + g->opt.look_ahead_s;
-        av_decision d = av_policy_start(&g->ctl->policy, predict(g, start));
-        g->seg = d.segment;
-        g->k = 0;
-        g->piece_end_s = start + piece_seconds(g, g->seg, 0);
-        if (max > 0)
-            out[n++] = (av_gesture_event){g->seg, 0, start, now,
-                                          speaking};
-    }
-    while (n < max && g->piece_end_s - g->opt.look_ahead_s <= now) {
-        double start = g->piece_end_s;
-        av_decision d = av_policy_decide(&g->ctl->policy, g->seg, g->k, predict(g, start));
-        if (d.segment < 0) /* cannot happen with a valid controller; stay put */
-            d = (av_decision){g->seg, 0, 0, 0};
-        if (d.continues) {
-            g->k = d.end_point;
-        } else {
-            g->seg = d.segment;
-            g->k = 0;
-            out[n++] = (av_gesture_event){g->seg, 0, start, now,
-                                          speaking};
-        }
-        g->piece_end_s = start + piece_seconds(g, g->seg, g->k);
-    }
+    if (g->piece_end_s < 0 && max > 0) /* the first choice of the stream */
+        n += first_decision(g, now, speaking, out + n);
+    while (n < max && g->piece_end_s >= 0 && g->piece_end_s - g->opt.look_ahead_s <= now)
+        n += next_decision(g, now, speaking, out + n);
     return n;
+}
+
+/* ==== Labels and style ==== */
+
+int av_gesture_request(av_gesture *g, const int *gestures, int n, unsigned source, double t,
+                       av_error *err)
+{
+    int G = av_controller_gesture_count(g->ctl);
+    if (G == 0)
+        return av_error_set(err, "controller for library '%s' has no semantic gestures "
+                            "(build it with --gestures)", g->ctl->library_name);
+    if (n < 1 || n > MAX_LABEL)
+        return av_error_set(err, "a gesture request needs 1 to %d gestures, got %d",
+                            MAX_LABEL, n);
+    if (source != AV_GESTURE_SRC_KEYWORD && source != AV_GESTURE_SRC_REQUEST)
+        return av_error_set(err, "gesture request: unknown source %u", source);
+    for (int i = 0; i < n; i++)
+        if (gestures[i] < 0 || gestures[i] >= G)
+            return av_error_set(err, "gesture index %d out of range (the controller has %d)",
+                                gestures[i], G);
+    memcpy(g->label, gestures, (size_t)n * sizeof *gestures);
+    g->nlabel = n;
+    g->label_src = source;
+    g->label_t = t;
+    return 0;
+}
+
+int av_gesture_label_pending(const av_gesture *g) { return g->nlabel > 0; }
+
+int av_gesture_set_style(av_gesture *g, const double *weights, int n, av_error *err)
+{
+    int M = av_controller_tone_count(g->ctl);
+    if (n != M)
+        return av_error_set(err, "style: %d weights for a controller with %d tones", n, M);
+    double norm = 0, sum = 0;
+    for (int m = 0; m < n; m++) {
+        if (!(weights[m] >= 0) || !isfinite(weights[m]))
+            return av_error_set(err, "style: weight %d (%s) is %g; weights must be finite and "
+                                ">= 0", m, av_controller_tone_name(g->ctl, m), weights[m]);
+        norm += weights[m] * weights[m];
+    }
+    if (norm == 0) {
+        g->mix = NULL;
+        return 0;
+    }
+    norm = sqrt(norm);
+    for (int m = 0; m < n; m++)
+        sum += weights[m] / norm; /* d = w / |w|, then the blend d / Σ d */
+    g->mix_buf[0] = 0;
+    for (int m = 0; m < n; m++)
+        g->mix_buf[m + 1] = weights[m] / norm / sum;
+    g->mix = g->mix_buf;
+    return 0;
 }
 
 /* ==== Life ==== */
@@ -238,11 +420,13 @@ av_gesture *av_gesture_new(const av_model *model, const av_controller *ctl,
     g->C = model->C;
     g->dt = model->grid.dt;
     g->piece_end_s = -1;
+    g->commit_seg = -1;
+    g->mix_buf = calloc((size_t)ctl->policy.ntables, sizeof *g->mix_buf);
     g->phi = malloc((size_t)g->C * sizeof *g->phi);
     g->alpha = malloc((size_t)g->K * sizeof *g->alpha);
     g->pred = malloc((size_t)g->K * sizeof *g->pred);
     g->tmp = malloc((size_t)g->K * sizeof *g->tmp);
-    if (!g->phi || !g->alpha || !g->pred || !g->tmp) {
+    if (!g->phi || !g->alpha || !g->pred || !g->tmp || !g->mix_buf) {
         av_error_set(err, "out of memory");
         av_gesture_free(g);
         return NULL;
@@ -267,6 +451,7 @@ void av_gesture_free(av_gesture *g)
     free(g->alpha);
     free(g->pred);
     free(g->tmp);
+    free(g->mix_buf);
     free(g);
 }
 

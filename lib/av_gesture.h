@@ -14,6 +14,18 @@
  * motion come from the same policy); steps with no audio for longer than a
  * short grace period are taken as silence.
  *
+ * Beyond prosody (METHOD.md §7): a keyword or a user's request asks for one
+ * of the controller's semantic gestures (av_gesture_request); the label is
+ * served at the very next decision point — the current segment's next
+ * interruption frame or its end, whichever comes first — by entering the
+ * best-fitting instance at f'_start (av_semantic.h), so the gesture blends in
+ * and its stroke lands close to the word. A request always wins that
+ * decision; a keyword wins unless every member costs more than
+ * `keyword_cost` above the best plain choice (then it waits for the next
+ * decision, until it is `keyword_expiry_s` old). An entered gesture plays on
+ * through its stroke segment before the policy may leave it. The tone
+ * (av_gesture_set_style) blends the controller's per-tone value tables.
+ *
  * Not thread-safe: one thread owns an av_gesture. The model, controller and
  * library it refers to are read-only and may be shared by many.
  */
@@ -30,9 +42,22 @@ typedef struct av_gesture_options {
     int pitch_from_opus;    /* 1: F0 from the Opus decoder (the daemon); 0: our tracker */
     int rate;               /* PCM / Opus decode rate (default 16000) */
     double silence_grace_s; /* no audio for this long = silence (default 0.3) */
+    double keyword_cost;    /* C_sem of a keyword label (default 20; requests: infinite) */
+    double keyword_expiry_s;/* a keyword not served this long after its word is dropped
+                             * (default 1.5) */
 } av_gesture_options;
 
-#define AV_GESTURE_OPTIONS_DEFAULT {0.15, 1, 16000, 0.3}
+#define AV_GESTURE_OPTIONS_DEFAULT {0.15, 1, 16000, 0.3, 20.0, 1.5}
+
+/* Where a label comes from (av_gesture_request). */
+#define AV_GESTURE_SRC_KEYWORD 1u
+#define AV_GESTURE_SRC_REQUEST 2u
+
+/* Event flags: the bits of the protocol's 0x81 events (proto/PROTOCOL.md). */
+#define AV_GESTURE_EV_SPEAKING (1u << 0)
+#define AV_GESTURE_EV_INTERRUPT (1u << 1)  /* left the previous segment at an interruption frame */
+#define AV_GESTURE_EV_KEYWORD (1u << 2)    /* entered for a spoken keyword */
+#define AV_GESTURE_EV_REQUESTED (1u << 3)  /* entered for a request */
 
 /* A decision: from start_s on, play `segment` from clip frame `frame`. */
 typedef struct av_gesture_event {
@@ -41,6 +66,9 @@ typedef struct av_gesture_event {
     double start_s;      /* stream time it starts playing */
     double decided_s;    /* stream time the decision was made */
     int speaking;        /* audio was arriving when it was decided */
+    unsigned flags;      /* AV_GESTURE_EV_* */
+    int gesture;         /* the controller's gesture index it satisfied, -1: none */
+    double stroke_s;     /* for a satisfying event: stream time its stroke starts */
 } av_gesture_event;
 
 typedef struct av_gesture av_gesture;
@@ -63,6 +91,22 @@ void av_gesture_end_of_talk(av_gesture *g);
  * by now + look_ahead); writes up to max events; returns how many. Call it
  * often (every 10-20 ms); a decision never waits for audio. */
 int av_gesture_advance(av_gesture *g, double now, av_gesture_event *out, int max);
+
+/* Asks for one of `gestures` (n controller gesture indices,
+ * av_controller_gesture_find) at stream time t (the word's end, or now for a
+ * request). source: AV_GESTURE_SRC_KEYWORD or AV_GESTURE_SRC_REQUEST. A new
+ * label replaces a pending one. Fails on an empty set, an index out of
+ * range, or a controller without gestures. */
+int av_gesture_request(av_gesture *g, const int *gestures, int n, unsigned source, double t,
+                       av_error *err);
+/* The tone: weights per tone index (n = av_controller_tone_count); they are
+ * normalised to the unit vector d, and the value tables are blended as
+ * V = Σ_m d(m) V^m / Σ_m d(m) (the normalisation keeps the transition cost's
+ * weight; for one tone it is exactly V^m). All zeros = neutral. Negative or
+ * non-finite weights are refused. */
+int av_gesture_set_style(av_gesture *g, const double *weights, int n, av_error *err);
+/* 1 while a label waits for its gesture. */
+int av_gesture_label_pending(const av_gesture *g);
 
 /* What the controller hears, for telemetry: the current belief (K values),
  * and the last hop's F0 (Hz, 0 when unvoiced) and intensity (dB). */

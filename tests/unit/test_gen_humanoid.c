@@ -237,8 +237,8 @@ static void test_index(const av_gen_set *set)
     json_t *g = json_object_get(o, "gestures");
     CHECK(json_object_size(g) == (size_t)set->nclips, "one entry per clip");
     static const char *const kinds[] = {"idle", "beat", "present", "spread", "point", "wave",
-                                        "shrug", "nod"};
-    int kind_count[8] = {0}, beat_hands[3] = {0}, amps[3] = {0}, speeds[2] = {0}, heights[3] = {0};
+                                        "shrug", "nod", "shake"};
+    int kind_count[9] = {0}, beat_hands[3] = {0}, amps[3] = {0}, speeds[2] = {0}, heights[3] = {0};
     for (int i = 0; i < set->nclips; i++) {
         const av_gen_clip *c = &set->clips[i];
         json_t *e = json_object_get(g, c->name);
@@ -246,7 +246,7 @@ static void test_index(const av_gen_set *set)
         if (!e)
             continue;
         const char *kind = json_string_value(json_object_get(e, "kind"));
-        for (int k = 0; k < 8; k++)
+        for (int k = 0; k < 9; k++)
             kind_count[k] += kind && strcmp(kind, kinds[k]) == 0;
         CHECK(kind && strncmp(c->name, kind, strlen(kind)) == 0, "%s is named by its kind %s",
               c->name, kind);
@@ -282,7 +282,7 @@ static void test_index(const av_gen_set *set)
             CHECK(strncmp(c->name, expect, strlen(expect)) == 0, "%s named %s..", c->name, expect);
         }
     }
-    for (int k = 0; k < 8; k++)
+    for (int k = 0; k < 9; k++)
         CHECK(kind_count[k] >= 1, "at least one %s clip", kinds[k]);
     for (int k = 0; k < 3; k++)
         CHECK(beat_hands[k] >= 6 && amps[k] >= 6 && heights[k] >= 4,

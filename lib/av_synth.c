@@ -94,13 +94,27 @@ int av_synth_online(const av_model *m, const av_controller *ctl, const av_librar
                     const float *pcm, size_t n, int rate, double look_ahead_s,
                     av_play **plays, int *nplays, av_error *err)
 {
+    av_synth_online_opts o = {.look_ahead_s = look_ahead_s};
+    return av_synth_online_ex(m, ctl, lib, pcm, n, rate, &o, plays, nplays, NULL, NULL, err);
+}
+
+int av_synth_online_ex(const av_model *m, const av_controller *ctl, const av_library *lib,
+                       const float *pcm, size_t n, int rate, const av_synth_online_opts *o,
+                       av_play **plays, int *nplays, av_gesture_event **events, int *nevents,
+                       av_error *err)
+{
     av_gesture_options go = AV_GESTURE_OPTIONS_DEFAULT;
-    go.look_ahead_s = look_ahead_s;
+    go.look_ahead_s = o->look_ahead_s;
     go.pitch_from_opus = 0;
     go.rate = rate;
     av_gesture *g = av_gesture_new(m, ctl, lib, &go, err);
     if (!g)
         return -1;
+    if (o->style && av_gesture_set_style(g, o->style, av_controller_tone_count(ctl), err) != 0) {
+        av_gesture_free(g);
+        return -1;
+    }
+    int nextl = 0;
     size_t chunk = (size_t)rate / 50; /* 20 ms */
     double seconds = (double)n / rate;
     int cap = 256, ne = 0;
@@ -110,6 +124,10 @@ int av_synth_online(const av_model *m, const av_controller *ctl, const av_librar
         double t = (double)off / rate;
         if (off < n)
             rc = av_gesture_feed_pcm(g, pcm + off, off + chunk <= n ? chunk : n - off, t, err);
+        while (rc == 0 && nextl < o->nlabels && o->labels[nextl].t <= t + 0.02) {
+            const av_synth_label *l = &o->labels[nextl++];
+            rc = av_gesture_request(g, l->gestures, l->n, l->source, l->t, err);
+        }
         if (rc != 0)
             break;
         if (ne + 16 > cap) {
@@ -150,7 +168,12 @@ int av_synth_online(const av_model *m, const av_controller *ctl, const av_librar
         p[np++] = (av_play){ev[i].segment, first, last, (int)lround(ev[i].start_s / step),
                             (int)lround(end / step) - 1};
     }
-    free(ev);
+    if (events && p) {
+        *events = ev;
+        *nevents = ne;
+    } else {
+        free(ev);
+    }
     if (!p)
         return av_error_set(err, "out of memory");
     *plays = p;

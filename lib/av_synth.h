@@ -14,6 +14,7 @@
 #include "av_bvh.h"
 #include "av_controller.h"
 #include "av_dpsynth.h"
+#include "av_gesture.h"
 #include "av_library.h"
 #include "av_model.h"
 
@@ -28,6 +29,29 @@ int av_synth_offline(const av_model *m, const av_controller *ctl, const av_libra
 int av_synth_online(const av_model *m, const av_controller *ctl, const av_library *lib,
                     const float *pcm, size_t n, int rate, double look_ahead_s,
                     av_play **plays, int *nplays, av_error *err);
+
+/* The online path with the additional inputs of METHOD.md §7: a tone (the
+ * weights of av_gesture_set_style, NULL = neutral) and labels fed at their
+ * times (a keyword spotter's output, or requests). The events are returned
+ * too (malloc'd; NULL events: not wanted), for measuring when strokes land. */
+typedef struct av_synth_label {
+    double t;              /* stream time: the word's end, or the request */
+    unsigned source;       /* AV_GESTURE_SRC_KEYWORD or _REQUEST */
+    int n;
+    const int *gestures;   /* controller gesture indices */
+} av_synth_label;
+
+typedef struct av_synth_online_opts {
+    double look_ahead_s;
+    const double *style;   /* av_controller_tone_count weights, or NULL */
+    const av_synth_label *labels; /* sorted by t */
+    int nlabels;
+} av_synth_online_opts;
+
+int av_synth_online_ex(const av_model *m, const av_controller *ctl, const av_library *lib,
+                       const float *pcm, size_t n, int rate, const av_synth_online_opts *o,
+                       av_play **plays, int *nplays, av_gesture_event **events, int *nevents,
+                       av_error *err);
 
 /* Frames of the plays, in order, from the library's clips (DIR/clips/...):
  * a BVH on the first clip's skeleton. Every clip must share that skeleton. */

@@ -59,6 +59,10 @@ test('default_controller', executable('test_default_controller',
     'unit' / 'test_default_controller.c',
     include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
   suite : 'unit', env : test_env, depends : [default_controller])
+test('semantic', executable('test_semantic',
+    'unit' / 'test_semantic.c',
+    include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
+  suite : 'unit', env : test_env, depends : [default_controller], timeout : 120)
 
 
 # Integration: the built binaries, run as a user would.

@@ -203,6 +203,80 @@ static void test_file(fixture *f)
     CHECK_ERR(err.msg, "version 1");
 }
 
+/* ==== A tone whose T is known ==== */
+
+/* Raw-space tone T(x) = m + diag(sc)·x (μ_0 = 0, L_0 = I): in the model's
+ * normalised space y = W x + B it maps y to W m + sc (y − B) + B, so the
+ * toned states are written by hand here, and a controller built on them
+ * directly must equal the tone's table. */
+static void test_toy_tone(fixture *f)
+{
+    enum { D = AV_NPARAMS };
+    av_tone tone = {.name = "toy", .files = 1, .segments = 10};
+    const double m[D] = {0.3, 0.5, 0.8, 0.6, -0.2, 0.1}, sc[D] = {1.2, 1.5, 0.8, 1.1, 0.9, 1.3};
+    for (int p = 0; p < D; p++) {
+        tone.mu[p] = m[p];
+        tone.chol[p * D + p] = sc[p];
+        tone.chol0[p * D + p] = 1;
+    }
+    av_toneset ts = {.n = 1, .tones = &tone};
+    av_states ms = av_model_state_space(&f->model);
+    const av_norm *nm = &f->model.norm;
+    int K = ms.K;
+    double *mu = malloc((size_t)K * D * sizeof *mu), *cov = malloc((size_t)K * D * D * sizeof *cov);
+    for (int i = 0; i < K; i++)
+        for (int p = 0; p < D; p++) {
+            mu[i * D + p] = nm->W[p] * m[p] + sc[p] * (ms.mu[i * D + p] - nm->B[p]) + nm->B[p];
+            for (int q = 0; q < D; q++)
+                cov[(i * D + p) * D + q] = sc[p] * ms.cov[(i * D + p) * D + q] * sc[q];
+        }
+    av_states toned = {K, D, mu, cov, ms.T};
+    av_controller a, b;
+    av_error err;
+    int rc = av_controller_build(&a, &f->lib, "", "", nm, &ms, "", NULL, NULL, NULL, NULL, &err);
+    if (rc == 0)
+        rc = av_controller_add_tones(&a, &f->lib, &ms, nm, &ts, NULL, NULL, &err);
+    if (rc == 0) {
+        rc = av_controller_build(&b, &f->lib, "", "", nm, &toned, "", NULL, NULL, NULL, NULL, &err);
+        if (rc != 0)
+            av_controller_free(&a);
+    }
+    free(mu);
+    free(cov);
+    if (rc != 0) {
+        CHECK(0, "toy controllers: %s", err.msg);
+        return;
+    }
+    double maxd = 0, scale = 0;
+    for (size_t q = 0; q < (size_t)a.N * K; q++) {
+        double d = fabs(a.tone_delta[q] - b.delta[q]);
+        maxd = d > maxd ? d : maxd;
+        scale = fabs(b.delta[q]) > scale ? fabs(b.delta[q]) : scale;
+    }
+    CHECK(maxd < 1e-6 * scale, "δ^m on the toned states = δ of the hand-made states (%g)", maxd);
+    const double e1[2] = {0, 1};
+    int same = 1;
+    double worst = 0;
+    for (int trial = 0; trial < 300; trial++) {
+        double al[64], s = 0;
+        for (int i = 0; i < K; i++)
+            s += al[i] = urand();
+        for (int i = 0; i < K; i++)
+            al[i] /= s;
+        int seg = (int)(urand() * a.N), k = (int)(urand() * a.policy.nend[seg]);
+        double va = av_policy_value(&a.policy, seg, -1, al, e1);
+        double vb = av_policy_value(&b.policy, seg, -1, al, NULL);
+        worst = fabs(va - vb) > worst ? fabs(va - vb) : worst;
+        av_decision x = av_policy_decide_mix(&a.policy, seg, k, al, e1);
+        av_decision y = av_policy_decide(&b.policy, seg, k, al);
+        same &= x.segment == y.segment && x.continues == y.continues;
+    }
+    CHECK(worst < 1e-3, "V for d = e_tone equals the table built on the toned states (%g)", worst);
+    CHECK(same, "and so do the decisions");
+    av_controller_free(&a);
+    av_controller_free(&b);
+}
+
 /* ==== Tones on real data ==== */
 
 /* Duration-weighted mean hand speed of the played segments (m/s). */
@@ -308,6 +382,7 @@ int main(void)
           av_controller_tone_count(&f.ctl));
     test_labels(&f);
     test_file(&f);
+    test_toy_tone(&f);
     test_tones_real(&f);
     av_library_free(&f.lib);
     av_model_free(&f.model);

@@ -7,6 +7,7 @@ benchmarks = {
   'controller_build' : ['bench_controller', [], 1200, []],
   'prosody' : ['bench_prosody', [opus_dep], 600, []],
   'quality' : ['bench_quality', [], 600, []],
+  'semantic' : ['bench_semantic', [], 600, [default_controller]],
   'daemon' : ['bench_daemon', [avproto_dep, lws_dep, opus_dep], 600,
               [avatard_exe, default_controller]],
   'capacity' : ['bench_capacity', [jansson_dep, opus_dep], 900,

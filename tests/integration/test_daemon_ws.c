@@ -449,6 +449,8 @@ int main(void)
     test_errors();
     test_slow_listener();
     test_sigterm();
+    free(m.dur);
+    free(m.nend);
     wsc_world_free(&world);
     av_opus_stream_free(&speech);
     return av_test_end();

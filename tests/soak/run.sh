@@ -53,7 +53,7 @@ done
 mkdir -p "$out"
 
 cat >"$out/avatard.json" <<EOF
-{"port": 0, "log_level": "warn",
+{"port": 0, "log_level": "warn", "limits": {"connections_per_ip": 100000},
  "rooms": {"lobby": {"controller": "$build/configs/default-controller.avc",
                      "model": "$here/configs/default/model.avm", "voice_relay": $relay}}}
 EOF

@@ -18,13 +18,68 @@
 
 /* ==== The room's set (loop thread) ==== */
 
-avd_room_keywords *avd_keywords_room_new(const avd_room_config *rc, const char *room,
-                                         av_error *err)
+/* The config's gesture names must all be the controller's. */
+static int check_gestures(const avd_room_config *rc, const char *room, const av_controller *ctl,
+                          av_error *err)
 {
-    if (rc->nkeywords == 0)
+    for (int i = 0; i < rc->nkeywords; i++)
+        for (int j = 0; j < rc->keywords[i].ngestures; j++) {
+            const char *g = rc->keywords[i].gestures[j];
+            if (av_controller_gesture_find(ctl, g) >= 0)
+                continue;
+            char have[512] = "";
+            size_t len = 0;
+            for (int m = 0; m < av_controller_gesture_count(ctl) && len < sizeof have; m++)
+                len += (size_t)snprintf(have + len, sizeof have - len, "%s%s", m ? " " : "",
+                                        av_controller_gesture_name(ctl, m));
+            return av_error_set(err, "room '%s': keyword '%s': gesture '%s' is not one of the "
+                                "controller's (%s)", room, rc->keywords[i].word, g,
+                                have[0] ? have : "it has none");
+        }
+    return 0;
+}
+
+static void words_free(avd_keyword *w, int n)
+{
+    for (int i = 0; w && i < n; i++) {
+        free(w[i].word);
+        for (int j = 0; j < w[i].ngestures; j++)
+            free(w[i].gestures[j]);
+        free(w[i].gestures);
+    }
+    free(w);
+}
+
+#ifdef AV_HAVE_KEYWORDS
+static avd_keyword *words_copy(const avd_room_config *rc)
+{
+    avd_keyword *w = calloc((size_t)rc->nkeywords, sizeof *w);
+    int ok = w != NULL;
+    for (int i = 0; ok && i < rc->nkeywords; i++) {
+        const avd_keyword *k = &rc->keywords[i];
+        w[i].threshold = k->threshold;
+        w[i].word = strdup(k->word);
+        w[i].gestures = calloc((size_t)k->ngestures + 1, sizeof *w[i].gestures);
+        ok = w[i].word && w[i].gestures;
+        for (int j = 0; ok && j < k->ngestures; j++, w[i].ngestures++)
+            ok = (w[i].gestures[j] = strdup(k->gestures[j])) != NULL;
+    }
+    if (!ok) {
+        words_free(w, rc->nkeywords);
+        return NULL;
+    }
+    return w;
+}
+#endif
+
+avd_room_keywords *avd_keywords_room_new(const avd_room_config *rc, const char *room,
+                                         const av_controller *ctl, av_error *err)
+{
+    if (rc->nkeywords <= 0)
+        return NULL;
+    if (check_gestures(rc, room, ctl, err) != 0)
         return NULL;
 #ifndef AV_HAVE_KEYWORDS
-    (void)err;
     avd_warn("room '%s': %d keywords ignored: this avatard was built without keyword "
              "spotting (pocketsphinx was absent at build time)", room, rc->nkeywords);
     return NULL;
@@ -36,19 +91,22 @@ avd_room_keywords *avd_keywords_room_new(const avd_room_config *rc, const char *
     opt.threshold = rc->keyword_threshold;
     avd_room_keywords *k = calloc(1, sizeof *k);
     const char **names = calloc((size_t)rc->nkeywords, sizeof *names);
-    av_keywords_set *set = k && names ? av_keywords_set_new(w, rc->nkeywords, &opt, err) : NULL;
+    avd_keyword *words = words_copy(rc);
+    av_keywords_set *set = k && names && words ? av_keywords_set_new(w, rc->nkeywords, &opt, err)
+                                               : NULL;
     if (!set) {
-        if (!k || !names)
+        if (!k || !names || !words)
             av_error_set(err, "out of memory");
         else
             av_error_prefix(err, "room '%s'", room);
         free(k);
         free(names);
+        words_free(words, rc->nkeywords);
         return NULL;
     }
     for (int i = 0; i < rc->nkeywords; i++)
-        names[i] = rc->keywords[i].word;
-    *k = (avd_room_keywords){.config = rc, .set = set, .names = names, .n = rc->nkeywords};
+        names[i] = words[i].word;
+    *k = (avd_room_keywords){.set = set, .words = words, .names = names, .n = rc->nkeywords};
     return k;
 #endif
 }
@@ -60,8 +118,23 @@ void avd_keywords_room_free(avd_room_keywords *k)
 #ifdef AV_HAVE_KEYWORDS
     av_keywords_set_free(k->set);
 #endif
+    words_free(k->words, k->n);
     free(k->names);
     free(k);
+}
+
+int avd_keywords_gestures(const avd_room_keywords *k, int word, const av_controller *ctl,
+                          int *out, int max)
+{
+    if (!k || word < 0 || word >= k->n)
+        return 0;
+    int n = 0;
+    for (int j = 0; j < k->words[word].ngestures && n < max; j++) {
+        int g = av_controller_gesture_find(ctl, k->words[word].gestures[j]);
+        if (g >= 0)
+            out[n++] = g;
+    }
+    return n;
 }
 
 /* ==== The message (loop thread) ==== */

@@ -18,6 +18,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "av_controller.h"
 #include "av_error.h"
 #include "config.h"
 
@@ -26,18 +27,27 @@ struct avd_result;
 struct avd_session;
 
 /* A room's keywords, read-only once built, shared by its speakers' spotters.
- * word i of `set` is config->keywords[i] (its gestures: config->keywords[i].gestures). */
+ * Word i of `set` is words[i]: a copy of the config's, so the set outlives
+ * the config a reload replaces. Its gestures are kept by NAME: each speaker
+ * resolves them against its own controller (avd_keywords_gestures), which a
+ * reload may change under the room. */
 typedef struct avd_room_keywords {
-    const avd_room_config *config;
     struct av_keywords_set *set;
-    const char **names;               /* config's words, for welcome */
+    avd_keyword *words;               /* deep copies of the config's */
+    const char **names;               /* words[i].word, for welcome */
     int n;
 } avd_room_keywords;
 
-/* NULL with no error when the room has no keywords or spotting is not built in. */
+/* NULL with no error when the room has no keywords or spotting is not built
+ * in. Every gesture a keyword names must be one of ctl's (else an error
+ * naming the room, the word and the gestures ctl has), built in or not. */
 avd_room_keywords *avd_keywords_room_new(const avd_room_config *rc, const char *room,
-                                         av_error *err);
+                                         const av_controller *ctl, av_error *err);
 void avd_keywords_room_free(avd_room_keywords *k);
+/* Worker thread: word's gestures as indices of ctl (names ctl lacks are
+ * skipped); writes up to max, returns how many. */
+int avd_keywords_gestures(const avd_room_keywords *k, int word, const av_controller *ctl,
+                          int *out, int max);
 
 /* Loop thread: the `keyword` message for an AVD_R_KEYWORD result, to the room. */
 void avd_keywords_send(struct avd_session *speaker, const struct avd_result *r);

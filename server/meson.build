@@ -24,6 +24,7 @@ avatard_sources = files(
   'config.c',
   'fd_limit.c',
   'http.c',
+  'inputs.c',
   'keywords.c',
   'log.c',
   'metrics.c',

@@ -147,7 +147,7 @@ static void apply_room(avd_server *srv, job *j, int i)
             return;
         }
         av_error e = {0};
-        room->keywords = avd_keywords_room_new(rc, room->name, &e);
+        room->keywords = avd_keywords_room_new(rc, room->name, &res->ctl, &e);
         if (!room->keywords && e.msg[0])
             avd_error("reload: room '%s': %s (it spots no keywords)", rc->name, e.msg);
         avd_info("room '%s' opened (new in the config)", rc->name);

@@ -9,6 +9,7 @@
 #include "reload.h"
 #include "session.h"
 
+#include "av_gesture.h"
 #include "av_proto_msg.h"
 
 #include <arpa/inet.h>
@@ -89,7 +90,7 @@ avd_room *avd_server_room(avd_server *srv, const char *name)
     }
     av_error err;
     err.msg[0] = 0;
-    r->keywords = avd_keywords_room_new(&srv->cfg->default_room, name, &err);
+    r->keywords = avd_keywords_room_new(&srv->cfg->default_room, name, &r->res->ctl, &err);
     if (!r->keywords && srv->cfg->default_room.nkeywords && err.msg[0])
         avd_warn("%s", err.msg); /* checked at start: the room goes on without */
     free(r->library_url);
@@ -112,7 +113,7 @@ static int load_rooms(avd_server *srv, av_error *err)
             return av_error_set(err, "out of memory");
         }
         err->msg[0] = 0;
-        r->keywords = avd_keywords_room_new(&cfg->rooms[i], r->name, err);
+        r->keywords = avd_keywords_room_new(&cfg->rooms[i], r->name, &res->ctl, err);
         if (!r->keywords && err->msg[0])
             return -1;
     }
@@ -121,7 +122,8 @@ static int load_rooms(avd_server *srv, av_error *err)
         if (!srv->default_res)
             return -1;
         err->msg[0] = 0; /* created rooms' keywords: checked now, built per room */
-        avd_room_keywords *check = avd_keywords_room_new(&cfg->default_room, "default_room", err);
+        avd_room_keywords *check = avd_keywords_room_new(&cfg->default_room, "default_room",
+                                                         &srv->default_res->ctl, err);
         avd_keywords_room_free(check);
         if (!check && err->msg[0])
             return -1;
@@ -268,6 +270,12 @@ static void on_flush_timer(uv_timer_t *t)
     flush_rooms(t->data, avd_now_us());
 }
 
+/* Why a segment was entered: av_gesture's event flags are the protocol's bits. */
+#define EVENT_WHY (AVP_EVENT_INTERRUPT | AVP_EVENT_KEYWORD | AVP_EVENT_REQUESTED)
+_Static_assert(AV_GESTURE_EV_INTERRUPT == AVP_EVENT_INTERRUPT &&
+               AV_GESTURE_EV_KEYWORD == AVP_EVENT_KEYWORD &&
+               AV_GESTURE_EV_REQUESTED == AVP_EVENT_REQUESTED, "event flags differ");
+
 static void on_results(void *ud, avd_result *list)
 {
     avd_server *srv = ud;
@@ -282,6 +290,7 @@ static void on_results(void *ud, avd_result *list)
             avp_event ev = {.avatar = s->avatar->id, .segment = r->segment, .frame = r->frame,
                             .audio_seq = r->audio_seq, .start_time = r->start_us,
                             .flags = (uint16_t)((r->speaking ? AVP_EVENT_SPEAKING : 0) |
+                                                (r->flags & EVENT_WHY) |
                                                 (r->last_arrival_us ? AVP_EVENT_HAS_AUDIO_SEQ : 0))};
             avd_room_event(s->room, s->avatar, &ev);
             if (r->last_arrival_us && now >= r->last_arrival_us)
@@ -290,6 +299,8 @@ static void on_results(void *ud, avd_result *list)
             send_telemetry(s, r);
         } else if (r->kind == AVD_R_KEYWORD) {
             avd_keywords_send(s, r);
+        } else if (r->kind == AVD_R_UNKNOWN_GESTURE) {
+            avd_session_error(s, AVP_ERR_UNKNOWN_GESTURE, "%s", r->message);
         } else {
             avd_session_error(s, AVP_ERR_BAD_AUDIO, "%s", r->message);
         }

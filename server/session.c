@@ -1,6 +1,7 @@
 /* session: the avatar.v1 protocol on one WebSocket (see session.h). */
 #include "session.h"
 #include "clock.h"
+#include "inputs.h"
 #include "log.h"
 #include "metrics.h"
 #include "server.h"
@@ -283,11 +284,15 @@ static void send_welcome(avd_session *s)
     w->library.segments = (uint32_t)r->res->lib.nsegments;
     w->keywords = r->keywords ? r->keywords->names : NULL;
     w->nkeywords = r->keywords ? (size_t)r->keywords->n : 0;
+    const char **names = avd_inputs_names(&r->res->ctl, &w->nstyles, &w->ngestures);
+    w->styles = names;
+    w->gestures = names ? names + w->nstyles : NULL;
     avp_error e;
     char *text = avp_msg_dump(&m, &e);
     if (!text)
         avd_error("welcome for session %s: %s", s->id, e.msg);
     send_text(s, text);
+    free(names);
     free(av);
 }
 
@@ -460,12 +465,9 @@ static void on_text(avd_session *s, const char *text, size_t len)
         p.pong = (avp_pong){.client_time = m.ping.client_time, .server_time = avd_now_us()};
         send_text(s, avp_msg_dump(&p, &e));
     } else if (m.type == AVP_MSG_STYLE) {
-        if (m.style.count)
-            avd_session_error(s, AVP_ERR_UNKNOWN_STYLE, "this room has no tones (style '%s')",
-                              m.style.weights[0].name);
+        avd_inputs_style(s, &m.style);
     } else if (m.type == AVP_MSG_GESTURE) {
-        avd_session_error(s, AVP_ERR_UNKNOWN_GESTURE, "this room has no named gesture '%s'",
-                          m.gesture.name);
+        avd_inputs_gesture(s, &m.gesture);
     }
     avp_msg_free(&m);
 }

@@ -1,6 +1,7 @@
 /* worker: controller threads and their queues (see worker.h). */
 #include "worker.h"
 #include "av_gesture.h"
+#include "av_proto.h"
 #include "clock.h"
 #include "log.h"
 #include "metrics.h"
@@ -27,7 +28,13 @@ struct avd_speaker {
     avd_kws *kws;                    /* their spotter, made by the worker thread */
 };
 
-typedef enum { CMD_AUDIO, CMD_REMOVE, CMD_SWITCH } cmd_kind;
+typedef enum { CMD_AUDIO, CMD_REMOVE, CMD_SWITCH, CMD_REQUEST, CMD_STYLE } cmd_kind;
+
+/* CMD_STYLE's data: n of these */
+typedef struct style_weight {
+    char name[AVP_NAME_MAX + 1];     /* as the client sent it */
+    double weight;
+} style_weight;
 
 typedef struct cmd {
     struct cmd *next;
@@ -37,7 +44,7 @@ typedef struct cmd {
     uint64_t stamp_us, arrival_us;
     uint32_t seq;
     int end_of_talk;
-    size_t len;
+    size_t len;                      /* CMD_REQUEST: data is the name; CMD_STYLE: len weights */
     int pooled;                      /* from the worker's free list, POOLED_BYTES of data */
     uint8_t data[];
 } cmd;
@@ -153,9 +160,21 @@ static double stream_s(const avd_speaker *s, uint64_t us)
 
 /* ==== Keywords ==== */
 
+/* A spotted word asks for its gestures (by name, on this speaker's
+ * controller, which a reload may have changed) at the word's end. */
+static void request_keyword(avd_speaker *s, const avd_kws_hit *h)
+{
+    int gest[64];
+    int n = avd_keywords_gestures(s->kw, h->word, &s->res->ctl, gest, 64);
+    av_error err;
+    if (n > 0 && av_gesture_request(s->g, gest, n, AV_GESTURE_SRC_KEYWORD, h->end_s, &err) != 0)
+        avd_warn("speaker %u: keyword gesture: %s", s->key, err.msg);
+}
+
 static void post_keywords(worker *w, avd_speaker *s, const avd_kws_hit *h, int n)
 {
     for (int i = 0; i < n; i++) {
+        request_keyword(s, &h[i]);
         avd_result *r = calloc(1, sizeof *r);
         if (!r)
             return;
@@ -243,6 +262,50 @@ static void switch_speaker(worker *w, avd_speaker *s, avd_resources *res)
     atomic_fetch_add(&avd_stats.switches, 1);
 }
 
+/* ==== The worker thread, requests and tone ==== */
+
+static void request_gesture(worker *w, avd_speaker *s, const char *name)
+{
+    int g = av_controller_gesture_find(&s->res->ctl, name);
+    av_error err;
+    if (g >= 0 && av_gesture_request(s->g, &g, 1, AV_GESTURE_SRC_REQUEST,
+                                     stream_s(s, avd_now_us()), &err) == 0)
+        return;
+    avd_result *r = calloc(1, sizeof *r);
+    if (!r)
+        return;
+    r->kind = AVD_R_UNKNOWN_GESTURE;
+    r->key = s->key;
+    if (g < 0)
+        snprintf(r->message, sizeof r->message, "the avatar's controller has no gesture '%.64s'",
+                 name);
+    else
+        snprintf(r->message, sizeof r->message, "gesture '%.64s': %.120s", name, err.msg);
+    post(w->pool, r);
+}
+
+/* sw: n style_weight, copied out (cmd data is not aligned for doubles). */
+static void set_style(avd_speaker *s, const uint8_t *sw, size_t n)
+{
+    int ntones = av_controller_tone_count(&s->res->ctl);
+    if (ntones <= 0)
+        return;
+    double *d = calloc((size_t)ntones, sizeof *d);
+    if (!d)
+        return;
+    for (size_t i = 0; i < n; i++) {
+        style_weight w;
+        memcpy(&w, sw + i * sizeof w, sizeof w);
+        int m = av_controller_tone_find(&s->res->ctl, w.name);
+        if (m >= 0)
+            d[m] = w.weight;
+    }
+    av_error err;
+    if (av_gesture_set_style(s->g, d, ntones, &err) != 0)
+        avd_warn("speaker %u: style: %s", s->key, err.msg);
+    free(d);
+}
+
 static void tick_speaker(worker *w, avd_speaker *s, uint64_t now)
 {
     av_gesture_event ev[8];
@@ -261,6 +324,7 @@ static void tick_speaker(worker *w, avd_speaker *s, uint64_t now)
         r->frame = (uint32_t)ev[i].frame;
         r->start_us = s->t0_us + (uint64_t)(ev[i].start_s * 1e6);
         r->speaking = ev[i].speaking;
+        r->flags = ev[i].flags;
         r->audio_seq = s->last_seq;
         r->last_arrival_us = s->last_arrival_us;
         atomic_fetch_add(&avd_stats.decisions, 1);
@@ -332,6 +396,10 @@ static void worker_main(void *arg)
                 handle_audio(w, c);
             else if (c->kind == CMD_SWITCH)
                 switch_speaker(w, c->s, c->res);
+            else if (c->kind == CMD_REQUEST)
+                request_gesture(w, c->s, (const char *)c->data);
+            else if (c->kind == CMD_STYLE)
+                set_style(c->s, c->data, c->len);
             else
                 drop_speaker(w, c->s);
             if (c->pooled) {
@@ -544,5 +612,37 @@ void avd_workers_switch(avd_workers *p, avd_speaker *s, avd_resources *res)
     c->kind = CMD_SWITCH;
     c->s = s;
     c->res = res;
+    enqueue(&p->w[s->worker], c);
+}
+
+/* Requests and tones are rare (a click, a slider): plain allocations. */
+void avd_workers_request(avd_workers *p, avd_speaker *s, const char *name)
+{
+    size_t n = strlen(name) + 1;
+    cmd *c = calloc(1, sizeof *c + n);
+    if (!c)
+        return;
+    c->kind = CMD_REQUEST;
+    c->s = s;
+    memcpy(c->data, name, n);
+    enqueue(&p->w[s->worker], c);
+}
+
+void avd_workers_style(avd_workers *p, avd_speaker *s, const char *const *names,
+                       const double *weights, int n)
+{
+    if (n < 0)
+        n = 0;
+    cmd *c = calloc(1, sizeof *c + (size_t)n * sizeof(style_weight) + 1);
+    if (!c)
+        return;
+    c->kind = CMD_STYLE;
+    c->s = s;
+    for (int i = 0; i < n; i++) {
+        style_weight w = {.weight = weights[i]};
+        snprintf(w.name, sizeof w.name, "%s", names[i]);
+        memcpy(c->data + (size_t)i * sizeof w, &w, sizeof w);
+    }
+    c->len = (size_t)n;
     enqueue(&p->w[s->worker], c);
 }

@@ -22,7 +22,8 @@
  * drops the speaker's reference to `res` on the loop thread (see resources.h). */
 typedef enum avd_result_kind {
     AVD_R_EVENT, AVD_R_TELEMETRY, AVD_R_AUDIO_ERROR, AVD_R_RELEASE,
-    AVD_R_KEYWORD                /* a spotted keyword (keywords.h) */
+    AVD_R_KEYWORD,               /* a spotted keyword (keywords.h) */
+    AVD_R_UNKNOWN_GESTURE        /* a request the speaker's controller lacks (message) */
 } avd_result_kind;
 
 #define AVD_MAX_STATES 64
@@ -37,6 +38,7 @@ typedef struct avd_result {
     uint32_t segment, frame;
     uint64_t start_us;
     int speaking;
+    unsigned flags;             /* AV_GESTURE_EV_* (the protocol's event flag bits 0-3) */
     uint32_t audio_seq;
     uint64_t last_arrival_us;   /* arrival of the last packet the decision saw (0: none) */
     /* AVD_R_TELEMETRY */
@@ -72,6 +74,13 @@ void avd_workers_remove(avd_workers *w, avd_speaker *s);
 void avd_workers_audio(avd_workers *w, avd_speaker *s, const uint8_t *opus, size_t len,
                        uint64_t stamp_us, uint64_t arrival_us, uint32_t seq, int end_of_talk);
 void avd_results_free(avd_result *list);
+/* Asks for the controller's gesture `name` at the speaker's next decision
+ * (resolved on the worker against the speaker's own controller). */
+void avd_workers_request(avd_workers *w, avd_speaker *s, const char *name);
+/* Sets the speaker's tone: weights by tone name, mapped to its controller's
+ * tones on the worker (names it lacks are ignored; none or all zero: neutral). */
+void avd_workers_style(avd_workers *w, avd_speaker *s, const char *const *names,
+                       const double *weights, int n);
 /* Moves the speaker to res at its next decision (av_gesture_switch), keeping
  * its session and voice; the old resources are released once it has. */
 void avd_workers_switch(avd_workers *w, avd_speaker *s, avd_resources *res);

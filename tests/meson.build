@@ -84,7 +84,8 @@ integration_tests = {
   'cli_generate' : [jansson_dep],
   'loadtest' : [jansson_dep, m_dep],
   'cluster' : [libavatar_dep, avproto_dep, lws_dep, opus_dep, jansson_dep],
-  'daemon_keywords' : [libavatar_dep, avproto_dep, lws_dep, jansson_dep],
+  'daemon_keywords' : [libavatar_dep, avproto_dep, lws_dep, jansson_dep, m_dep],
+  'daemon_inputs' : [libavatar_dep, avproto_dep, lws_dep, jansson_dep, m_dep],
   'cli_keywords' : [jansson_dep],
 }
 foreach name, extra_deps : integration_tests

@@ -4,9 +4,13 @@
  * a listener in the room gets a `keyword` message for "forward", naming the
  * speaker's avatar, soon after the talk; a word not said never comes; a room
  * without keywords sends none and lists none; a bad keyword config stops
- * the start with a message naming the room and the word. */
+ * the start with a message naming the room and the word (or the gesture the
+ * controller lacks). The word asks for its gestures: an event flagged
+ * KEYWORD, of a segment of the mapped gesture ("forward" → point), follows
+ * within a bounded delay. */
 #include "kws_fixture.h"
 #include "daemon_harness.h"
+#include "gesture_events.h"
 #include "ws_client.h"
 
 #include "av_opus.h"
@@ -17,6 +21,7 @@
 static wsc_world world;
 static daemon_proc daemon_;
 static av_opus_stream speech;
+static ge_library glib;
 
 static void write_config(const char *path, const char *lobby_extra)
 {
@@ -99,10 +104,49 @@ static int welcome_lists(wsc_client *c, const char *word)
 
 /* ==== Tests ==== */
 
+typedef struct flagged { wsc_client *c; uint32_t avatar; } flagged;
+
+static int has_keyword_event(void *ud)
+{
+    flagged *f = ud;
+    ge_event e;
+    return ge_find_flagged(f->c, 0, f->avatar, AVP_EVENT_KEYWORD, &e) >= 0;
+}
+
+/* The gesture the word asked for: a KEYWORD event of a "point" segment, soon
+ * after the word (its end_time, server clock) and after the message. */
+static void check_keyword_gesture(wsc_client *lis, uint32_t ada, json_int_t word_end, int kmsg,
+                                  double server_offset)
+{
+    flagged f = {lis, ada};
+    wsc_wait(&world, 3.0, has_keyword_event, &f);
+    ge_event e;
+    int before = ge_find_flagged(lis, 0, ada, AVP_EVENT_KEYWORD, &e);
+    CHECK(before >= 0, "an event flagged KEYWORD follows within 3 s of the keyword message");
+    if (before < 0)
+        return;
+    CHECK(ge_segment_is(&glib, e.ev.segment, "point"),
+          "its segment is of the mapped gesture 'point' (%s)", ge_clip_of(&glib, e.ev.segment));
+    double start = ((double)e.ev.start_time - (double)word_end) * 1e-6;
+    double arrival = e.at + server_offset - word_end * 1e-6;
+    CHECK(start > -0.5 && start < 3.0, "it starts close to the word's end (%+.3f s)", start);
+    CHECK(ge_find_flagged(lis, 0, ada, AVP_EVENT_REQUESTED, &e) < 0,
+          "no event claims a request");
+    printf("keyword -> gesture: segment %u (%s) starts %+.3f s after the word's end, arrives "
+           "%.3f s after it (%.3f s after the keyword message)\n", e.ev.segment,
+           ge_clip_of(&glib, e.ev.segment), start, arrival,
+           e.at - lis->msgs[kmsg].at);
+}
+
 static void test_keyword_event(void)
 {
     wsc_client lis = {0}, spk = {0};
     join(&lis, "lobby", "listener", NULL);
+    int wi = wait_text(&lis, "\"welcome\"", 5);
+    json_t *wj = message(&lis, wi);
+    double server_offset = wi >= 0 ? json_integer_value(json_object_get(wj, "server_time")) * 1e-6
+                                         - lis.msgs[wi].at : 0;
+    json_decref(wj);
     CHECK(welcome_lists(&lis, "forward") && welcome_lists(&lis, "hello"),
           "the lobby's welcome lists its keywords");
     join(&spk, "lobby", "speaker", "ada");
@@ -126,6 +170,7 @@ static void test_keyword_event(void)
               "it lasts like a spoken word: %.3f s", (t1 - t0) * 1e-6);
         printf("keyword '%s' (%.2f s long) arrived %.2f s after the talk's end\n", word,
                (t1 - t0) * 1e-6, waited);
+        check_keyword_gesture(&lis, (uint32_t)ada, t1, i, server_offset);
     }
     json_decref(k);
     wsc_wait(&world, 0.5, NULL, NULL);
@@ -181,10 +226,14 @@ int main(void)
         return 1;
     }
     free(pcm);
+    if (ge_library_load(&glib) != 0)
+        return 1;
     const char *dir = av_test_tmpdir();
     refuses(dir, ", \"keywords\": {\"qzxvword\": [\"wave\"]}", "qzxvword");
     refuses(dir, ", \"keywords\": {\"hello\": [\"wave\"]}, \"keyword_thresholds\": {\"bye\": 1e-9}",
             "'bye' is not one of the room's keywords");
+    refuses(dir, ", \"keywords\": {\"hello\": [\"wave\", \"juggle\"]}",
+            "room 'lobby': keyword 'hello': gesture 'juggle' is not one of the controller's");
     char cfg[4200];
     snprintf(cfg, sizeof cfg, "%s/avatard.json", dir);
     write_config(cfg, ", \"keywords\": {\"forward\": [\"point\"], \"hello\": [\"wave\"]},"
@@ -203,5 +252,6 @@ int main(void)
     wsc_world_free(&world);
     CHECK(daemon_stop(&daemon_, NULL) == 0, "the daemon stops cleanly");
     av_opus_stream_free(&speech);
+    ge_library_free(&glib);
     return av_test_end();
 }

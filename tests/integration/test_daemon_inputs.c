@@ -203,8 +203,9 @@ static void test_refusals(wsc_client *lis, wsc_client *spk)
     from = lis->nmsgs;
     wsc_send_text(lis, "{\"type\":\"gesture\",\"name\":\"wave\"}");
     wsc_send_text(lis, "{\"type\":\"style\",\"weights\":{\"active\":1}}");
-    CHECK(wait_text_from(lis, from, "\"not_speaker\"", 3) >= 0 &&
-              wsc_find(lis, wsc_find(lis, from, "\"not_speaker\"") + 1, "\"not_speaker\"") >= 0,
+    sync_pong(lis);
+    int first = wsc_find(lis, from, "\"not_speaker\"");
+    CHECK(first >= 0 && wsc_find(lis, first + 1, "\"not_speaker\"") >= 0,
           "a listener's gesture and style are not_speaker");
     /* style: known tones pass silently, an unknown one is named and ignored */
     from = spk->nmsgs;

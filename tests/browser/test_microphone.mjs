@@ -3,7 +3,9 @@
 // WebCodecs Opus and sends audio frames; the daemon's /metrics must show the
 // frames received and decisions made, and the page's own avatar appears and
 // plays events. Releasing Talk ends the spurt with a bare END_OF_TALK
-// marker, which the daemon must accept (no error comes back).
+// marker, which the daemon must accept (no error comes back). As a speaker
+// the page shows one button per welcome.gestures; clicking one makes the
+// daemon send an event flagged REQUESTED (seen on the page's own socket).
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import { launch, metrics, requireData, startDaemon, until, watchErrors } from './harness.mjs';
@@ -17,6 +19,14 @@ test('Talk sends the microphone as Opus, and the daemon decides from it', async 
   try {
     const page = await browser.newPage();
     const errors = watchErrors(page);
+    let lastWelcome = null, requested = 0;
+    page.on('websocket', (ws) => ws.on('framereceived', ({ payload }) => {
+      if (typeof payload === 'string') {
+        if (payload.includes('"welcome"')) lastWelcome = JSON.parse(payload);
+      } else if (payload[0] === 0x81) { // events: flags at 24 of each 28-byte record
+        for (let i = 4; i + 28 <= payload.length; i += 28) requested += (payload.readUInt16LE(i + 24) & 8) ? 1 : 0;
+      }
+    }));
     await page.goto(`${daemon.url}?name=Mic`);
     await until(() => page.evaluate(() => avatarClient.joined()), 20000, 'joined');
     const before = await metrics(daemon.port);
@@ -33,6 +43,15 @@ test('Talk sends the microphone as Opus, and the daemon decides from it', async 
       avatarClient.avatars().find((a) => a.name === 'Mic' && a.transitions > 0)), 10000, 'own avatar moving');
     console.log(`audio frames in: ${after.avatar_audio_frames_in_total}, decisions: ` +
       `${after.avatar_decisions_total}, own avatar transitions: ${mine.transitions}`);
+
+    const gestures = lastWelcome?.gestures ?? [];
+    assert.ok(gestures.length > 0, 'the speaker\'s welcome lists gestures');
+    assert.equal(await page.locator('#gestures button').count(), gestures.length, 'one button per gesture');
+    assert.ok((await page.locator('#styles input').count()) === (lastWelcome.styles ?? []).length,
+      'one slider per style');
+    await page.click(`#gestures button:text-is("${gestures[0]}")`);
+    await until(() => requested > 0, 5000, 'an event flagged REQUESTED after the click');
+    console.log(`clicked '${gestures[0]}': ${requested} REQUESTED event(s)`);
 
     await page.click('#talk');
     await until(async () => (await page.textContent('#talk')) === 'Talk', 5000, 'Talk released');

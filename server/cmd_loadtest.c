@@ -220,6 +220,12 @@ static void inputs_free(lt_inputs *in)
 
 /* ==== Avatars seen by a listener (and our speakers' ids) ==== */
 
+/* Latency samples in ms, sorted for quantiles at the end. */
+typedef struct lt_latencies {
+    float *v;
+    size_t n, cap;
+} lt_latencies;
+
 typedef struct lt_avatar {
     uint32_t id;
     int used, gone;
@@ -227,6 +233,8 @@ typedef struct lt_avatar {
     int has_start, has_seq;
     uint64_t last_start;
     uint32_t last_seq;
+    int has_relay_seq;
+    uint32_t last_relay_seq; /* of the last relayed packet of this avatar */
     double last_event;      /* monotonic s: last event (or join) */
 } lt_avatar;
 
@@ -337,8 +345,9 @@ struct lt_run {
     long frames_sent, frames_dropped, events, relay_frames, late, errors, disconnects;
     long bad_segment, out_of_order, silent;
     long churn_connects, churn_disconnects;
-    float *lat;
-    size_t nlat, caplat;
+    lt_latencies ev_lat;    /* audio packet sent -> event received */
+    lt_latencies relay_lat; /* audio packet sent -> its relay received */
+    long relay_lost;        /* relay frames missing between two a listener got */
     char first_error[300];
 };
 
@@ -439,17 +448,17 @@ static void conn_free(lt_conn *c)
 
 /* ==== What the listeners check ==== */
 
-static void record_latency(lt_run *r, double ms)
+static void record_latency(lt_latencies *l, double ms)
 {
-    if (r->nlat == r->caplat) {
-        size_t cap = r->caplat ? 2 * r->caplat : 4096;
-        float *a = realloc(r->lat, cap * sizeof *a);
+    if (l->n == l->cap) {
+        size_t cap = l->cap ? 2 * l->cap : 4096;
+        float *a = realloc(l->v, cap * sizeof *a);
         if (!a)
             return;
-        r->lat = a;
-        r->caplat = cap;
+        l->v = a;
+        l->cap = cap;
     }
-    r->lat[r->nlat++] = (float)ms;
+    l->v[l->n++] = (float)ms;
 }
 
 /* Latency of an event: from when we sent the audio packet ending its
@@ -469,7 +478,7 @@ static void event_latency(lt_conn *c, lt_avatar *a, const avp_event *ev, double 
     const lt_conn *sp = &c->run->conn[who->speaker];
     unsigned slot = ev->audio_seq & (RING - 1);
     if (sp->sent_seq[slot] == ev->audio_seq && sp->sent_at[slot] > 0)
-        record_latency(c->run, (now - sp->sent_at[slot]) * 1000.0);
+        record_latency(&c->run->ev_lat, (now - sp->sent_at[slot]) * 1000.0);
 }
 
 static void on_event(lt_conn *c, const avp_event *ev, double now, double server_now)
@@ -489,6 +498,36 @@ static void on_event(lt_conn *c, const avp_event *ev, double now, double server_
     if (c->has_offset && server_now > (double)ev->start_time)
         r->late++;
     event_latency(c, a, ev, now);
+}
+
+/* A relayed voice packet: its latency from our sending it, and the packets
+ * of that avatar missing since the last one this listener got (each
+ * speaker numbers its packets one by one, silences included: none sent). */
+static void on_relay(lt_conn *c, const uint8_t *buf, size_t len, double now)
+{
+    lt_run *r = c->run;
+    avp_relay rl;
+    avp_error e;
+    if (avp_relay_decode(buf, len, &rl, &e) != 0) {
+        note_error(r, "a relay frame: %s", e.msg);
+        return;
+    }
+    r->relay_frames++;
+    lt_avatar *a = avmap_get(&c->avatars, rl.avatar);
+    if (a) {
+        uint32_t gap = rl.seq - a->last_relay_seq - 1;
+        if (a->has_relay_seq && gap < (1u << 20))
+            r->relay_lost += gap;
+        a->has_relay_seq = 1;
+        a->last_relay_seq = rl.seq;
+    }
+    lt_avatar *who = avmap_find(&r->ours, rl.avatar);
+    if (!who)
+        return;
+    const lt_conn *sp = &r->conn[who->speaker];
+    unsigned slot = rl.seq & (RING - 1);
+    if (sp->sent_seq[slot] == rl.seq && sp->sent_at[slot] > 0)
+        record_latency(&r->relay_lat, (now - sp->sent_at[slot]) * 1000.0);
 }
 
 static void check_silence(lt_conn *c, double now)
@@ -590,7 +629,7 @@ static void on_binary(lt_conn *c, const uint8_t *buf, size_t len, double now)
         for (size_t i = 0; i < n; i++)
             on_event(c, &ev[i], now, server_now);
     } else if (type == AVP_FRAME_RELAY) {
-        r->relay_frames++;
+        on_relay(c, buf, len, now);
     } else if (type < 0) {
         note_error(r, "a binary frame: %s", e.msg);
     }
@@ -978,7 +1017,8 @@ static void run_free(lt_run *r)
         conn_free(&r->conn[i]);
     free(r->conn);
     free(r->ours.slot);
-    free(r->lat);
+    free(r->ev_lat.v);
+    free(r->relay_lat.v);
 }
 
 /* ==== Summary ==== */
@@ -990,21 +1030,36 @@ static int by_value(const void *a, const void *b)
 }
 
 /* Nearest-rank quantile of the sorted latencies. */
-static double quantile(const lt_run *r, double q)
+static double quantile(const lt_latencies *l, double q)
 {
-    size_t i = (size_t)ceil(q * (double)r->nlat);
-    return r->lat[i ? i - 1 : 0];
+    size_t i = (size_t)ceil(q * (double)l->n);
+    return l->v[i ? i - 1 : 0];
+}
+
+static json_t *latency_json(lt_latencies *l)
+{
+    qsort(l->v, l->n, sizeof *l->v, by_value);
+    if (!l->n)
+        return json_pack("{s:n, s:n, s:n, s:i}", "p50", "p99", "max", "samples", 0);
+    return json_pack("{s:f, s:f, s:f, s:I}", "p50", quantile(l, 0.5), "p99", quantile(l, 0.99),
+                     "max", (double)l->v[l->n - 1], "samples", (json_int_t)l->n);
+}
+
+static void latency_line(const char *what, lt_latencies *l)
+{
+    qsort(l->v, l->n, sizeof *l->v, by_value);
+    if (l->n)
+        printf("  %-19s p50 %.1f ms, p99 %.1f ms, max %.1f ms (%zu samples)\n", what,
+               quantile(l, 0.5), quantile(l, 0.99), (double)l->v[l->n - 1], l->n);
+    else
+        printf("  %-19s no samples\n", what);
 }
 
 static void print_summary(lt_run *r, double seconds, int as_json)
 {
-    qsort(r->lat, r->nlat, sizeof *r->lat, by_value);
     long violations = r->bad_segment + r->out_of_order + r->silent;
     if (as_json) {
-        json_t *lat = r->nlat ? json_pack("{s:f, s:f, s:f, s:I}", "p50", quantile(r, 0.5), "p99",
-                                          quantile(r, 0.99), "max", (double)r->lat[r->nlat - 1],
-                                          "samples", (json_int_t)r->nlat)
-                              : json_pack("{s:n, s:n, s:n, s:i}", "p50", "p99", "max", "samples", 0);
+        json_t *lat = latency_json(&r->ev_lat);
         json_t *o = json_pack(
             "{s:i, s:i, s:f, s:I, s:I, s:o, s:I, s:I, s:I, s:I, s:I, s:{s:I, s:I, s:I}, s:s?}",
             "speakers", r->nspeakers, "listeners", r->nlisteners, "seconds", seconds,
@@ -1015,6 +1070,8 @@ static void print_summary(lt_run *r, double seconds, int as_json)
             (json_int_t)r->relay_frames, "violations", "bad_segment", (json_int_t)r->bad_segment,
             "out_of_order", (json_int_t)r->out_of_order, "silent", (json_int_t)r->silent,
             "first_error", r->first_error[0] ? r->first_error : NULL);
+        json_object_set_new(o, "relay_latency_ms", latency_json(&r->relay_lat));
+        json_object_set_new(o, "relay_lost", json_integer(r->relay_lost));
         json_object_set_new(o, "churn_listeners", json_integer(r->nchurn));
         json_object_set_new(o, "churn_connects", json_integer(r->churn_connects));
         json_object_set_new(o, "churn_disconnects", json_integer(r->churn_disconnects));
@@ -1027,13 +1084,11 @@ static void print_summary(lt_run *r, double seconds, int as_json)
     printf("  audio frames sent   %ld (%ld dropped: server not reading)\n", r->frames_sent,
            r->frames_dropped);
     printf("  events received     %ld\n", r->events);
-    if (r->nlat)
-        printf("  event latency       p50 %.1f ms, p99 %.1f ms, max %.1f ms (%zu samples)\n",
-               quantile(r, 0.5), quantile(r, 0.99), (double)r->lat[r->nlat - 1], r->nlat);
-    else
-        printf("  event latency       no samples\n");
+    latency_line("event latency", &r->ev_lat);
     printf("  late events         %ld\n", r->late);
-    printf("  relayed frames      %ld\n", r->relay_frames);
+    printf("  relayed frames      %ld (%ld lost)\n", r->relay_frames, r->relay_lost);
+    if (r->relay_frames)
+        latency_line("relay latency", &r->relay_lat);
     printf("  violations          %ld (bad segment %ld, out of order %ld, silent > %.0f s %ld)\n",
            violations, r->bad_segment, r->out_of_order, SILENCE_BOUND_S, r->silent);
     printf("  errors              %ld%s%s\n", r->errors, r->first_error[0] ? ", first: " : "",
@@ -1085,8 +1140,12 @@ static void usage(FILE *out)
         "not increasing per avatar, an avatar with no event for over %.0f s. Event latency\n"
         "runs from our sending the audio packet an event's decision saw last (audio_seq)\n"
         "to the event's arrival, while the avatar talks; late events arrive after their\n"
-        "start time (server clock from welcome and ping/pong). Progress goes to stderr on\n"
-        "a terminal. Exit status 1 when there were errors, disconnects or violations.\n",
+        "start time (server clock from welcome and ping/pong). In a room that relays\n"
+        "voices, relay latency runs from our sending a packet to a listener receiving it,\n"
+        "and relay_lost counts the packets of an avatar missing between two a listener\n"
+        "got (packets we dropped ourselves, frames_dropped, count too). Progress goes to\n"
+        "stderr on a terminal. Exit status 1 when there were errors, disconnects or\n"
+        "violations.\n",
         SILENCE_BOUND_S);
 }
 

@@ -161,12 +161,15 @@ static void run_step(const step *st, const char *cfg_dir, double seconds, double
     if (run_loadtest(st, &d, seconds, &o) == 0) {
         double us = o.us_per_packet;
         int n = st->speakers > 0 ? st->speakers : 1;
-        printf("%-22s %9.0f%% %9.1f %6.2fx %7.1f KiB %8.1f %8.1f %6.0f %6.0f %8.0f %8.0f%%\n",
+        printf("%-22s %9.0f%% %9.1f %6.2fx %7.1f KiB %8.1f %8.1f %6.0f %6.0f %8.0f %8.1f %6.0f "
+               "%8.0f%%\n",
                st->label, o.pct, us, us / dec_us, (double)o.rss_kb / n,
                num(o.summary, "event_latency_ms", "p50"), num(o.summary, "event_latency_ms", "p99"),
                num(o.summary, "late_events", NULL),
                num(o.summary, "errors", NULL) + num(o.summary, "disconnects", NULL),
-               num(o.summary, "relay_frames_received", NULL), o.tool_pct);
+               num(o.summary, "relay_frames_received", NULL),
+               num(o.summary, "relay_latency_ms", "p99"), num(o.summary, "relay_lost", NULL),
+               o.tool_pct);
         json_decref(o.summary);
     }
     daemon_stop(&d, NULL);
@@ -201,8 +204,9 @@ int main(void)
     double dec_us = bench_decode_alone(rec, nrec, 40, 500) / 20000 * 1e6;
     printf("capacity: %g s per step (+2 s ramp), Opus decode alone %.1f us per 20 ms packet "
            "(16 kHz)\n", seconds, dec_us);
-    printf("%-22s %10s %9s %7s %11s %8s %8s %6s %6s %8s %9s\n", "step", "daemon CPU", "us/packet",
-           "ratio", "RSS/spk", "p50 ms", "p99 ms", "late", "errors", "relayed", "tool CPU");
+    printf("%-22s %10s %9s %7s %11s %8s %8s %6s %6s %8s %8s %6s %9s\n", "step", "daemon CPU",
+           "us/packet", "ratio", "RSS/spk", "p50 ms", "p99 ms", "late", "errors", "relayed",
+           "relay p99", "lost", "tool CPU");
     int steps[16];
     int nsteps = parse_steps(steps, 16);
     for (int i = 0; i < nsteps; i++) {
@@ -221,7 +225,8 @@ int main(void)
     printf("(daemon CPU and us/packet: between 10%% and 90%% of the step's audio packets "
            "received, all daemon threads; ratio: us/packet over decode alone; RSS/spk: peak RSS growth per speaker; "
            "p50/p99: the load tool's event latency, packet sent -> event received; errors: "
-           "errors + disconnects; relayed: voice frames the listeners received; tool CPU: the "
+           "errors + disconnects; relayed: voice frames the listeners received, relay p99 their "
+           "latency (ms, packet sent -> relay received), lost: relay frames missing; tool CPU: the "
            "load tool's, same window)\n");
     for (int i = 0; i < nrec; i++)
         av_opus_stream_free(&rec[i]);

@@ -2,7 +2,7 @@
  * an AMI conversation (its RTTM turns) and two listeners for a few seconds;
  * the --json summary is complete and consistent (frames sent, events
  * received, no errors or disconnects, latency quantiles finite and
- * ordered, no violation) and agrees with what the daemon counted in
+ * ordered, no violation, every relayed packet heard) and agrees with what the daemon counted in
  * /metrics. Bad inputs fail with a clear message and no run. */
 #include "av_test.h"
 #include "cli_run.h"
@@ -48,6 +48,15 @@ static void short_run(int port, const char *wav, const char *rttm)
     CHECK(isfinite(p50) && isfinite(p99) && isfinite(max), "latency %g %g %g", p50, p99, max);
     CHECK(p50 >= 0 && p50 <= p99 && p99 <= max && max < 5000, "latency ordered: %g %g %g", p50,
           p99, max);
+    /* the room relays voices: the listeners hear every packet, in time */
+    double relayed = num(o, "relay_frames_received");
+    CHECK(relayed > 0 && relayed <= sent * 4, "relay frames received %g (sent %g)", relayed, sent);
+    CHECK(num(o, "relay_lost") == 0, "relay frames lost %g", num(o, "relay_lost"));
+    json_t *rl = json_object_get(o, "relay_latency_ms");
+    CHECK(num(rl, "samples") > 0 && num(rl, "p50") >= 0 && num(rl, "p50") <= num(rl, "p99") &&
+              num(rl, "p99") <= num(rl, "max") && num(rl, "max") < 5000,
+          "relay latency %g %g %g over %g", num(rl, "p50"), num(rl, "p99"), num(rl, "max"),
+          num(rl, "samples"));
     json_t *v = json_object_get(o, "violations");
     CHECK(num(v, "bad_segment") == 0 && num(v, "out_of_order") == 0 && num(v, "silent") == 0,
           "violations");

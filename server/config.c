@@ -25,7 +25,7 @@ void avd_config_default(avd_config *cfg)
     cfg->port = 8080;
     cfg->web_root = strdup(AV_SOURCE_ROOT "/client-web");
     cfg->look_ahead_ms = 150;
-    cfg->event_batch_ms = 25;
+    cfg->event_batch_ms = 40;
     cfg->log_level = AVD_LOG_INFO;
     cfg->max_connections = 4096;
     cfg->max_speakers_per_room = 1024;

@@ -59,7 +59,7 @@ typedef struct avd_config {
     int auth_enabled;
     char *auth_secret;
     int look_ahead_ms;        /* decisions this far ahead of their start, default 150 */
-    int event_batch_ms;       /* most a room's events wait to share a frame, default 25 */
+    int event_batch_ms;       /* most a room's events wait to share a frame, default 40 */
     avd_log_level log_level;
     int max_connections;
     int max_speakers_per_room;

@@ -269,6 +269,15 @@ static int parse_motion(lexer *lx, av_bvh *b)
                             lx->line, b->frame_time);
     b->nframes = (int)frames;
     size_t cells = (size_t)frames * (size_t)(b->nchannels ? b->nchannels : 1);
+    /* Every value takes at least two bytes ("0 "): a big count the rest of
+     * the text cannot hold is refused before it costs an allocation (found
+     * by fuzz_bvh: a 48-byte file declaring 10^8 frames asked for 4 GB).
+     * Small shortfalls go on to the clearer "file has N frames" message. */
+    size_t room = (size_t)(lx->end - lx->p) / 2 + 1;
+    if (b->nchannels && cells > room && cells > 65536)
+        return av_error_set(lx->err, "%s:%d: 'Frames: %ld' of %d channels, but the rest of "
+                            "the file holds at most %zu values", lx->name, lx->line, frames,
+                            b->nchannels, room);
     b->motion = calloc(cells, sizeof *b->motion);
     if (!b->motion)
         return av_error_set(lx->err, "%s: out of memory for %ld frames", lx->name, frames);

@@ -155,6 +155,10 @@ static void test_errors(void)
                  "frame 1, value 3: expected a number, got 'abc'", NULL);
     expect_error("bad frame count", NULL, "MOTION\nFrames: many\n", "expected a frame count",
                  "'many'");
+    /* found by fuzz_bvh: a huge count in a tiny file must not allocate for it */
+    expect_error("frame count beyond the file", NULL,
+                 "MOTION\nFrames: 99999999\nFrame Time: 0.1\n1 2 3 4 5 6\n",
+                 "'Frames: 99999999' of 6 channels", "holds at most");
     expect_error("bad frame time", NULL, "MOTION\nFrames: 1\nFrame Time: 0\n1 2 3 4 5 6\n",
                  "frame time 0 must be positive", NULL);
     expect_error("channel count too large",

@@ -79,7 +79,7 @@ integration_tests = {
   'daemon_reload' : [libavatar_dep, avproto_dep, lws_dep, opus_dep, jansson_dep, m_dep],
   'daemon_auth' : [avproto_dep, lws_dep],
   'daemon_limits' : [avproto_dep, lws_dep],
-  'daemon_tls' : [lws_dep],
+  'daemon_tls' : [avproto_dep, lws_dep], # ws_client.h speaks the codec
   'atomic_writes' : [libavatar_dep],
   'cli_generate' : [jansson_dep],
   'loadtest' : [jansson_dep, m_dep],

@@ -10,6 +10,7 @@
 #include "av_test.h"
 #include "daemon_harness.h"
 #include "ws_client.h"
+#include "gesture_events.h"
 
 #include "av_audio_file.h"
 #include "av_opus.h"
@@ -216,14 +217,8 @@ static void talk(wsc_client **sp, int nsp, int first, int count)
     for (int p = 0; p < count; p++) {
         for (int s = 0; s < nsp; s++) {
             int k = (first + p + s * 997) % speech.npackets;
-            avp_audio a = {.flags = p == count - 1 ? AVP_AUDIO_END_OF_TALK : 0, .duration = 960,
-                           .seq = (uint32_t)(first + p), .opus = speech.data + speech.offset[k],
-                           .opus_len = (size_t)speech.len[k]};
-            uint8_t buf[AVP_AUDIO_HEADER + AVP_OPUS_MAX];
-            avp_error e;
-            size_t n = avp_audio_encode(&a, buf, sizeof buf, &e);
-            if (n)
-                wsc_send(sp[s], buf, n, 1);
+            wsc_send_audio(sp[s], speech.data + speech.offset[k], (size_t)speech.len[k],
+                           (uint32_t)(first + p), p == count - 1, 960);
         }
         double due = t0 + (p + 1) * 0.02;
         if (wsc_now() < due)
@@ -233,25 +228,11 @@ static void talk(wsc_client **sp, int nsp, int first, int count)
 
 /* ==== Event streams ==== */
 
-typedef struct got { avp_event ev; double at; } got;
+typedef ge_event got;
 
-/* The avatar's events a client received, in order, with their arrival times. */
 static int events_of(const wsc_client *c, uint32_t avatar, got *out, int cap)
 {
-    int n = 0;
-    avp_event ev[AVP_EVENTS_MAX];
-    for (int i = 0; i < c->nmsgs; i++) {
-        const wsc_msg *m = &c->msgs[i];
-        size_t k;
-        avp_error e;
-        if (!m->binary || m->data[0] != AVP_FRAME_EVENTS ||
-            avp_events_decode(m->data, m->len, ev, AVP_EVENTS_MAX, &k, &e) != 0)
-            continue;
-        for (size_t j = 0; j < k && n < cap; j++)
-            if (ev[j].avatar == avatar)
-                out[n++] = (got){ev[j], m->at};
-    }
-    return n;
+    return ge_events(c, 0, avatar, out, cap);
 }
 
 static int cmp_double(const void *a, const void *b)

@@ -75,14 +75,8 @@ static void talk(wsc_client *c)
 {
     double t0 = wsc_now();
     for (int p = 0; p < speech.npackets; p++) {
-        avp_audio a = {.flags = p == speech.npackets - 1 ? AVP_AUDIO_END_OF_TALK : 0,
-                       .duration = 960, .seq = (uint32_t)p,
-                       .opus = speech.data + speech.offset[p], .opus_len = (size_t)speech.len[p]};
-        uint8_t buf[AVP_AUDIO_HEADER + AVP_OPUS_MAX];
-        avp_error e;
-        size_t n = avp_audio_encode(&a, buf, sizeof buf, &e);
-        if (n)
-            wsc_send(c, buf, n, 1);
+        wsc_send_audio(c, speech.data + speech.offset[p], (size_t)speech.len[p], (uint32_t)p,
+                       p == speech.npackets - 1, 960);
         double due = t0 + (p + 1) * 0.02;
         if (wsc_now() < due)
             wsc_wait(&world, due - wsc_now(), NULL, NULL);

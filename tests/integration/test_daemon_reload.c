@@ -141,13 +141,8 @@ static void talk(wsc_client *c, double seconds)
     int count = (int)(seconds / 0.02);
     for (int p = 0; p < count; p++, next_packet++) {
         int k = next_packet % speech.npackets;
-        avp_audio a = {.duration = 960, .seq = (uint32_t)next_packet,
-                       .opus = speech.data + speech.offset[k], .opus_len = (size_t)speech.len[k]};
-        uint8_t buf[AVP_AUDIO_HEADER + AVP_OPUS_MAX];
-        avp_error e;
-        size_t n = avp_audio_encode(&a, buf, sizeof buf, &e);
-        if (n)
-            wsc_send(c, buf, n, 1);
+        wsc_send_audio(c, speech.data + speech.offset[k], (size_t)speech.len[k],
+                       (uint32_t)next_packet, 0, 960);
         double due = t0 + (p + 1) * 0.02;
         if (wsc_now() < due)
             wsc_wait(&world, due - wsc_now(), NULL, NULL);

@@ -93,21 +93,9 @@ static void load_speech(void)
     free(pcm);
 }
 
-static void send_audio_d(wsc_client *c, const uint8_t *opus, size_t len, uint32_t seq, int eot,
-                         uint16_t duration)
-{
-    avp_audio a = {.flags = eot ? AVP_AUDIO_END_OF_TALK : 0, .duration = duration, .seq = seq,
-                   .opus = opus, .opus_len = len};
-    uint8_t buf[AVP_AUDIO_HEADER + AVP_OPUS_MAX];
-    avp_error e;
-    size_t n = avp_audio_encode(&a, buf, sizeof buf, &e);
-    if (n)
-        wsc_send(c, buf, n, 1);
-}
-
 static void send_audio(wsc_client *c, const uint8_t *opus, size_t len, uint32_t seq, int eot)
 {
-    send_audio_d(c, opus, len, seq, eot, 960);
+    wsc_send_audio(c, opus, len, seq, eot, 960);
 }
 
 /* Sends `count` packets at real-time pace (20 ms each), servicing meanwhile. */
@@ -321,7 +309,7 @@ static void act_garbage_opus(wsc_client *c)
     /* A valid TOC (SILK 20 ms mono, code 1: two equal frames, 40 ms) that
      * frames an odd number of bytes, which no decoder accepts. */
     uint8_t pkt[8] = {0x09, 1, 2, 3, 4, 5, 6, 7};
-    send_audio_d(c, pkt, sizeof pkt, 0, 0, 1920);
+    wsc_send_audio(c, pkt, sizeof pkt, 0, 0, 1920);
     uint8_t bad[3] = {0x01, 0x00, 0x00}; /* truncated audio frame */
     wsc_send(c, bad, sizeof bad, 1);
 }

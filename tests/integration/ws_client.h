@@ -10,6 +10,7 @@
 #define WS_CLIENT_H
 
 #include <libwebsockets.h>
+#include "av_proto.h"
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -202,6 +203,20 @@ static inline void wsc_send(wsc_client *c, const void *data, size_t len, int bin
 }
 
 static inline void wsc_send_text(wsc_client *c, const char *text) { wsc_send(c, text, strlen(text), 0); }
+
+/* One audio frame (PROTOCOL.md 0x01): an Opus packet of `duration` 48 kHz
+ * samples, its sequence number, END_OF_TALK when eot. */
+static inline void wsc_send_audio(wsc_client *c, const uint8_t *opus, size_t len, uint32_t seq,
+                                  int eot, uint16_t duration)
+{
+    avp_audio a = {.flags = eot ? AVP_AUDIO_END_OF_TALK : 0, .duration = duration, .seq = seq,
+                   .opus = opus, .opus_len = len};
+    uint8_t buf[AVP_AUDIO_HEADER + AVP_OPUS_MAX];
+    avp_error e;
+    size_t n = avp_audio_encode(&a, buf, sizeof buf, &e);
+    if (n)
+        wsc_send(c, buf, n, 1);
+}
 
 static void wsc_tick(lws_sorted_usec_list_t *sul) { (void)sul; }
 

@@ -21,13 +21,7 @@ static int welcomed(void *ud)
 
 static void send_packet(wsc_client *c, const uint8_t *opus, size_t len, uint32_t seq, int eot)
 {
-    avp_audio a = {.flags = eot ? AVP_AUDIO_END_OF_TALK : 0, .duration = 960, .seq = seq,
-                   .opus = opus, .opus_len = len};
-    uint8_t buf[AVP_AUDIO_HEADER + AVP_OPUS_MAX];
-    avp_error e;
-    size_t n = avp_audio_encode(&a, buf, sizeof buf, &e);
-    if (n)
-        wsc_send(c, buf, n, 1);
+    wsc_send_audio(c, opus, len, seq, eot, 960);
 }
 
 int main(int argc, char **argv)

@@ -20,7 +20,9 @@ cc = meson.get_compiler('c')
 add_project_arguments('-D_GNU_SOURCE', language : 'c')
 if get_option('fuzz')
   # Coverage for libFuzzer in everything; the harnesses link the fuzzer itself.
-  add_project_arguments('-fsanitize=fuzzer-no-link', language : 'c')
+  add_project_arguments('-fsanitize=fuzzer-no-link',
+    '-fsanitize-coverage-ignorelist=' + meson.project_source_root() / 'tests' / 'fuzz' / 'coverage-ignore.txt',
+    language : 'c')
 endif
 
 m_dep       = cc.find_library('m')

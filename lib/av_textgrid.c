@@ -19,6 +19,10 @@
 
 #define MAX_ITEMS 10000000
 #define TOLERANCE 1e-6   /* seconds: rounding in files written by other tools */
+/* The fewest bytes one tier, interval or point can take ("0 \"\"" and a
+ * separator): a count larger than the bytes left / this is refused before
+ * anything is allocated, so a 100-byte file cannot ask for 240 MB. */
+#define MIN_ITEM_BYTES 4
 
 enum { T_END, T_NUMBER, T_STRING, T_FLAG };
 
@@ -224,6 +228,11 @@ static int expect_count(lexer *lx, const char *what, int *out)
     if (lx->number < 0 || lx->number > MAX_ITEMS || lx->number != floor(lx->number))
         return av_error_set(lx->err, "%s:%d: %s is %g, not a count in 0..%d", lx->name,
                             lx->tok_line, what, lx->number, MAX_ITEMS);
+    size_t left = (size_t)(lx->end - lx->p);
+    if (lx->number > (double)(left / MIN_ITEM_BYTES))
+        return av_error_set(lx->err, "%s:%d: %s is %g, but the %zu bytes left in the file "
+                            "hold at most %zu", lx->name, lx->tok_line, what, lx->number,
+                            left, left / MIN_ITEM_BYTES);
     *out = (int)lx->number;
     return 0;
 }

@@ -154,6 +154,10 @@ static void test_errors(const char *dir)
     expect_error("\"say ", "say ", "label.TextGrid", "label.TextGrid:18: expected a number");
     expect_error("mark = \"a\" ", "mark = \"a ", "unclosed.TextGrid", "not closed");
     expect_error("points: size = 2", "points: size = -2", "count.TextGrid", "not a count");
+    expect_error("points: size = 2", "points: size = 9000000", "huge.TextGrid",
+                 "bytes left in the file hold at most");
+    expect_error("size = 2 \nitem", "size = 9999999 \nitem", "tiers.TextGrid",
+                 "the number of tiers is 1e+07");
     expect_error("points: size = 2", "points: size = 3", "short.TextGrid",
                  "found the end of the file");
     expect_error("size = 2 \nitem", "size = 1 \nitem", "extra.TextGrid", "after the last tier");

@@ -346,10 +346,21 @@ struct lt_run {
     long bad_segment, out_of_order, silent;
     long churn_connects, churn_disconnects;
     lt_latencies ev_lat;    /* audio packet sent -> event received */
+    lt_latencies ev_steady; /* the same, once everyone has joined (after the ramp + SETTLE_S) */
+    long late_steady;
     lt_latencies relay_lat; /* audio packet sent -> its relay received */
     long relay_lost;        /* relay frames missing between two a listener got */
     char first_error[300];
 };
+
+/* How long after the ramp the run counts as steady: the joins' burst of
+ * handshakes and announcements is over by then. */
+#define SETTLE_S 1.0
+
+static int is_steady(const lt_run *r, double now)
+{
+    return now - r->t0 >= r->ramp + SETTLE_S;
+}
 
 static double mono_s(void)
 {
@@ -477,8 +488,12 @@ static void event_latency(lt_conn *c, lt_avatar *a, const avp_event *ev, double 
         return;
     const lt_conn *sp = &c->run->conn[who->speaker];
     unsigned slot = ev->audio_seq & (RING - 1);
-    if (sp->sent_seq[slot] == ev->audio_seq && sp->sent_at[slot] > 0)
-        record_latency(&c->run->ev_lat, (now - sp->sent_at[slot]) * 1000.0);
+    if (sp->sent_seq[slot] != ev->audio_seq || sp->sent_at[slot] <= 0)
+        return;
+    double ms = (now - sp->sent_at[slot]) * 1000.0;
+    record_latency(&c->run->ev_lat, ms);
+    if (is_steady(c->run, now))
+        record_latency(&c->run->ev_steady, ms);
 }
 
 static void on_event(lt_conn *c, const avp_event *ev, double now, double server_now)
@@ -495,8 +510,10 @@ static void on_event(lt_conn *c, const avp_event *ev, double now, double server_
     a->has_start = 1;
     a->last_start = ev->start_time;
     a->last_event = now;
-    if (c->has_offset && server_now > (double)ev->start_time)
+    if (c->has_offset && server_now > (double)ev->start_time) {
         r->late++;
+        r->late_steady += is_steady(r, now);
+    }
     event_latency(c, a, ev, now);
 }
 
@@ -1018,6 +1035,7 @@ static void run_free(lt_run *r)
     free(r->conn);
     free(r->ours.slot);
     free(r->ev_lat.v);
+    free(r->ev_steady.v);
     free(r->relay_lat.v);
 }
 
@@ -1070,6 +1088,8 @@ static void print_summary(lt_run *r, double seconds, int as_json)
             (json_int_t)r->relay_frames, "violations", "bad_segment", (json_int_t)r->bad_segment,
             "out_of_order", (json_int_t)r->out_of_order, "silent", (json_int_t)r->silent,
             "first_error", r->first_error[0] ? r->first_error : NULL);
+        json_object_set_new(o, "steady_event_latency_ms", latency_json(&r->ev_steady));
+        json_object_set_new(o, "steady_late_events", json_integer(r->late_steady));
         json_object_set_new(o, "relay_latency_ms", latency_json(&r->relay_lat));
         json_object_set_new(o, "relay_lost", json_integer(r->relay_lost));
         json_object_set_new(o, "churn_listeners", json_integer(r->nchurn));
@@ -1085,7 +1105,8 @@ static void print_summary(lt_run *r, double seconds, int as_json)
            r->frames_dropped);
     printf("  events received     %ld\n", r->events);
     latency_line("event latency", &r->ev_lat);
-    printf("  late events         %ld\n", r->late);
+    latency_line("  after the ramp", &r->ev_steady);
+    printf("  late events         %ld (%ld after the ramp)\n", r->late, r->late_steady);
     printf("  relayed frames      %ld (%ld lost)\n", r->relay_frames, r->relay_lost);
     if (r->relay_frames)
         latency_line("relay latency", &r->relay_lat);
@@ -1140,13 +1161,14 @@ static void usage(FILE *out)
         "not increasing per avatar, an avatar with no event for over %.0f s. Event latency\n"
         "runs from our sending the audio packet an event's decision saw last (audio_seq)\n"
         "to the event's arrival, while the avatar talks; late events arrive after their\n"
-        "start time (server clock from welcome and ping/pong). In a room that relays\n"
+        "start time (server clock from welcome and ping/pong); both are also given for\n"
+        "the steady part alone, from %.0f s after the ramp on. In a room that relays\n"
         "voices, relay latency runs from our sending a packet to a listener receiving it,\n"
         "and relay_lost counts the packets of an avatar missing between two a listener\n"
         "got (packets we dropped ourselves, frames_dropped, count too). Progress goes to\n"
         "stderr on a terminal. Exit status 1 when there were errors, disconnects or\n"
         "violations.\n",
-        SILENCE_BOUND_S);
+        SILENCE_BOUND_S, SETTLE_S);
 }
 
 /* ws://host[:port][/path] into its parts (host and path malloc'd). */

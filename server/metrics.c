@@ -27,6 +27,10 @@ void avd_metrics_init(void)
               "worker time per decision: pending CRF steps and the policy");
     hist_init(&avd_stats.packet_to_event, "avatar_packet_to_event_seconds",
               "audio packet arrival to gesture event ready");
+    hist_init(&avd_stats.batch_wait, "avatar_event_batch_wait_seconds",
+              "an event's wait in its room's batch (event_batch_ms) before the room sends it");
+    hist_init(&avd_stats.send_queue, "avatar_event_send_queue_seconds",
+              "an events frame's wait in a listener's send queue until the socket takes it");
     hist_init(&avd_stats.cluster_latency, "avatar_cluster_message_seconds",
               "a cluster message's publish on its node to its arrival here (Redis hop)");
 }
@@ -133,6 +137,8 @@ char *avd_metrics_render(size_t *len)
     hist(&o, &m->audio);
     hist(&o, &m->decision);
     hist(&o, &m->packet_to_event);
+    hist(&o, &m->batch_wait);
+    hist(&o, &m->send_queue);
     if (atomic_load(&m->cluster_enabled))
         render_cluster(&o, m);
     if (len)

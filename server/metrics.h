@@ -31,6 +31,7 @@ typedef struct avd_metrics {
     atomic_ullong reloads_ok, reloads_failed;          /* SIGHUP (reload.c) */
     atomic_ullong switches, switch_failures, stale_events;
     avd_hist audio, decision, packet_to_event;
+    avd_hist batch_wait, send_queue;  /* an event's way out: room batch, then session queue */
     /* cluster mode (cluster.h); rendered only when it is on */
     atomic_int cluster_enabled;
     atomic_llong cluster_connected, cluster_remote_avatars;        /* gauges */

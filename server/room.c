@@ -1,5 +1,6 @@
 /* room: members, avatars and broadcast (see room.h). */
 #include "room.h"
+#include "clock.h"
 #include "cluster.h"
 #include "metrics.h"
 #include "session.h"
@@ -206,6 +207,8 @@ void avd_room_event(avd_room *r, avd_avatar *a, const avp_event *ev)
         r->pending = p;
         r->cappending = cap;
     }
+    if (!r->npending)
+        r->pending_since_us = avd_now_us();
     r->pending[r->npending++] = *ev;
 }
 
@@ -224,6 +227,8 @@ static uint8_t *encode_events(const avp_event *ev, int n, size_t *len)
 
 void avd_room_flush(avd_room *r)
 {
+    if (r->npending)
+        avd_hist_record(&avd_stats.batch_wait, (avd_now_us() - r->pending_since_us) * 1e-6);
     for (int off = 0; off < r->npending; off += AVP_EVENTS_MAX) {
         int n = r->npending - off < AVP_EVENTS_MAX ? r->npending - off : AVP_EVENTS_MAX;
         size_t len;

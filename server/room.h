@@ -47,6 +47,7 @@ typedef struct avd_room {
     /* events decided since the last flush, sent as one frame */
     avp_event *pending;
     int npending, cappending;
+    uint64_t pending_since_us; /* when the oldest pending event was queued */
     uint64_t last_flush_us;   /* paced by the server (event_batch_ms) */
     /* cluster mode (cluster.h): NULL without it */
     struct avd_cluster_room *cl;

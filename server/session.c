@@ -61,6 +61,7 @@ static int queue_append(avd_session *s, const void *data, size_t len, int binary
     o->is_events = is_events;
     o->len = len;
     o->cap = cap;
+    o->queued_us = is_events ? avd_now_us() : 0;
     memcpy(o->buf + LWS_PRE, data, len);
     if (s->q_tail)
         s->q_tail->next = o;
@@ -193,6 +194,8 @@ static int write_frame(avd_session *s)
     int n = lws_write(s->wsi, o->buf + LWS_PRE, o->len, o->binary ? LWS_WRITE_BINARY : LWS_WRITE_TEXT);
     if (n < (int)o->len)
         return -1;
+    if (o->queued_us)
+        avd_hist_record(&avd_stats.send_queue, (avd_now_us() - o->queued_us) * 1e-6);
     s->q_head = o->next;
     if (!s->q_head)
         s->q_tail = NULL;
@@ -250,19 +253,34 @@ static int check_token(avd_session *s, const avp_hello *h)
     return 0;
 }
 
+/* The room's avatars as welcome lists them. A speaker that does not listen
+ * gets only its own: it is sent no joined/left, so the rest would be stale at
+ * once, and listing 700 avatars to each of 700 joining speakers made a room's
+ * ramp-up quadratic (13% of the daemon's CPU went to jansson while they joined). */
+static avp_avatar *welcome_avatars(const avd_session *s, size_t *n)
+{
+    const avd_room *r = s->room;
+    avp_avatar *av = calloc((size_t)(r->navatars ? r->navatars : 1), sizeof *av);
+    *n = 0;
+    for (int i = 0; av && i < r->navatars; i++) {
+        const avd_avatar *a = r->avatars[i];
+        if (!(s->role & AVP_ROLE_LISTENER) && a != s->avatar)
+            continue;
+        av[(*n)++] = (avp_avatar){.id = a->id, .name = a->name, .speaking = a->speaking,
+                                  .has_state = a->has_state, .segment = a->segment,
+                                  .frame = a->frame, .start_time = a->start_us};
+    }
+    return av;
+}
+
 static void send_welcome(avd_session *s)
 {
     avd_room *r = s->room;
     const avd_config *cfg = s->srv->cfg;
-    avp_avatar *av = calloc((size_t)(r->navatars ? r->navatars : 1), sizeof *av);
+    size_t nav;
+    avp_avatar *av = welcome_avatars(s, &nav);
     if (!av)
         return;
-    for (int i = 0; i < r->navatars; i++) {
-        const avd_avatar *a = r->avatars[i];
-        av[i] = (avp_avatar){.id = a->id, .name = a->name, .speaking = a->speaking,
-                             .has_state = a->has_state, .segment = a->segment,
-                             .frame = a->frame, .start_time = a->start_us};
-    }
     avp_msg m = {.type = AVP_MSG_WELCOME};
     avp_welcome *w = &m.welcome;
     w->session = s->id;
@@ -275,7 +293,7 @@ static void send_welcome(avd_session *s)
     w->avatar_id = s->avatar ? s->avatar->id : 0;
     w->relay = r->voice_relay;
     w->room = r->name;
-    w->navatars = (size_t)r->navatars;
+    w->navatars = nav;
     w->avatars = av;
     w->library.name = r->res->lib.name;
     w->library.url = r->library_url;

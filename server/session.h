@@ -24,6 +24,7 @@ typedef struct avd_out {
     int binary;
     int is_events;            /* may be coalesced into a room snapshot, or merged */
     size_t len, cap;          /* cap: room for the message (events frames get slack) */
+    uint64_t queued_us;       /* when it was queued (merged events: the first of them) */
     unsigned char buf[];      /* LWS_PRE bytes of headroom, then the message */
 } avd_out;
 

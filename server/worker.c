@@ -9,7 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define TICK_NS 10000000ull          /* 10 ms */
+#define TICK_NS 5000000ull           /* 5 ms */
 #define TELEMETRY_US 200000ull       /* 5 per second per speaker */
 #define POOLED_BYTES 240             /* audio commands this small are recycled */
 
@@ -424,7 +424,7 @@ static void worker_main(void *arg)
 
 /* ==== Loop-thread side ==== */
 
-/* Commands wait for the worker's next 10 ms tick: nothing needs an audio
+/* Commands wait for the worker's next 5 ms tick: nothing needs an audio
  * packet sooner (decisions are scheduled, not triggered by packets), and not
  * waking the thread per packet saves a futex round trip each time. */
 static void enqueue(worker *w, cmd *c)

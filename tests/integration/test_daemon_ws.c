@@ -247,6 +247,19 @@ static void test_conversation(manifest *m)
             found = json_object_get(a, "segment") != NULL;
     }
     CHECK(found, "late joiner's welcome carries alice's current segment");
+    /* A second speaker, not listening, is welcomed with its own avatar only. */
+    wsc_client S2;
+    wsc_connect(&world, &S2, NULL);
+    hello(&S2, "speaker", "bob", 0);
+    json_t *wb = welcome_of(&S2);
+    json_t *bavs = wb ? json_object_get(json_object_get(wb, "room"), "avatars") : NULL;
+    uint32_t bob = (uint32_t)json_integer_value(json_object_get(wb, "avatar_id"));
+    CHECK(json_array_size(bavs) == 1 &&
+          (uint32_t)json_integer_value(json_object_get(json_array_get(bavs, 0), "id")) == bob &&
+          bob != alice, "a speaker's welcome lists only its own avatar (%zu listed)",
+          json_array_size(bavs));
+    json_decref(wb);
+    wsc_close(&S2);
     CHECK(metric("avatar_audio_frames_in_total") >= 200, "metrics count audio frames");
     CHECK(metric("avatar_decisions_total") > 0, "metrics count decisions");
     json_decref(w2);

@@ -132,12 +132,28 @@ static void check_backlog(avd_session *s)
     }
 }
 
+/* Asks lws for a WRITEABLE callback unless one is already asked for. Under
+ * libuv 1.44 every lws_callback_on_writable() is a uv_poll_start(), which
+ * removes the socket from epoll at once and adds it back on the next loop
+ * turn: two syscalls even when nothing changes. A room's "speaking" and
+ * "joined" messages to 1,000 listeners made 60 epoll_ctl calls per frame
+ * sent. The request stands until the callback (lws keeps POLLOUT on when it
+ * uses a turn for its own pong), so one per queue that becomes non-empty
+ * is enough; avd_session_check_timeouts() renews one older than a second. */
+static void want_writable(avd_session *s, uint64_t now)
+{
+    if (s->writable_asked_us || !s->wsi)
+        return;
+    s->writable_asked_us = now ? now : 1;
+    lws_callback_on_writable(s->wsi);
+}
+
 void avd_session_send(avd_session *s, const void *data, size_t len, int binary, int is_events)
 {
     if (s->close_code || !s->wsi || queue_append(s, data, len, binary, is_events) != 0)
         return;
     check_backlog(s);
-    lws_callback_on_writable(s->wsi);
+    want_writable(s, avd_now_us());
 }
 
 static void send_text(avd_session *s, char *text)
@@ -153,8 +169,7 @@ void avd_session_close(avd_session *s, int code, const char *reason)
         return;
     s->close_code = code;
     snprintf(s->close_reason, sizeof s->close_reason, "%s", reason);
-    if (s->wsi)
-        lws_callback_on_writable(s->wsi);
+    want_writable(s, avd_now_us());
 }
 
 void avd_session_error(avd_session *s, avp_code code, const char *fmt, ...)
@@ -209,6 +224,7 @@ static int write_frame(avd_session *s)
  * than a send, so a backlog goes out in one round, not one per frame. */
 static int write_queue(avd_session *s)
 {
+    s->writable_asked_us = 0;
     if (!s->q_head)
         return s->close_code ? send_close(s) : 0;
     for (int i = 0; i < WRITES_PER_CALLBACK && s->q_head; i++) {
@@ -218,7 +234,7 @@ static int write_queue(avd_session *s)
             return -1;
     }
     if (s->q_head || s->close_code)
-        lws_callback_on_writable(s->wsi);
+        want_writable(s, avd_now_us());
     return 0;
 }
 
@@ -569,8 +585,14 @@ static void on_established(avd_session *s, struct lws *wsi)
     }
 }
 
+#define WRITABLE_RENEW_US 1000000u
+
 void avd_session_check_timeouts(avd_session *s, uint64_t now)
 {
+    if (s->writable_asked_us && now - s->writable_asked_us > WRITABLE_RENEW_US) {
+        s->writable_asked_us = 0; /* a request lws may have dropped: ask again */
+        want_writable(s, now);
+    }
     /* A token's rights end at its expiry, even mid-session. */
     if (s->token_expires && !s->close_code && (int64_t)(now / 1000000u) >= s->token_expires) {
         avd_session_error(s, AVP_ERR_TOKEN_EXPIRED, "the session's token expired");

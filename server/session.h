@@ -59,6 +59,7 @@ struct avd_session {
     avd_out *q_head, *q_tail;
     size_t q_bytes;
     uint64_t over_since_us;
+    uint64_t writable_asked_us;   /* a WRITEABLE callback is asked for since (0: none) */
     int close_code;               /* close after the queue drains (0: open) */
     char close_reason[120];
 };

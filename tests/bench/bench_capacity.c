@@ -161,10 +161,11 @@ static void run_step(const step *st, const char *cfg_dir, double seconds, double
     if (run_loadtest(st, &d, seconds, &o) == 0) {
         double us = o.us_per_packet;
         int n = st->speakers > 0 ? st->speakers : 1;
-        printf("%-22s %9.0f%% %9.1f %6.2fx %7.1f KiB %8.1f %8.1f %6.0f %6.0f %8.0f %8.1f %6.0f "
-               "%8.0f%%\n",
+        printf("%-22s %9.0f%% %9.1f %6.2fx %7.1f KiB %8.1f %8.1f %8.1f %6.0f %6.0f %8.0f %8.1f "
+               "%6.0f %8.0f%%\n",
                st->label, o.pct, us, us / dec_us, (double)o.rss_kb / n,
                num(o.summary, "event_latency_ms", "p50"), num(o.summary, "event_latency_ms", "p99"),
+               num(o.summary, "steady_event_latency_ms", "p99"),
                num(o.summary, "late_events", NULL),
                num(o.summary, "errors", NULL) + num(o.summary, "disconnects", NULL),
                num(o.summary, "relay_frames_received", NULL),
@@ -202,11 +203,13 @@ int main(void)
     double seconds = sec_env ? atof(sec_env) : 10;
     /* The baseline: 20,000 packets (400 s of audio) over 40 decoders. */
     double dec_us = bench_decode_alone(rec, nrec, 40, 500) / 20000 * 1e6;
+    double dec48_us = bench_decode_alone_at(48000, rec, nrec, 40, 500) / 20000 * 1e6;
     printf("capacity: %g s per step (+2 s ramp), Opus decode alone %.1f us per 20 ms packet "
-           "(16 kHz)\n", seconds, dec_us);
-    printf("%-22s %10s %9s %7s %11s %8s %8s %6s %6s %8s %8s %6s %9s\n", "step", "daemon CPU",
-           "us/packet", "ratio", "RSS/spk", "p50 ms", "p99 ms", "late", "errors", "relayed",
-           "relay p99", "lost", "tool CPU");
+           "at 16 kHz, as the daemon decodes (%.1f us at 48 kHz, a full-band decode; "
+           "ratio below: against 16 kHz)\n", seconds, dec_us, dec48_us);
+    printf("%-22s %10s %9s %7s %11s %8s %8s %8s %6s %6s %8s %8s %6s %9s\n", "step",
+           "daemon CPU", "us/packet", "ratio", "RSS/spk", "p50 ms", "p99 ms", "steady", "late",
+           "errors", "relayed", "relay p99", "lost", "tool CPU");
     int steps[16];
     int nsteps = parse_steps(steps, 16);
     for (int i = 0; i < nsteps; i++) {
@@ -224,7 +227,8 @@ int main(void)
     }
     printf("(daemon CPU and us/packet: between 10%% and 90%% of the step's audio packets "
            "received, all daemon threads; ratio: us/packet over decode alone; RSS/spk: peak RSS growth per speaker; "
-           "p50/p99: the load tool's event latency, packet sent -> event received; errors: "
+           "p50/p99: the load tool's event latency, packet sent -> event received, steady: its p99 "
+           "from 1 s after the ramp on; errors: "
            "errors + disconnects; relayed: voice frames the listeners received, relay p99 their "
            "latency (ms, packet sent -> relay received), lost: relay frames missing; tool CPU: the "
            "load tool's, same window)\n");

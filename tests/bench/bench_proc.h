@@ -78,20 +78,21 @@ static inline long bench_proc_rss_kb(pid_t pid)
 
 /* CPU seconds of decoding `packets` packets per stream for n streams, each
  * stream its own decoder at its own offset into a recording. */
-static inline double bench_decode_alone(const av_opus_stream *rec, int nrec, int n, int packets)
+static inline double bench_decode_alone_at(int rate, const av_opus_stream *rec, int nrec, int n,
+                                           int packets)
 {
     int err;
     struct timespec c0, c1;
     clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
-    opus_int16 pcm[960];
+    opus_int16 pcm[5760];
     long decoded = 0;
     for (int s = 0; s < n; s++) {
-        OpusDecoder *d = opus_decoder_create(16000, 1, &err);
+        OpusDecoder *d = opus_decoder_create(rate, 1, &err);
         const av_opus_stream *r = &rec[s % nrec];
         int off = (s * 97) % r->npackets;
         for (int p = 0; p < packets; p++) {
             int k = (off + p) % r->npackets;
-            decoded += opus_decode(d, r->data + r->offset[k], r->len[k], pcm, 960, 0);
+            decoded += opus_decode(d, r->data + r->offset[k], r->len[k], pcm, 5760, 0);
         }
         opus_decoder_destroy(d);
     }
@@ -99,6 +100,12 @@ static inline double bench_decode_alone(const av_opus_stream *rec, int nrec, int
     if (decoded <= 0)
         fprintf(stderr, "decode produced nothing\n");
     return (double)(c1.tv_sec - c0.tv_sec) + (double)(c1.tv_nsec - c0.tv_nsec) * 1e-9;
+}
+
+/* Decoding as the daemon does: at 16 kHz, all prosody needs. */
+static inline double bench_decode_alone(const av_opus_stream *rec, int nrec, int n, int packets)
+{
+    return bench_decode_alone_at(16000, rec, nrec, n, packets);
 }
 
 #endif

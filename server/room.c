@@ -40,6 +40,7 @@ void avd_room_free(avd_room *r)
         free(r->avatars[i]);
     free(r->avatars);
     free(r->pending);
+    free(r->pending_us);
     free(r->name);
     free(r->library_url);
     avd_resources_put(r->res);
@@ -60,6 +61,7 @@ void avd_room_join(avd_room *r, avd_session *s)
     r->members = s;
     r->nmembers++;
     if (s->role & AVP_ROLE_LISTENER) {
+        s->lane = (int)(r->lanes_dealt++ % AVD_ROOM_LANES);
         s->lprev = NULL;
         s->lnext = r->listeners;
         if (r->listeners)
@@ -138,11 +140,19 @@ void avd_room_remove_avatar(avd_room *r, avd_avatar *a)
             r->avatars[i] = r->avatars[--r->navatars];
             break;
         }
-    /* Drop its undelivered events: its id will never be reused. */
+    /* Drop its undelivered events: its id will never be reused. A lane that
+     * was sent a dropped event has one fewer behind its cursor. */
     int k = 0;
-    for (int i = 0; i < r->npending; i++)
-        if (r->pending[i].avatar != a->id)
-            r->pending[k++] = r->pending[i];
+    for (int i = 0; i < r->npending; i++) {
+        if (r->pending[i].avatar != a->id) {
+            r->pending[k] = r->pending[i];
+            r->pending_us[k++] = r->pending_us[i];
+            continue;
+        }
+        for (int l = 0; l < AVD_ROOM_LANES; l++)
+            if (r->lane_sent[l] > r->pending_base + (uint64_t)k)
+                r->lane_sent[l]--;
+    }
     r->npending = k;
     free(a);
 }
@@ -200,15 +210,17 @@ void avd_room_event(avd_room *r, avd_avatar *a, const avp_event *ev)
     if (r->npending == r->cappending) {
         int cap = r->cappending ? r->cappending * 2 : 64;
         avp_event *p = realloc(r->pending, (size_t)cap * sizeof *p);
-        if (!p) {
+        uint64_t *t = p ? realloc(r->pending_us, (size_t)cap * sizeof *t) : NULL;
+        if (p)
+            r->pending = p;
+        if (!t) {
             atomic_fetch_add(&avd_stats.queue_drops, 1);
             return;
         }
-        r->pending = p;
+        r->pending_us = t;
         r->cappending = cap;
     }
-    if (!r->npending)
-        r->pending_since_us = avd_now_us();
+    r->pending_us[r->npending] = avd_now_us();
     r->pending[r->npending++] = *ev;
 }
 
@@ -225,22 +237,58 @@ static uint8_t *encode_events(const avp_event *ev, int n, size_t *len)
     return buf;
 }
 
-void avd_room_flush(avd_room *r)
+static int broadcast_lane(avd_room *r, int lane, const void *data, size_t len)
 {
-    if (r->npending)
-        avd_hist_record(&avd_stats.batch_wait, (avd_now_us() - r->pending_since_us) * 1e-6);
-    for (int off = 0; off < r->npending; off += AVP_EVENTS_MAX) {
+    int n = 0;
+    for (avd_session *s = r->listeners; s; s = s->lnext)
+        if (s->lane == lane && avd_session_listens(s)) {
+            avd_session_send(s, data, len, 1, 1);
+            n++;
+        }
+    return n;
+}
+
+/* Drops the events every lane has been sent. */
+static void drop_sent(avd_room *r)
+{
+    uint64_t low = r->lane_sent[0];
+    for (int l = 1; l < AVD_ROOM_LANES; l++)
+        low = r->lane_sent[l] < low ? r->lane_sent[l] : low;
+    int k = (int)(low - r->pending_base);
+    if (k <= 0)
+        return;
+    memmove(r->pending, r->pending + k, (size_t)(r->npending - k) * sizeof *r->pending);
+    memmove(r->pending_us, r->pending_us + k, (size_t)(r->npending - k) * sizeof *r->pending_us);
+    r->npending -= k;
+    r->pending_base = low;
+}
+
+void avd_room_flush_lane(avd_room *r, int lane)
+{
+    uint64_t end = r->pending_base + (uint64_t)r->npending;
+    int from = (int)(r->lane_sent[lane] - r->pending_base);
+    if (from < r->npending)
+        avd_hist_record(&avd_stats.batch_wait, (avd_now_us() - r->pending_us[from]) * 1e-6);
+    for (int off = from; off < r->npending; off += AVP_EVENTS_MAX) {
         int n = r->npending - off < AVP_EVENTS_MAX ? r->npending - off : AVP_EVENTS_MAX;
         size_t len;
         uint8_t *buf = encode_events(r->pending + off, n, &len);
         if (!buf)
             continue;
-        avd_room_broadcast(r, buf, len, 1, 1, NULL);
-        atomic_fetch_add(&avd_stats.events_out, (unsigned long long)n * (unsigned long long)r->nlisteners);
+        int got = broadcast_lane(r, lane, buf, len);
+        atomic_fetch_add(&avd_stats.events_out, (unsigned long long)n * (unsigned long long)got);
         free(buf);
     }
-    r->npending = 0;
-    avd_cluster_flush(r);
+    r->lane_sent[lane] = end;
+    drop_sent(r);
+    if (lane == 0)
+        avd_cluster_flush(r);
+}
+
+void avd_room_flush(avd_room *r)
+{
+    for (int l = 0; l < AVD_ROOM_LANES; l++)
+        avd_room_flush_lane(r, l);
 }
 
 uint8_t *avd_room_snapshot(const avd_room *r, size_t *len)

@@ -16,6 +16,8 @@
 
 typedef struct avd_session avd_session;
 
+#define AVD_ROOM_LANES 8
+
 typedef struct avd_avatar {
     uint32_t id;
     char name[AVP_NAME_MAX + 1];
@@ -44,11 +46,20 @@ typedef struct avd_room {
     int nlisteners;           /* broadcasts walk these only, never the speakers */
     avd_avatar **avatars;
     int navatars, cap;
-    /* events decided since the last flush, sent as one frame */
+    /* Events decided and not yet sent to every lane. A room's listeners are
+     * dealt round the AVD_ROOM_LANES lanes as they join, and the server
+     * flushes one lane at a time, spread over the batch period (server.c),
+     * so sending a big room's frames does not stall the loop in one burst.
+     * pending[i] is event number pending_base + i; lane_sent[l] is the first
+     * number lane l has not been sent; events every lane has are dropped. */
     avp_event *pending;
+    uint64_t *pending_us;     /* when each was queued */
     int npending, cappending;
-    uint64_t pending_since_us; /* when the oldest pending event was queued */
-    uint64_t last_flush_us;   /* paced by the server (event_batch_ms) */
+    uint64_t pending_base;
+    uint64_t lane_sent[AVD_ROOM_LANES];
+    int next_lane;            /* the lane the server flushes next, */
+    uint64_t next_lane_us;    /* and when */
+    unsigned lanes_dealt;     /* listeners given a lane so far */
     /* cluster mode (cluster.h): NULL without it */
     struct avd_cluster_room *cl;
     uint32_t id_high;         /* the node's bits in every avatar id made here */
@@ -73,7 +84,9 @@ void avd_room_announce_speaking(avd_room *r, avd_avatar *a, int speaking, uint64
 
 /* Queues an event for the room's next flush and records it as the avatar's state. */
 void avd_room_event(avd_room *r, avd_avatar *a, const avp_event *ev);
-/* Sends the queued events as one frame to every listening member. */
+/* Sends lane's listeners the queued events they have not had, as one frame. */
+void avd_room_flush_lane(avd_room *r, int lane);
+/* Every lane at once (and the cluster's outbox). */
 void avd_room_flush(avd_room *r);
 /* The latest event of every avatar, as one encoded events frame (malloc'd). */
 uint8_t *avd_room_snapshot(const avd_room *r, size_t *len);

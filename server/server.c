@@ -245,7 +245,23 @@ static uint64_t batch_us(const avd_server *srv, const avd_room *r)
 
 static void on_flush_timer(uv_timer_t *t);
 
-/* Flushes every room whose batch is due; arms the timer for the next one. */
+/* Flushes the lanes that are due: a room's lanes take turns, one every
+ * batch / AVD_ROOM_LANES, so each lane is sent a frame once per batch and
+ * the room's sending is spread evenly. A room idle for a whole period
+ * flushes every lane at once: its first event after a pause goes out now. */
+static void flush_room_lanes(avd_server *srv, avd_room *r, uint64_t now)
+{
+    uint64_t step = batch_us(srv, r) / AVD_ROOM_LANES;
+    for (int n = 0; n < AVD_ROOM_LANES && r->npending && now >= r->next_lane_us; n++) {
+        avd_room_flush_lane(r, r->next_lane);
+        r->next_lane = (r->next_lane + 1) % AVD_ROOM_LANES;
+        r->next_lane_us += step;
+    }
+    if (now >= r->next_lane_us)
+        r->next_lane_us = now + step; /* behind by a period (idle): the turns start again */
+}
+
+/* Flushes every room's due lanes; arms the timer for the next one. */
 static void flush_rooms(avd_server *srv, uint64_t now)
 {
     uint64_t next = UINT64_MAX;
@@ -253,13 +269,9 @@ static void flush_rooms(avd_server *srv, uint64_t now)
         avd_room *r = srv->rooms[i];
         if (!r->npending)
             continue;
-        uint64_t due = r->last_flush_us + batch_us(srv, r);
-        if (now >= due) {
-            avd_room_flush(r);
-            r->last_flush_us = now;
-        } else if (due < next) {
-            next = due;
-        }
+        flush_room_lanes(srv, r, now);
+        if (r->npending && r->next_lane_us < next)
+            next = r->next_lane_us;
     }
     if (next != UINT64_MAX && !srv->stopping)
         uv_timer_start(&srv->flush_timer, on_flush_timer, (next - now + 999) / 1000, 0);

@@ -36,6 +36,7 @@ struct avd_session {
     avd_session *map_next;        /* the server's speaker-key table */
     int all_index;                /* in the server's list of open sessions */
     avd_room *room;
+    int lane;                     /* listeners: the room's flush lane (room.h) */
     avp_role role;
     int hello_done;
     int telemetry;

@@ -8,6 +8,7 @@
 #include "av_test.h"
 #include "daemon_harness.h"
 #include "ws_client.h"
+#include "gesture_events.h"
 
 #include "av_audio_file.h"
 #include "av_opus.h"
@@ -202,12 +203,33 @@ static long metric(const char *name) { return daemon_metric(daemon_.port, name);
 
 /* ==== The scenario ==== */
 
+/* Listeners in every flush lane (room.h) get the same events in the same
+ * order. Alice's avatar keeps moving after her talk, so one listener may have
+ * read the latest frame and another not yet: the shorter list must be the
+ * other's beginning, at most two events short. */
+#define NLANE_LISTENERS 8 /* with L1 nine: each of the daemon's 8 lanes, one of them shared */
+
+static void check_same_events(const wsc_client *a, const wsc_client *b, uint32_t avatar, int lane)
+{
+    static ge_event ea[4096], eb[4096];
+    int na = ge_events(a, 0, avatar, ea, 4096), nb = ge_events(b, 0, avatar, eb, 4096);
+    int n = na < nb ? na : nb, same = n > 0 && abs(na - nb) <= 2;
+    for (int i = 0; same && i < n; i++)
+        same = ea[i].ev.segment == eb[i].ev.segment && ea[i].ev.start_time == eb[i].ev.start_time;
+    CHECK(same, "listener %d gets the first listener's %d events, in order (it got %d)", lane,
+          na, nb);
+}
+
 static void test_conversation(manifest *m)
 {
-    wsc_client L1, S;
+    wsc_client L1, S, LL[NLANE_LISTENERS];
     wsc_connect(&world, &L1, NULL);
     wsc_connect(&world, &S, NULL);
     hello(&L1, "listener", NULL, 0);
+    for (int i = 0; i < NLANE_LISTENERS; i++) {
+        wsc_connect(&world, &LL[i], NULL);
+        hello(&LL[i], "listener", NULL, 0);
+    }
     hello(&S, "speaker", "alice", 0);
     json_t *wl = welcome_of(&L1), *ws = welcome_of(&S);
     CHECK(wl && ws, "listener and speaker are welcomed");
@@ -233,6 +255,10 @@ static void test_conversation(manifest *m)
           "%d gaps", st.overlaps, st.gaps);
     CHECK(st.relayed >= 190 && st.relayed <= 200, "voice relayed: %d of 200 packets", st.relayed);
     CHECK(wsc_find(&L1, 0, "\"speaking\"") >= 0, "speaking indicator messages");
+    for (int i = 0; i < NLANE_LISTENERS; i++) {
+        check_same_events(&L1, &LL[i], alice, i + 2);
+        wsc_close(&LL[i]);
+    }
 
     /* A late joiner sees alice and her current segment. */
     wsc_client L2;

@@ -127,6 +127,7 @@ char *avd_metrics_render(size_t *len)
     metric(&o, "avatar_relayed_frames_total", "counter", "voice frames relayed to listeners", (long long)atomic_load(&m->relayed_frames));
     metric(&o, "avatar_keywords_total", "counter", "spoken keywords spotted", (long long)atomic_load(&m->keywords));
     metric(&o, "avatar_errors_sent_total", "counter", "error messages sent", (long long)atomic_load(&m->errors_sent));
+    metric(&o, "avatar_writable_renewed_total", "counter", "asks for a WRITEABLE callback renewed after a second without one", (long long)atomic_load(&m->writable_renewed));
     metric(&o, "avatar_rate_limited_total", "counter", "audio packets dropped for coming faster than real time", (long long)atomic_load(&m->rate_limited));
     put(&o, "# HELP avatar_reloads_total config reloads (SIGHUP), by outcome\n# TYPE avatar_reloads_total counter\n"
         "avatar_reloads_total{result=\"ok\"} %llu\navatar_reloads_total{result=\"failed\"} %llu\n",

@@ -28,6 +28,7 @@ typedef struct avd_metrics {
     atomic_ullong queue_drops, coalesced, merged_frames, slow_disconnects, relayed_frames;
     atomic_ullong keywords;          /* keyword messages sent (issue 10) */
     atomic_ullong errors_sent, rate_limited;
+    atomic_ullong writable_renewed;  /* WRITEABLE asks that got no callback for a second */
     atomic_ullong reloads_ok, reloads_failed;          /* SIGHUP (reload.c) */
     atomic_ullong switches, switch_failures, stale_events;
     avd_hist audio, decision, packet_to_event;

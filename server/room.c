@@ -62,6 +62,7 @@ void avd_room_join(avd_room *r, avd_session *s)
     r->nmembers++;
     if (s->role & AVP_ROLE_LISTENER) {
         s->lane = (int)(r->lanes_dealt++ % AVD_ROOM_LANES);
+        r->ntelemetry += s->telemetry != 0;
         s->lprev = NULL;
         s->lnext = r->listeners;
         if (r->listeners)
@@ -89,6 +90,7 @@ void avd_room_leave(avd_room *r, avd_session *s)
             s->lnext->lprev = s->lprev;
         s->lprev = s->lnext = NULL;
         r->nlisteners--;
+        r->ntelemetry -= s->telemetry != 0;
     }
     s->room = NULL;
     r->nmembers--;

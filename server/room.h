@@ -44,6 +44,7 @@ typedef struct avd_room {
     int nmembers;
     avd_session *listeners;   /* the members that receive the room (lprev/lnext): */
     int nlisteners;           /* broadcasts walk these only, never the speakers */
+    int ntelemetry;           /* listeners that asked for telemetry */
     avd_avatar **avatars;
     int navatars, cap;
     /* Events decided and not yet sent to every lane. A room's listeners are

@@ -214,6 +214,8 @@ int avd_server_admit_ip(avd_server *srv, const char *ip)
 
 static void send_telemetry(avd_session *s, const avd_result *r)
 {
+    if (!s->room->ntelemetry)
+        return; /* nobody asked: not a walk over a thousand listeners each time */
     avp_telemetry t = {.flags = (uint8_t)((r->pitch > 0 ? AVP_TELEMETRY_VOICED : 0) |
                                           (r->speaking ? AVP_TELEMETRY_SPEAKING : 0)),
                        .nstates = (uint16_t)r->nstates, .avatar = s->avatar->id,

@@ -56,7 +56,7 @@ int main(void)
     char cfg[4200], text[8192];
     snprintf(cfg, sizeof cfg, "%s/limits.json", dir);
     snprintf(text, sizeof text,
-             "{\"port\": 0, \"limits\": {\"hello_timeout_ms\": 600, \"max_connections\": 3,"
+             "{\"port\": 0, \"limits\": {\"hello_timeout_ms\": 1500, \"max_connections\": 3,"
              " \"audio_burst_ms\": 500, \"max_speakers_per_room\": 1}, \"rooms\": {\"lobby\": {\"controller\": \"%s\","
              " \"model\": \"%s\"}}}",
              getenv("AVATAR_FIXTURE_CONTROLLER"), getenv("AVATAR_FIXTURE_MODEL"));
@@ -73,11 +73,13 @@ int main(void)
     wsc_client mute;
     wsc_connect(&world, &mute, NULL);
     double t0 = wsc_now();
-    wsc_wait(&world, 3, is_closed, &mute);
+    wsc_wait(&world, 5, is_closed, &mute);
     double took = wsc_now() - t0;
     CHECK(mute.closed && mute.close_code == 4000 + AVP_ERR_HELLO_TIMEOUT,
           "a silent client is closed with 4008 (got %d)", mute.close_code);
-    CHECK(took > 0.5 && took < 2.0, "after the 600 ms hello timeout (%.2f s)", took);
+    /* 1.5 s, not less: with the suites running side by side on two cores
+     * (Chromium among them), a client's handshake and hello took over 600 ms. */
+    CHECK(took > 1.3 && took < 3.5, "after the 1.5 s hello timeout (%.2f s)", took);
     CHECK(wsc_find(&mute, 0, "\"hello_timeout\"") >= 0, "and told why");
     wsc_client_free(&mute);
 

@@ -17,8 +17,8 @@
 #
 # Environment (defaults in brackets):
 #   SOAK_SECONDS [1800]   length of the load
-#   SOAK_SPEAKERS [350]   speakers: 70 % of the capacity measured by
-#                         bench_capacity on the 2-core machine (500 speakers
+#   SOAK_SPEAKERS [490]   speakers: 70 % of the capacity measured by
+#                         bench_capacity on the 2-core machine (700 speakers
 #                         is the largest step with p99 <= 50 ms and no late
 #                         events)
 #   SOAK_LISTENERS [4]    steady listeners
@@ -34,7 +34,7 @@
 set -eu
 here=$(cd "$(dirname "$0")/../.." && pwd)
 seconds=${SOAK_SECONDS:-1800}
-speakers=${SOAK_SPEAKERS:-350}
+speakers=${SOAK_SPEAKERS:-490}
 listeners=${SOAK_LISTENERS:-4}
 churn=${SOAK_CHURN:-8}
 ramp=${SOAK_RAMP:-30}

@@ -8,6 +8,8 @@
 
 #include "av_token.h"
 
+#include <fcntl.h>
+
 #define SECRET "a-test-secret-of-32-characters!!"
 
 static wsc_world world;
@@ -61,13 +63,25 @@ static void expect_refused(const char *label, const char *role, const char *avat
     wsc_client_free(&c);
 }
 
+/* Appends what the daemon has written to stderr so far (non-blocking). */
+static size_t read_log(const daemon_proc *d, char *buf, size_t len, size_t cap)
+{
+    fcntl(d->err_fd, F_SETFL, fcntl(d->err_fd, F_GETFL) | O_NONBLOCK);
+    ssize_t r;
+    while (len + 1 < cap && (r = read(d->err_fd, buf + len, cap - 1 - len)) > 0)
+        len += (size_t)r;
+    buf[len] = '\0';
+    return len;
+}
+
 int main(void)
 {
     const char *dir = av_test_tmpdir();
     char cfg[4200], text[8192];
     snprintf(cfg, sizeof cfg, "%s/auth.json", dir);
     snprintf(text, sizeof text,
-             "{\"port\": 0, \"auth\": {\"enabled\": true, \"secret\": \"%s\"}, \"rooms\": "
+             "{\"port\": 0, \"log_level\": \"debug\", \"auth\": {\"enabled\": true, "
+             "\"secret\": \"%s\"}, \"rooms\": "
              "{\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"}}}", SECRET,
              getenv("AVATAR_FIXTURE_CONTROLLER"), getenv("AVATAR_FIXTURE_MODEL"));
     av_test_write(cfg, text);
@@ -113,6 +127,12 @@ int main(void)
     wsc_send_text(&good, "{\"type\":\"ping\",\"client_time\":1}");
     wsc_wait(&world, 2, NULL, NULL);
     CHECK(wsc_find(&good, 0, "\"pong\"") >= 0 && !good.closed, "the good session carries on");
+    /* The secret is never logged, not even at debug level with every token
+     * check above logged. */
+    static char log[1 << 16];
+    size_t loglen = read_log(&d, log, 0, sizeof log);
+    CHECK(loglen > 0 && strstr(log, "bad_token") && !strstr(log, SECRET),
+          "the debug log (%zu bytes) tells of the refusals but never holds the secret", loglen);
     double secs;
     CHECK(daemon_stop(&d, &secs) == 0, "clean exit");
     wsc_client_free(&good);

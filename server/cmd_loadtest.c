@@ -1056,21 +1056,22 @@ static double quantile(const lt_latencies *l, double q)
 
 static json_t *latency_json(lt_latencies *l)
 {
-    qsort(l->v, l->n, sizeof *l->v, by_value);
-    if (!l->n)
+    if (!l->n) /* (and qsort(NULL, 0) would be undefined) */
         return json_pack("{s:n, s:n, s:n, s:i}", "p50", "p99", "max", "samples", 0);
+    qsort(l->v, l->n, sizeof *l->v, by_value);
     return json_pack("{s:f, s:f, s:f, s:I}", "p50", quantile(l, 0.5), "p99", quantile(l, 0.99),
                      "max", (double)l->v[l->n - 1], "samples", (json_int_t)l->n);
 }
 
 static void latency_line(const char *what, lt_latencies *l)
 {
-    qsort(l->v, l->n, sizeof *l->v, by_value);
-    if (l->n)
-        printf("  %-19s p50 %.1f ms, p99 %.1f ms, max %.1f ms (%zu samples)\n", what,
-               quantile(l, 0.5), quantile(l, 0.99), (double)l->v[l->n - 1], l->n);
-    else
+    if (!l->n) {
         printf("  %-19s no samples\n", what);
+        return;
+    }
+    qsort(l->v, l->n, sizeof *l->v, by_value);
+    printf("  %-19s p50 %.1f ms, p99 %.1f ms, max %.1f ms (%zu samples)\n", what,
+           quantile(l, 0.5), quantile(l, 0.99), (double)l->v[l->n - 1], l->n);
 }
 
 static void print_summary(lt_run *r, double seconds, int as_json)

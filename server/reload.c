@@ -110,9 +110,12 @@ static void switch_room(avd_server *srv, avd_room *room, avd_resources *res)
             speakers++;
         }
     if (lib_changed) {
-        /* What the avatars play now is of the old library: the next events say. */
+        /* What the avatars play now is of the old library: the next events say.
+         * Events of it still waiting for their lane would follow the new
+         * welcome with old segment ids: they go. */
         for (int i = 0; i < room->navatars; i++)
             room->avatars[i]->has_state = 0;
+        avd_room_drop_pending(room);
         for (avd_session *m = room->listeners; m; m = m->lnext)
             if (avd_session_listens(m))
                 avd_session_welcome(m);

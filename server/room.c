@@ -222,7 +222,7 @@ void avd_room_event(avd_room *r, avd_avatar *a, const avp_event *ev)
         r->pending_us = t;
         r->cappending = cap;
     }
-    r->pending_us[r->npending] = avd_now_us();
+    r->pending_us[r->npending] = avd_mono_us();
     r->pending[r->npending++] = *ev;
 }
 
@@ -270,7 +270,7 @@ void avd_room_flush_lane(avd_room *r, int lane)
     uint64_t end = r->pending_base + (uint64_t)r->npending;
     int from = (int)(r->lane_sent[lane] - r->pending_base);
     if (from < r->npending)
-        avd_hist_record(&avd_stats.batch_wait, (avd_now_us() - r->pending_us[from]) * 1e-6);
+        avd_hist_record(&avd_stats.batch_wait, (avd_mono_us() - r->pending_us[from]) * 1e-6);
     for (int off = from; off < r->npending; off += AVP_EVENTS_MAX) {
         int n = r->npending - off < AVP_EVENTS_MAX ? r->npending - off : AVP_EVENTS_MAX;
         size_t len;
@@ -283,8 +283,15 @@ void avd_room_flush_lane(avd_room *r, int lane)
     }
     r->lane_sent[lane] = end;
     drop_sent(r);
-    if (lane == 0)
-        avd_cluster_flush(r);
+    avd_cluster_flush(r); /* the other nodes need not wait for lane 0 */
+}
+
+void avd_room_drop_pending(avd_room *r)
+{
+    r->pending_base += (uint64_t)r->npending;
+    r->npending = 0;
+    for (int l = 0; l < AVD_ROOM_LANES; l++)
+        r->lane_sent[l] = r->pending_base;
 }
 
 void avd_room_flush(avd_room *r)

@@ -54,12 +54,12 @@ typedef struct avd_room {
      * pending[i] is event number pending_base + i; lane_sent[l] is the first
      * number lane l has not been sent; events every lane has are dropped. */
     avp_event *pending;
-    uint64_t *pending_us;     /* when each was queued */
+    uint64_t *pending_us;     /* when each was queued (avd_mono_us) */
     int npending, cappending;
     uint64_t pending_base;
     uint64_t lane_sent[AVD_ROOM_LANES];
     int next_lane;            /* the lane the server flushes next, */
-    uint64_t next_lane_us;    /* and when */
+    uint64_t next_lane_us;    /* and when (avd_mono_us) */
     unsigned lanes_dealt;     /* listeners given a lane so far */
     /* cluster mode (cluster.h): NULL without it */
     struct avd_cluster_room *cl;
@@ -89,6 +89,8 @@ void avd_room_event(avd_room *r, avd_avatar *a, const avp_event *ev);
 void avd_room_flush_lane(avd_room *r, int lane);
 /* Every lane at once (and the cluster's outbox). */
 void avd_room_flush(avd_room *r);
+/* Forgets the queued events unsent (a reload's new library makes them stale). */
+void avd_room_drop_pending(avd_room *r);
 /* The latest event of every avatar, as one encoded events frame (malloc'd). */
 uint8_t *avd_room_snapshot(const avd_room *r, size_t *len);
 

@@ -263,7 +263,8 @@ static void flush_room_lanes(avd_server *srv, avd_room *r, uint64_t now)
         r->next_lane_us = now + step; /* behind by a period (idle): the turns start again */
 }
 
-/* Flushes every room's due lanes; arms the timer for the next one. */
+/* Flushes every room's due lanes; arms the timer for the next one. `now` is
+ * avd_mono_us(). */
 static void flush_rooms(avd_server *srv, uint64_t now)
 {
     uint64_t next = UINT64_MAX;
@@ -281,7 +282,7 @@ static void flush_rooms(avd_server *srv, uint64_t now)
 
 static void on_flush_timer(uv_timer_t *t)
 {
-    flush_rooms(t->data, avd_now_us());
+    flush_rooms(t->data, avd_mono_us());
 }
 
 /* Why a segment was entered: av_gesture's event flags are the protocol's bits. */
@@ -320,7 +321,7 @@ static void on_results(void *ud, avd_result *list)
         }
     }
     avd_results_free(list);
-    flush_rooms(srv, now);
+    flush_rooms(srv, avd_mono_us());
 }
 
 /* Sessions that never said hello are closed; speakers who stopped sending

@@ -61,7 +61,7 @@ static int queue_append(avd_session *s, const void *data, size_t len, int binary
     o->is_events = is_events;
     o->len = len;
     o->cap = cap;
-    o->queued_us = is_events ? avd_now_us() : 0;
+    o->queued_us = is_events ? avd_mono_us() : 0;
     memcpy(o->buf + LWS_PRE, data, len);
     if (s->q_tail)
         s->q_tail->next = o;
@@ -153,7 +153,7 @@ void avd_session_send(avd_session *s, const void *data, size_t len, int binary, 
     if (s->close_code || !s->wsi || queue_append(s, data, len, binary, is_events) != 0)
         return;
     check_backlog(s);
-    want_writable(s, avd_now_us());
+    want_writable(s, avd_mono_us());
 }
 
 static void send_text(avd_session *s, char *text)
@@ -169,7 +169,7 @@ void avd_session_close(avd_session *s, int code, const char *reason)
         return;
     s->close_code = code;
     snprintf(s->close_reason, sizeof s->close_reason, "%s", reason);
-    want_writable(s, avd_now_us());
+    want_writable(s, avd_mono_us());
 }
 
 void avd_session_error(avd_session *s, avp_code code, const char *fmt, ...)
@@ -200,6 +200,7 @@ static int send_close(avd_session *s)
     if (lws_write(s->wsi, buf + LWS_PRE, n + 2, (enum lws_write_protocol)4 /* CLOSE */) < (int)(n + 2))
         return -1;
     lws_set_timeout(s->wsi, PENDING_TIMEOUT_CLOSE_ACK, 2);
+    s->close_sent = 1; /* once: a later WRITEABLE (lws draining) must not repeat it */
     return 0;
 }
 
@@ -210,7 +211,7 @@ static int write_frame(avd_session *s)
     if (n < (int)o->len)
         return -1;
     if (o->queued_us)
-        avd_hist_record(&avd_stats.send_queue, (avd_now_us() - o->queued_us) * 1e-6);
+        avd_hist_record(&avd_stats.send_queue, (avd_mono_us() - o->queued_us) * 1e-6);
     s->q_head = o->next;
     if (!s->q_head)
         s->q_tail = NULL;
@@ -229,15 +230,15 @@ static int write_queue(avd_session *s)
 {
     s->writable_asked_us = 0;
     if (!s->q_head)
-        return s->close_code ? send_close(s) : 0;
+        return s->close_code && !s->close_sent ? send_close(s) : 0;
     for (int i = 0; i < WRITES_PER_CALLBACK && s->q_head; i++) {
         if (i > 0 && lws_partial_buffered(s->wsi))
             break;
         if (write_frame(s) != 0)
             return -1;
     }
-    if (s->q_head || s->close_code)
-        want_writable(s, avd_now_us());
+    if (s->q_head || (s->close_code && !s->close_sent))
+        want_writable(s, avd_mono_us());
     return 0;
 }
 
@@ -592,10 +593,11 @@ static void on_established(avd_session *s, struct lws *wsi)
 
 void avd_session_check_timeouts(avd_session *s, uint64_t now)
 {
-    if (s->writable_asked_us && now - s->writable_asked_us > WRITABLE_RENEW_US) {
+    uint64_t mono = avd_mono_us();
+    if (s->writable_asked_us && mono - s->writable_asked_us > WRITABLE_RENEW_US) {
         s->writable_asked_us = 0; /* a request lws may have dropped: ask again */
         atomic_fetch_add(&avd_stats.writable_renewed, 1);
-        want_writable(s, now);
+        want_writable(s, mono);
     }
     /* A token's rights end at its expiry, even mid-session. */
     if (s->token_expires && !s->close_code && (int64_t)(now / 1000000u) >= s->token_expires) {

@@ -24,7 +24,7 @@ typedef struct avd_out {
     int binary;
     int is_events;            /* may be coalesced into a room snapshot, or merged */
     size_t len, cap;          /* cap: room for the message (events frames get slack) */
-    uint64_t queued_us;       /* when it was queued (merged events: the first of them) */
+    uint64_t queued_us;       /* when it was queued, avd_mono_us (merged events: the first) */
     unsigned char buf[];      /* LWS_PRE bytes of headroom, then the message */
 } avd_out;
 
@@ -60,8 +60,9 @@ struct avd_session {
     avd_out *q_head, *q_tail;
     size_t q_bytes;
     uint64_t over_since_us;
-    uint64_t writable_asked_us;   /* a WRITEABLE callback is asked for since (0: none) */
+    uint64_t writable_asked_us;   /* a WRITEABLE callback is asked for since (avd_mono_us; 0: none) */
     int close_code;               /* close after the queue drains (0: open) */
+    int close_sent;               /* our close frame is written */
     char close_reason[120];
 };
 

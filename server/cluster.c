@@ -556,7 +556,7 @@ static void on_events(avd_cluster_room *cr, json_t *e, uint32_t slot, uint64_t n
                         .flags = (uint16_t)f[5]};
         avd_room_event(cr->room, a, &ev);
     }
-    if (cr->room->npending)
+    if (cr->room->lanes.n)
         avd_room_flush(cr->room);
 }
 

@@ -22,6 +22,7 @@ avatard_sources = files(
   'avatard.c',
   'cluster.c',
   'config.c',
+  'event_lanes.c',
   'fd_limit.c',
   'http.c',
   'inputs.c',

@@ -39,8 +39,7 @@ void avd_room_free(avd_room *r)
     for (int i = 0; i < r->navatars; i++)
         free(r->avatars[i]);
     free(r->avatars);
-    free(r->pending);
-    free(r->pending_us);
+    avd_lanes_free(&r->lanes);
     free(r->name);
     free(r->library_url);
     avd_resources_put(r->res);
@@ -61,7 +60,7 @@ void avd_room_join(avd_room *r, avd_session *s)
     r->members = s;
     r->nmembers++;
     if (s->role & AVP_ROLE_LISTENER) {
-        s->lane = (int)(r->lanes_dealt++ % AVD_ROOM_LANES);
+        s->lane = (int)(r->lanes_dealt++ % AVD_LANES);
         r->ntelemetry += s->telemetry != 0;
         s->lprev = NULL;
         s->lnext = r->listeners;
@@ -142,20 +141,8 @@ void avd_room_remove_avatar(avd_room *r, avd_avatar *a)
             r->avatars[i] = r->avatars[--r->navatars];
             break;
         }
-    /* Drop its undelivered events: its id will never be reused. A lane that
-     * was sent a dropped event has one fewer behind its cursor. */
-    int k = 0;
-    for (int i = 0; i < r->npending; i++) {
-        if (r->pending[i].avatar != a->id) {
-            r->pending[k] = r->pending[i];
-            r->pending_us[k++] = r->pending_us[i];
-            continue;
-        }
-        for (int l = 0; l < AVD_ROOM_LANES; l++)
-            if (r->lane_sent[l] > r->pending_base + (uint64_t)k)
-                r->lane_sent[l]--;
-    }
-    r->npending = k;
+    /* Drop its undelivered events: its id will never be reused. */
+    avd_lanes_remove_avatar(&r->lanes, a->id);
     free(a);
 }
 
@@ -209,21 +196,8 @@ void avd_room_event(avd_room *r, avd_avatar *a, const avp_event *ev)
     a->segment = ev->segment;
     a->frame = ev->frame;
     a->start_us = ev->start_time;
-    if (r->npending == r->cappending) {
-        int cap = r->cappending ? r->cappending * 2 : 64;
-        avp_event *p = realloc(r->pending, (size_t)cap * sizeof *p);
-        uint64_t *t = p ? realloc(r->pending_us, (size_t)cap * sizeof *t) : NULL;
-        if (p)
-            r->pending = p;
-        if (!t) {
-            atomic_fetch_add(&avd_stats.queue_drops, 1);
-            return;
-        }
-        r->pending_us = t;
-        r->cappending = cap;
-    }
-    r->pending_us[r->npending] = avd_mono_us();
-    r->pending[r->npending++] = *ev;
+    if (avd_lanes_push(&r->lanes, ev, avd_mono_us()) != 0)
+        atomic_fetch_add(&avd_stats.queue_drops, 1);
 }
 
 static uint8_t *encode_events(const avp_event *ev, int n, size_t *len)
@@ -250,53 +224,33 @@ static int broadcast_lane(avd_room *r, int lane, const void *data, size_t len)
     return n;
 }
 
-/* Drops the events every lane has been sent. */
-static void drop_sent(avd_room *r)
-{
-    uint64_t low = r->lane_sent[0];
-    for (int l = 1; l < AVD_ROOM_LANES; l++)
-        low = r->lane_sent[l] < low ? r->lane_sent[l] : low;
-    int k = (int)(low - r->pending_base);
-    if (k <= 0)
-        return;
-    memmove(r->pending, r->pending + k, (size_t)(r->npending - k) * sizeof *r->pending);
-    memmove(r->pending_us, r->pending_us + k, (size_t)(r->npending - k) * sizeof *r->pending_us);
-    r->npending -= k;
-    r->pending_base = low;
-}
-
 void avd_room_flush_lane(avd_room *r, int lane)
 {
-    uint64_t end = r->pending_base + (uint64_t)r->npending;
-    int from = (int)(r->lane_sent[lane] - r->pending_base);
-    if (from < r->npending)
-        avd_hist_record(&avd_stats.batch_wait, (avd_mono_us() - r->pending_us[from]) * 1e-6);
-    for (int off = from; off < r->npending; off += AVP_EVENTS_MAX) {
-        int n = r->npending - off < AVP_EVENTS_MAX ? r->npending - off : AVP_EVENTS_MAX;
+    int from, n = avd_lanes_unsent(&r->lanes, lane, &from);
+    if (n > 0)
+        avd_hist_record(&avd_stats.batch_wait, (avd_mono_us() - r->lanes.at_us[from]) * 1e-6);
+    for (int off = from; off < from + n; off += AVP_EVENTS_MAX) {
+        int k = from + n - off < AVP_EVENTS_MAX ? from + n - off : AVP_EVENTS_MAX;
         size_t len;
-        uint8_t *buf = encode_events(r->pending + off, n, &len);
+        uint8_t *buf = encode_events(r->lanes.ev + off, k, &len);
         if (!buf)
             continue;
         int got = broadcast_lane(r, lane, buf, len);
-        atomic_fetch_add(&avd_stats.events_out, (unsigned long long)n * (unsigned long long)got);
+        atomic_fetch_add(&avd_stats.events_out, (unsigned long long)k * (unsigned long long)got);
         free(buf);
     }
-    r->lane_sent[lane] = end;
-    drop_sent(r);
+    avd_lanes_mark_sent(&r->lanes, lane);
     avd_cluster_flush(r); /* the other nodes need not wait for lane 0 */
 }
 
 void avd_room_drop_pending(avd_room *r)
 {
-    r->pending_base += (uint64_t)r->npending;
-    r->npending = 0;
-    for (int l = 0; l < AVD_ROOM_LANES; l++)
-        r->lane_sent[l] = r->pending_base;
+    avd_lanes_drop_all(&r->lanes);
 }
 
 void avd_room_flush(avd_room *r)
 {
-    for (int l = 0; l < AVD_ROOM_LANES; l++)
+    for (int l = 0; l < AVD_LANES; l++)
         avd_room_flush_lane(r, l);
 }
 

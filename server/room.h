@@ -11,12 +11,12 @@
 #include <stdint.h>
 
 #include "av_proto.h"
+#include "event_lanes.h"
 #include "keywords.h"
 #include "resources.h"
 
 typedef struct avd_session avd_session;
 
-#define AVD_ROOM_LANES 8
 
 typedef struct avd_avatar {
     uint32_t id;
@@ -47,17 +47,10 @@ typedef struct avd_room {
     int ntelemetry;           /* listeners that asked for telemetry */
     avd_avatar **avatars;
     int navatars, cap;
-    /* Events decided and not yet sent to every lane. A room's listeners are
-     * dealt round the AVD_ROOM_LANES lanes as they join, and the server
-     * flushes one lane at a time, spread over the batch period (server.c),
-     * so sending a big room's frames does not stall the loop in one burst.
-     * pending[i] is event number pending_base + i; lane_sent[l] is the first
-     * number lane l has not been sent; events every lane has are dropped. */
-    avp_event *pending;
-    uint64_t *pending_us;     /* when each was queued (avd_mono_us) */
-    int npending, cappending;
-    uint64_t pending_base;
-    uint64_t lane_sent[AVD_ROOM_LANES];
+    /* Events decided and not yet sent to every lane: the listeners are dealt
+     * into AVD_LANES lanes as they join, and the server flushes one lane at a
+     * time, spread over the batch period (server.c, event_lanes.h). */
+    avd_lanes lanes;
     int next_lane;            /* the lane the server flushes next, */
     uint64_t next_lane_us;    /* and when (avd_mono_us) */
     unsigned lanes_dealt;     /* listeners given a lane so far */

@@ -248,15 +248,15 @@ static uint64_t batch_us(const avd_server *srv, const avd_room *r)
 static void on_flush_timer(uv_timer_t *t);
 
 /* Flushes the lanes that are due: a room's lanes take turns, one every
- * batch / AVD_ROOM_LANES, so each lane is sent a frame once per batch and
+ * batch / AVD_LANES, so each lane is sent a frame once per batch and
  * the room's sending is spread evenly. A room idle for a whole period
  * flushes every lane at once: its first event after a pause goes out now. */
 static void flush_room_lanes(avd_server *srv, avd_room *r, uint64_t now)
 {
-    uint64_t step = batch_us(srv, r) / AVD_ROOM_LANES;
-    for (int n = 0; n < AVD_ROOM_LANES && r->npending && now >= r->next_lane_us; n++) {
+    uint64_t step = batch_us(srv, r) / AVD_LANES;
+    for (int n = 0; n < AVD_LANES && r->lanes.n && now >= r->next_lane_us; n++) {
         avd_room_flush_lane(r, r->next_lane);
-        r->next_lane = (r->next_lane + 1) % AVD_ROOM_LANES;
+        r->next_lane = (r->next_lane + 1) % AVD_LANES;
         r->next_lane_us += step;
     }
     if (now >= r->next_lane_us)
@@ -270,10 +270,10 @@ static void flush_rooms(avd_server *srv, uint64_t now)
     uint64_t next = UINT64_MAX;
     for (int i = 0; i < srv->nrooms; i++) {
         avd_room *r = srv->rooms[i];
-        if (!r->npending)
+        if (!r->lanes.n)
             continue;
         flush_room_lanes(srv, r, now);
-        if (r->npending && r->next_lane_us < next)
+        if (r->lanes.n && r->next_lane_us < next)
             next = r->next_lane_us;
     }
     if (next != UINT64_MAX && !srv->stopping)

@@ -63,6 +63,12 @@ test('default_controller', executable('test_default_controller',
 test('gesture_switch', executable('test_gesture_switch', 'unit' / 'test_gesture_switch.c',
     include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
   suite : 'unit', env : test_env, depends : [default_controller])
+# A server part that is pure computation: the queue behind a room's flush lanes.
+test('event_lanes', executable('test_event_lanes',
+    ['unit' / 'test_event_lanes.c', meson.project_source_root() / 'server' / 'event_lanes.c'],
+    include_directories : [test_inc, config_inc, include_directories('../server')],
+    dependencies : [libavatar_dep, avproto_dep]),
+  suite : 'unit', env : test_env)
 test('semantic', executable('test_semantic',
     'unit' / 'test_semantic.c',
     include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),

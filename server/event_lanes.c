@@ -28,6 +28,14 @@ int avd_lanes_unsent(const avd_lanes *q, int lane, int *first)
     return q->n - *first;
 }
 
+int avd_lanes_waiting(const avd_lanes *q, unsigned done)
+{
+    for (int l = 0; l < AVD_LANES; l++)
+        if (!(done >> l & 1) && q->sent[l] < q->base + (uint64_t)q->n)
+            return 1;
+    return 0;
+}
+
 /* Drops the events every lane has been sent. */
 static void drop_sent(avd_lanes *q)
 {

@@ -30,6 +30,8 @@ typedef struct avd_lanes {
 int avd_lanes_push(avd_lanes *q, const avp_event *ev, uint64_t now_us);
 /* How many events lane has not been sent; *first: the index of the first in q->ev. */
 int avd_lanes_unsent(const avd_lanes *q, int lane, int *first);
+/* Whether a lane not in `done` (a bit per lane) has events it has not been sent. */
+int avd_lanes_waiting(const avd_lanes *q, unsigned done);
 /* Lane has been sent everything queued; drops what every lane has. */
 void avd_lanes_mark_sent(avd_lanes *q, int lane);
 /* Forgets an avatar's events that some lane has not been sent. */

@@ -213,18 +213,24 @@ static uint8_t *encode_events(const avp_event *ev, int n, size_t *len)
     return buf;
 }
 
-static int broadcast_lane(avd_room *r, int lane, const void *data, size_t len)
+#define ALL_LANES ((1u << AVD_LANES) - 1)
+
+/* Sends to the listening members in `lanes` (a bit per lane) but `except`;
+ * returns how many. */
+static int broadcast_to(avd_room *r, unsigned lanes, const void *data, size_t len, int binary,
+                        int is_events, const avd_session *except)
 {
     int n = 0;
     for (avd_session *s = r->listeners; s; s = s->lnext)
-        if (s->lane == lane && avd_session_listens(s)) {
-            avd_session_send(s, data, len, 1, 1);
+        if ((lanes >> s->lane & 1) && s != except && avd_session_listens(s)) {
+            avd_session_send(s, data, len, binary, is_events);
             n++;
         }
     return n;
 }
 
-void avd_room_flush_lane(avd_room *r, int lane)
+/* Sends the lanes in `group`, which all stand at lane's cursor, what lane has not had. */
+static void send_unsent(avd_room *r, int lane, unsigned group)
 {
     int from, n = avd_lanes_unsent(&r->lanes, lane, &from);
     if (n > 0)
@@ -235,12 +241,29 @@ void avd_room_flush_lane(avd_room *r, int lane)
         uint8_t *buf = encode_events(r->lanes.ev + off, k, &len);
         if (!buf)
             continue;
-        int got = broadcast_lane(r, lane, buf, len);
+        int got = broadcast_to(r, group, buf, len, 1, 1, NULL);
         atomic_fetch_add(&avd_stats.events_out, (unsigned long long)k * (unsigned long long)got);
         free(buf);
     }
-    avd_lanes_mark_sent(&r->lanes, lane);
-    avd_cluster_flush(r); /* the other nodes need not wait for lane 0 */
+}
+
+/* Lanes at the same cursor (all of them, after a pause) are sent together:
+ * one encoding and one walk over the listeners, not one per lane. */
+void avd_room_flush_lanes(avd_room *r, unsigned lanes)
+{
+    while (lanes) {
+        int first = __builtin_ctz(lanes);
+        unsigned group = 0;
+        for (int l = first; l < AVD_LANES; l++)
+            if ((lanes >> l & 1) && r->lanes.sent[l] == r->lanes.sent[first])
+                group |= 1u << l;
+        send_unsent(r, first, group);
+        for (int l = first; l < AVD_LANES; l++)
+            if (group >> l & 1)
+                avd_lanes_mark_sent(&r->lanes, l);
+        lanes &= ~group;
+    }
+    avd_cluster_flush(r);
 }
 
 void avd_room_drop_pending(avd_room *r)
@@ -250,8 +273,7 @@ void avd_room_drop_pending(avd_room *r)
 
 void avd_room_flush(avd_room *r)
 {
-    for (int l = 0; l < AVD_LANES; l++)
-        avd_room_flush_lane(r, l);
+    avd_room_flush_lanes(r, ALL_LANES);
 }
 
 uint8_t *avd_room_snapshot(const avd_room *r, size_t *len)
@@ -276,9 +298,7 @@ uint8_t *avd_room_snapshot(const avd_room *r, size_t *len)
 void avd_room_broadcast(avd_room *r, const void *data, size_t len, int binary, int is_events,
                         const avd_session *except)
 {
-    for (avd_session *s = r->listeners; s; s = s->lnext)
-        if (s != except && avd_session_listens(s))
-            avd_session_send(s, data, len, binary, is_events);
+    broadcast_to(r, ALL_LANES, data, len, binary, is_events, except);
 }
 
 void avd_room_broadcast_text(avd_room *r, const char *text, const avd_session *except)

@@ -17,7 +17,6 @@
 
 typedef struct avd_session avd_session;
 
-
 typedef struct avd_avatar {
     uint32_t id;
     char name[AVP_NAME_MAX + 1];
@@ -78,8 +77,9 @@ void avd_room_announce_speaking(avd_room *r, avd_avatar *a, int speaking, uint64
 
 /* Queues an event for the room's next flush and records it as the avatar's state. */
 void avd_room_event(avd_room *r, avd_avatar *a, const avp_event *ev);
-/* Sends lane's listeners the queued events they have not had, as one frame. */
-void avd_room_flush_lane(avd_room *r, int lane);
+/* Sends the listeners of the lanes in `lanes` (a bit per lane) the queued
+ * events they have not had, as one frame. */
+void avd_room_flush_lanes(avd_room *r, unsigned lanes);
 /* Every lane at once (and the cluster's outbox). */
 void avd_room_flush(avd_room *r);
 /* Forgets the queued events unsent (a reload's new library makes them stale). */

@@ -254,11 +254,15 @@ static void on_flush_timer(uv_timer_t *t);
 static void flush_room_lanes(avd_server *srv, avd_room *r, uint64_t now)
 {
     uint64_t step = batch_us(srv, r) / AVD_LANES;
-    for (int n = 0; n < AVD_LANES && r->lanes.n && now >= r->next_lane_us; n++) {
-        avd_room_flush_lane(r, r->next_lane);
+    unsigned due = 0;
+    for (int n = 0; n < AVD_LANES && avd_lanes_waiting(&r->lanes, due) && now >= r->next_lane_us;
+         n++) {
+        due |= 1u << r->next_lane;
         r->next_lane = (r->next_lane + 1) % AVD_LANES;
         r->next_lane_us += step;
     }
+    if (due)
+        avd_room_flush_lanes(r, due);
     if (now >= r->next_lane_us)
         r->next_lane_us = now + step; /* behind by a period (idle): the turns start again */
 }

@@ -53,13 +53,7 @@ static double quantile(const hist *a, const hist *b, double q)
 
 static void send_packet(wsc_client *c, const av_opus_stream *s, int k, uint32_t seq)
 {
-    avp_audio a = {.duration = 960, .seq = seq, .opus = s->data + s->offset[k],
-                   .opus_len = (size_t)s->len[k]};
-    uint8_t buf[AVP_AUDIO_HEADER + AVP_OPUS_MAX];
-    avp_error e;
-    size_t n = avp_audio_encode(&a, buf, sizeof buf, &e);
-    if (n)
-        wsc_send(c, buf, n, 1);
+    wsc_send_audio(c, s->data + s->offset[k], (size_t)s->len[k], seq, 0, 960);
 }
 
 static int all_welcomed(void *ud)

@@ -19,11 +19,6 @@ static int welcomed(void *ud)
     return wsc_find(c, 0, "\"welcome\"") >= 0 || c->closed || c->failed;
 }
 
-static void send_packet(wsc_client *c, const uint8_t *opus, size_t len, uint32_t seq, int eot)
-{
-    wsc_send_audio(c, opus, len, seq, eot, 960);
-}
-
 int main(int argc, char **argv)
 {
     if (argc != 6) {
@@ -65,8 +60,8 @@ int main(int argc, char **argv)
     double t0 = wsc_now();
     for (int p = 0; p < count && !c.closed; p++) {
         int k = p % speech.npackets;
-        send_packet(&c, speech.data + speech.offset[k], (size_t)speech.len[k], (uint32_t)p,
-                    p == count - 1);
+        wsc_send_audio(&c, speech.data + speech.offset[k], (size_t)speech.len[k], (uint32_t)p,
+                    p == count - 1, 960);
         double due = t0 + (p + 1) * 0.02;
         if (wsc_now() < due)
             wsc_wait(&world, due - wsc_now(), NULL, NULL);

@@ -228,13 +228,6 @@ static void talk(wsc_client **sp, int nsp, int first, int count)
 
 /* ==== Event streams ==== */
 
-typedef ge_event got;
-
-static int events_of(const wsc_client *c, uint32_t avatar, got *out, int cap)
-{
-    return ge_events(c, 0, avatar, out, cap);
-}
-
 static int cmp_double(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;
@@ -242,7 +235,7 @@ static int cmp_double(const void *a, const void *b)
 }
 
 #define MAXEV 4096
-static got ev_a[MAXEV], ev_b[MAXEV];
+static ge_event ev_a[MAXEV], ev_b[MAXEV];
 
 /* b's listener got exactly a's events (same avatar ids, segments, frames,
  * start times) of the given avatars, from start time `since` on; prints the
@@ -253,7 +246,7 @@ static void compare_streams(const wsc_client *la, const wsc_client *lb, const ui
     static double lat[MAXEV];
     int matched = 0, mismatched = 0, considered = 0;
     for (int s = 0; s < nids; s++) {
-        int na = events_of(la, ids[s], ev_a, MAXEV), nb = events_of(lb, ids[s], ev_b, MAXEV);
+        int na = ge_events(la, 0, ids[s], ev_a, MAXEV), nb = ge_events(lb, 0, ids[s], ev_b, MAXEV);
         for (int i = 0; i < na; i++) {
             if (ev_a[i].ev.start_time < since)
                 continue;
@@ -345,7 +338,7 @@ static void test_cluster(void)
     int latest = 0;
     for (int s = 0; s < NSP; s++) {
         json_t *av = welcome_avatar(wl, ids[s]);
-        int na = events_of(&la, ids[s], ev_a, MAXEV);
+        int na = ge_events(&la, 0, ids[s], ev_a, MAXEV);
         latest += av && json_object_get(av, "start_time") && na > 0 &&
                   (uint64_t)json_integer_value(json_object_get(av, "start_time")) == ev_a[na - 1].ev.start_time &&
                   (uint32_t)json_integer_value(json_object_get(av, "segment")) == ev_a[na - 1].ev.segment;
@@ -356,9 +349,9 @@ static void test_cluster(void)
 
     /* Redis down for 2 s: node a's room goes on; then the flow to b resumes. */
     kill_redis();
-    int before = events_of(&la, ids[0], ev_a, MAXEV);
+    int before = ge_events(&la, 0, ids[0], ev_a, MAXEV);
     talk(spp, NSP, 400, 100);
-    int during = events_of(&la, ids[0], ev_a, MAXEV);
+    int during = ge_events(&la, 0, ids[0], ev_a, MAXEV);
     CHECK(during > before, "with Redis down, node a's listener still gets events (%d -> %d)",
           before, during);
     CHECK(daemon_metric(node_b.port, "avatar_cluster_connected") == 0, "node b knows Redis is down");

@@ -101,14 +101,9 @@ static void talk(wsc_client **spk, int nspk)
 {
     double t0 = wsc_now();
     for (int p = 0; p < speech.npackets; p++) {
-        avp_audio a = {.flags = p == speech.npackets - 1 ? AVP_AUDIO_END_OF_TALK : 0,
-                       .duration = 960, .seq = (uint32_t)p,
-                       .opus = speech.data + speech.offset[p], .opus_len = (size_t)speech.len[p]};
-        uint8_t buf[AVP_AUDIO_HEADER + AVP_OPUS_MAX];
-        avp_error e;
-        size_t n = avp_audio_encode(&a, buf, sizeof buf, &e);
-        for (int i = 0; i < nspk && n; i++)
-            wsc_send(spk[i], buf, n, 1);
+        for (int i = 0; i < nspk; i++)
+            wsc_send_audio(spk[i], speech.data + speech.offset[p], (size_t)speech.len[p],
+                           (uint32_t)p, p == speech.npackets - 1, 960);
         double due = t0 + (p + 1) * 0.02;
         if (wsc_now() < due)
             wsc_wait(&world, due - wsc_now(), NULL, NULL);

@@ -116,11 +116,7 @@ int main(void)
     long before = daemon_metric(d.port, "avatar_audio_frames_in_total");
     uint8_t pkt[3] = {0x08, 0xAA, 0x55}; /* SILK 20 ms; the content does not matter here */
     for (int i = 0; i < 100; i++) {
-        avp_audio a = {.duration = 960, .seq = (uint32_t)i, .opus = pkt, .opus_len = sizeof pkt};
-        uint8_t buf[64];
-        avp_error e;
-        size_t n = avp_audio_encode(&a, buf, sizeof buf, &e);
-        wsc_send(&s, buf, n, 1);
+        wsc_send_audio(&s, pkt, sizeof pkt, (uint32_t)i, 0, 960);
         if (i % 10 == 9)
             wsc_wait(&world, 0.02, NULL, NULL);
     }

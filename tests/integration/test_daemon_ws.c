@@ -94,19 +94,14 @@ static void load_speech(void)
     free(pcm);
 }
 
-static void send_audio(wsc_client *c, const uint8_t *opus, size_t len, uint32_t seq, int eot)
-{
-    wsc_send_audio(c, opus, len, seq, eot, 960);
-}
-
 /* Sends `count` packets at real-time pace (20 ms each), servicing meanwhile. */
 static void talk(wsc_client *c, int first, int count)
 {
     double t0 = wsc_now();
     for (int p = 0; p < count; p++) {
         int k = (first + p) % speech.npackets;
-        send_audio(c, speech.data + speech.offset[k], (size_t)speech.len[k], (uint32_t)(first + p),
-                   p == count - 1);
+        wsc_send_audio(c, speech.data + speech.offset[k], (size_t)speech.len[k], (uint32_t)(first + p),
+                   p == count - 1, 960);
         double due = t0 + (p + 1) * 0.02;
         if (wsc_now() < due)
             wsc_wait(&world, due - wsc_now(), NULL, NULL);
@@ -355,7 +350,7 @@ static void act_garbage_opus(wsc_client *c)
 static void act_listener_audio(wsc_client *c)
 {
     hello(c, "listener", NULL, 0);
-    send_audio(c, speech.data, (size_t)speech.len[0], 0, 0);
+    wsc_send_audio(c, speech.data, (size_t)speech.len[0], 0, 0, 960);
 }
 
 static void test_errors(void)
@@ -405,7 +400,7 @@ static void test_slow_listener(void)
             int k = sent % speech.npackets, len = speech.len[k];
             memcpy(pkt, speech.data + speech.offset[k], (size_t)len);
             if (opus_packet_pad(pkt, len, 3500) == OPUS_OK)
-                send_audio(&S, pkt, 3500, (uint32_t)sent, 0);
+                wsc_send_audio(&S, pkt, 3500, (uint32_t)sent, 0, 960);
         }
         wsc_wait(&world, 0.05, NULL, NULL);
         cut = metric("avatar_slow_disconnects_total");

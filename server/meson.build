@@ -12,11 +12,18 @@ avatar_cli_sources = files(
   'cmd_loadtest.c',
   'cmd_keywords.c',
   'fd_limit.c',
+  'poll_modify.c',
 )
+
+# poll_modify.c's uv_poll_start() must be the one libwebsockets' libuv
+# plugin (a shared object) binds to: exported from the executable.
+poll_modify_link_args = ['-Wl,--export-dynamic-symbol=uv_poll_start']
+dl_dep = dependency('dl')
 
 avatar_exe = executable('avatar', avatar_cli_sources,
   include_directories : config_inc,
-  dependencies : [libavatar_dep, avproto_dep, libuv_dep, lws_dep, jansson_dep, m_dep])
+  link_args : poll_modify_link_args,
+  dependencies : [libavatar_dep, avproto_dep, libuv_dep, lws_dep, jansson_dep, m_dep, dl_dep])
 
 avatard_sources = files(
   'avatard.c',
@@ -29,6 +36,7 @@ avatard_sources = files(
   'keywords.c',
   'log.c',
   'metrics.c',
+  'poll_modify.c',
   'reload.c',
   'resources.c',
   'room.c',
@@ -39,5 +47,6 @@ avatard_sources = files(
 
 avatard_exe = executable('avatard', avatard_sources,
   include_directories : config_inc,
+  link_args : poll_modify_link_args,
   dependencies : [libavatar_dep, avproto_dep, libuv_dep, lws_dep, opus_dep, sndfile_dep,
-                  jansson_dep, thread_dep, hiredis_dep])
+                  jansson_dep, thread_dep, hiredis_dep, dl_dep])

@@ -1,5 +1,6 @@
 /* metrics: Prometheus text rendering of the daemon's figures (see metrics.h). */
 #include "metrics.h"
+#include "poll_modify.h"
 
 #include <stdarg.h>
 #include <stdio.h>
@@ -128,6 +129,9 @@ char *avd_metrics_render(size_t *len)
     metric(&o, "avatar_keywords_total", "counter", "spoken keywords spotted", (long long)atomic_load(&m->keywords));
     metric(&o, "avatar_errors_sent_total", "counter", "error messages sent", (long long)atomic_load(&m->errors_sent));
     metric(&o, "avatar_writable_renewed_total", "counter", "asks for a WRITEABLE callback renewed after a second without one", (long long)atomic_load(&m->writable_renewed));
+    avd_poll_modify_stats pm = avd_poll_modify_get_stats(); /* both: loop thread */
+    metric(&o, "avatar_poll_changes_in_place_total", "counter", "socket event-mask changes made with one epoll_ctl (poll_modify.c)", (long long)pm.modified);
+    metric(&o, "avatar_poll_changes_libuv_total", "counter", "socket event-mask changes left to libuv's uv_poll_start", (long long)pm.passed);
     metric(&o, "avatar_rate_limited_total", "counter", "audio packets dropped for coming faster than real time", (long long)atomic_load(&m->rate_limited));
     put(&o, "# HELP avatar_reloads_total config reloads (SIGHUP), by outcome\n# TYPE avatar_reloads_total counter\n"
         "avatar_reloads_total{result=\"ok\"} %llu\navatar_reloads_total{result=\"failed\"} %llu\n",

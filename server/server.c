@@ -233,11 +233,14 @@ static void send_telemetry(avd_session *s, const avd_result *r)
 
 /* ==== Paced room flushes ==== */
 
-#define BATCH_US_PER_LISTENER 40u
+/* A frame to one listener costs the loop about 15-20 us (a send, two
+ * epoll_ctl for POLLOUT on and off, lws); 30 us of wait per listener keeps
+ * a big room's sending near half the loop thread. */
+#define BATCH_US_PER_LISTENER 30u
 
 /* How long a room's events may wait to share a frame: nothing for a small
  * room, up to event_batch_ms for a big one, so the frames a room costs per
- * second stay near 1 / 40 us whatever its size. */
+ * second stay near 1 / 30 us whatever its size. */
 static uint64_t batch_us(const avd_server *srv, const avd_room *r)
 {
     uint64_t cap = (uint64_t)srv->cfg->event_batch_ms * 1000u;

@@ -132,10 +132,10 @@ static void check_backlog(avd_session *s)
     }
 }
 
-/* Asks lws for a WRITEABLE callback unless one is already asked for. Under
- * libuv 1.44 every lws_callback_on_writable() is a uv_poll_start(), which
- * removes the socket from epoll at once and adds it back on the next loop
- * turn: two syscalls even when nothing changes. A room's "speaking" and
+/* Asks lws for a WRITEABLE callback unless one is already asked for. Every
+ * lws_callback_on_writable() is a uv_poll_start(): under libuv 1.44 alone
+ * an epoll DEL at once and an ADD on the next loop turn even when nothing
+ * changes (poll_modify.c makes it one MOD, or nothing). A room's "speaking" and
  * "joined" messages to 1,000 listeners made 60 epoll_ctl calls per frame
  * sent. The request stands until the callback (lws keeps POLLOUT on when it
  * uses a turn for its own pong), so one per queue that becomes non-empty

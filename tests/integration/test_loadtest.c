@@ -67,6 +67,13 @@ static void short_run(int port, const char *wav, const char *rttm)
               frames1 - frames0, sent);
     else
         CHECK(0, "no avatar_audio_frames_in_total in /metrics");
+    /* listeners were sent frames, so POLLOUT went on and off: the changes
+     * went through poll_modify.c's uv_poll_start (the lws plugin bound to
+     * the daemon's export), not libuv's stop + start */
+    long in_place = daemon_metric(port, "avatar_poll_changes_in_place_total");
+    long to_libuv = daemon_metric(port, "avatar_poll_changes_libuv_total");
+    CHECK(in_place > 2 * to_libuv && to_libuv > 0,
+          "socket event changes in place %ld, left to libuv %ld", in_place, to_libuv);
     json_decref(o);
 }
 

@@ -1,0 +1,110 @@
+/* poll_modify: uv_poll_start() with an in-place EPOLL_CTL_MOD (see poll_modify.h).
+ *
+ * What "registered as it stands" means, from libuv's unix/linux sources
+ * (1.44): a watcher `w` is in the epoll set with exactly `w->events`, and
+ * `w->pevents` is what it wants; when the two differ the watcher sits on
+ * loop->watcher_queue and the next uv__io_poll() issues ADD (events == 0)
+ * or MOD and then sets events = pevents. Every epoll entry carries the fd
+ * (data.fd), and events epoll reports are masked with the current pevents
+ * before the callback, so one already fetched for a mask we just narrowed
+ * is not delivered. Hence the fast path below: only when libuv has no
+ * change queued (events == pevents, non-zero, the loop's watcher for the
+ * fd is this one) and the new mask is not empty; then MOD with data.fd and
+ * set both masks, which leaves libuv exactly where its own queued change
+ * would have. A failed MOD falls back to libuv's function.
+ */
+#include "poll_modify.h"
+
+#include <dlfcn.h>
+#include <poll.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/epoll.h>
+#include <uv.h>
+
+#define RDHUP_BIT 0x2000 /* EPOLLRDHUP, libuv's UV__POLLRDHUP on Linux */
+
+typedef int (*uv_poll_start_fn)(uv_poll_t *, int, uv_poll_cb);
+
+static avd_poll_modify_stats stats;
+static int enabled = -1; /* -1: not decided yet */
+static uv_poll_start_fn libuv_poll_start;
+
+static uv_poll_start_fn libuv_uv_poll_start(void)
+{
+    if (!libuv_poll_start)
+        libuv_poll_start = (uv_poll_start_fn)dlsym(RTLD_NEXT, "uv_poll_start");
+    return libuv_poll_start;
+}
+
+int avd_poll_modify_enabled(void)
+{
+    if (enabled < 0) {
+        const char *env = getenv("AVATAR_POLL_MODIFY");
+        /* the watcher fields and their meaning are libuv 1.x's on Linux */
+        enabled = (!env || strcmp(env, "0") != 0) && (uv_version() >> 16) == 1;
+    }
+    return enabled;
+}
+
+avd_poll_modify_stats avd_poll_modify_get_stats(void)
+{
+    return stats;
+}
+
+static unsigned epoll_mask(int uv_events)
+{
+    unsigned m = 0;
+    if (uv_events & UV_READABLE)
+        m |= POLLIN;
+    if (uv_events & UV_PRIORITIZED)
+        m |= POLLPRI;
+    if (uv_events & UV_WRITABLE)
+        m |= POLLOUT;
+    if (uv_events & UV_DISCONNECT)
+        m |= RDHUP_BIT;
+    return m;
+}
+
+/* libuv has no change of this watcher queued: its epoll entry is w->events. */
+static int registered_as_is(const uv_poll_t *h)
+{
+    const uv__io_t *w = &h->io_watcher;
+    const uv_loop_t *loop = h->loop;
+    return uv_is_active((const uv_handle_t *)h) && !uv_is_closing((const uv_handle_t *)h) &&
+           w->fd >= 0 && (unsigned)w->fd < loop->nwatchers && loop->watchers[w->fd] == w &&
+           w->events != 0 && w->events == w->pevents;
+}
+
+static int modify_in_place(uv_poll_t *h, unsigned mask, uv_poll_cb cb)
+{
+    uv__io_t *w = &h->io_watcher;
+    struct epoll_event e;
+    memset(&e, 0, sizeof e);
+    e.events = mask;
+    e.data.fd = w->fd;
+    if (epoll_ctl(uv_backend_fd(h->loop), EPOLL_CTL_MOD, w->fd, &e) != 0)
+        return -1;
+    w->pevents = w->events = mask;
+    h->poll_cb = cb;
+    return 0;
+}
+
+int uv_poll_start(uv_poll_t *h, int events, uv_poll_cb cb)
+{
+    unsigned mask = epoll_mask(events);
+    if (mask && avd_poll_modify_enabled() && registered_as_is(h)) {
+        if (h->io_watcher.events == mask) {
+            h->poll_cb = cb;
+            stats.modified++;
+            return 0;
+        }
+        if (modify_in_place(h, mask, cb) == 0) {
+            stats.modified++;
+            return 0;
+        }
+    }
+    stats.passed++;
+    uv_poll_start_fn f = libuv_uv_poll_start();
+    return f ? f(h, events, cb) : UV_ENOSYS;
+}

@@ -1,0 +1,160 @@
+/* test_poll_modify: server/poll_modify.c's uv_poll_start() against real
+ * epoll on a socketpair: changes are made in place (or, with
+ * AVATAR_POLL_MODIFY=0, all left to libuv) and either way a poll handle
+ * hears exactly the events it asks for: POLLOUT only while it asks for
+ * it, POLLIN when data comes, none for a mask narrowed after epoll
+ * reported it, and stop/start and close behave as libuv's own.
+ */
+#include "av_test.h"
+#include "poll_modify.h"
+
+#include <sys/socket.h>
+#include <unistd.h>
+#include <uv.h>
+
+typedef struct probe {
+    uv_poll_t h;
+    int fd, peer;
+    int readable, writable; /* callbacks seen with each event */
+    struct probe *other;    /* narrowed from this one's callback (narrow test) */
+} probe;
+
+static void count_cb(uv_poll_t *h, int status, int events)
+{
+    probe *p = h->data;
+    CHECK(status == 0, "poll callback status %d", status);
+    if (events & UV_READABLE) {
+        char buf[64];
+        CHECK(read(p->fd, buf, sizeof buf) > 0, "readable reported with nothing to read");
+        p->readable++;
+    }
+    if (events & UV_WRITABLE)
+        p->writable++;
+}
+
+static void open_probe(uv_loop_t *loop, probe *p)
+{
+    int sv[2];
+    if (socketpair(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK, 0, sv) != 0) {
+        perror("socketpair");
+        exit(1);
+    }
+    p->fd = sv[0];
+    p->peer = sv[1];
+    CHECK(uv_poll_init(loop, &p->h, p->fd) == 0, "uv_poll_init");
+    p->h.data = p;
+}
+
+static void closed_cb(uv_handle_t *h)
+{
+    probe *p = h->data;
+    close(p->fd);
+    close(p->peer);
+    p->fd = p->peer = -1;
+}
+
+/* Toggling POLLOUT on and off: a writable callback in every phase that asks
+ * for it, none in the others; data is still heard. */
+static void test_toggle(uv_loop_t *loop)
+{
+    probe p = {0};
+    int bad_on = 0, bad_off = 0, bad_read = 0;
+    open_probe(loop, &p);
+    CHECK(uv_poll_start(&p.h, UV_READABLE, count_cb) == 0, "uv_poll_start");
+    uv_run(loop, UV_RUN_NOWAIT);
+    CHECK(p.writable == 0 && p.readable == 0, "nothing asked, nothing heard (w %d r %d)", p.writable, p.readable);
+    for (int i = 0; i < 500; i++) {
+        int before = p.writable;
+        CHECK(uv_poll_start(&p.h, UV_READABLE | UV_WRITABLE, count_cb) == 0, "uv_poll_start");
+        uv_run(loop, UV_RUN_NOWAIT);
+        if (p.writable != before + 1)
+            bad_on++;
+        CHECK(uv_poll_start(&p.h, UV_READABLE, count_cb) == 0, "uv_poll_start");
+        uv_run(loop, UV_RUN_NOWAIT);
+        uv_run(loop, UV_RUN_NOWAIT);
+        if (p.writable != before + 1)
+            bad_off++;
+        if (i % 50 == 0) {
+            int r = p.readable;
+            CHECK(write(p.peer, "x", 1) == 1, "write to the peer");
+            uv_run(loop, UV_RUN_NOWAIT);
+            if (p.readable != r + 1)
+                bad_read++;
+        }
+    }
+    CHECK(bad_on == 0, "POLLOUT asked for: a writable callback in each of 500 phases (%d without)", bad_on);
+    CHECK(bad_off == 0, "POLLOUT dropped: no writable callback (%d phases had one)", bad_off);
+    CHECK(bad_read == 0 && p.readable == 10, "data heard while toggling (%d of 10 missed)", bad_read);
+    /* stopped, then started again: the first start after a stop is libuv's */
+    CHECK(uv_poll_stop(&p.h) == 0, "uv_poll_stop");
+    CHECK(write(p.peer, "y", 1) == 1, "write to the peer");
+    uv_run(loop, UV_RUN_NOWAIT);
+    CHECK(p.readable == 10, "a stopped handle hears nothing");
+    CHECK(uv_poll_start(&p.h, UV_WRITABLE, count_cb) == 0, "uv_poll_start");
+    int w = p.writable;
+    uv_run(loop, UV_RUN_NOWAIT);
+    CHECK(p.writable == w + 1 && p.readable == 10, "restarted for POLLOUT only: writable, and the byte waits");
+    CHECK(uv_poll_start(&p.h, UV_READABLE, count_cb) == 0, "uv_poll_start");
+    uv_run(loop, UV_RUN_NOWAIT);
+    CHECK(p.readable == 11 && p.writable == w + 1, "POLLIN only: the waiting byte, no writable");
+    uv_close((uv_handle_t *)&p.h, closed_cb);
+    uv_run(loop, UV_RUN_DEFAULT);
+    CHECK(p.fd == -1, "close callback ran");
+}
+
+/* Two handles both writable in one epoll batch: whichever is called first
+ * takes POLLOUT from the other, which must then not hear it. */
+static void narrow_cb(uv_poll_t *h, int status, int events)
+{
+    probe *p = h->data;
+    CHECK(status == 0, "poll callback status %d", status);
+    if (!(events & UV_WRITABLE))
+        return;
+    p->writable++;
+    CHECK(uv_poll_start(&p->h, UV_READABLE, narrow_cb) == 0, "uv_poll_start");
+    if (p->other && p->other->writable == 0)
+        CHECK(uv_poll_start(&p->other->h, UV_READABLE, narrow_cb) == 0, "uv_poll_start");
+}
+
+static void test_narrow_in_batch(uv_loop_t *loop)
+{
+    probe a = {0}, b = {0};
+    open_probe(loop, &a);
+    open_probe(loop, &b);
+    a.other = &b;
+    b.other = &a;
+    CHECK(uv_poll_start(&a.h, UV_READABLE, narrow_cb) == 0, "uv_poll_start");
+    CHECK(uv_poll_start(&b.h, UV_READABLE, narrow_cb) == 0, "uv_poll_start");
+    uv_run(loop, UV_RUN_NOWAIT);
+    CHECK(uv_poll_start(&a.h, UV_READABLE | UV_WRITABLE, narrow_cb) == 0, "uv_poll_start");
+    CHECK(uv_poll_start(&b.h, UV_READABLE | UV_WRITABLE, narrow_cb) == 0, "uv_poll_start");
+    uv_run(loop, UV_RUN_NOWAIT); /* registers both */
+    uv_run(loop, UV_RUN_NOWAIT);
+    uv_run(loop, UV_RUN_NOWAIT);
+    CHECK(a.writable + b.writable == 1, "POLLOUT taken back inside the batch is not delivered (a %d, b %d)", a.writable, b.writable);
+    uv_close((uv_handle_t *)&a.h, closed_cb);
+    uv_close((uv_handle_t *)&b.h, closed_cb);
+    uv_run(loop, UV_RUN_DEFAULT);
+}
+
+int main(void)
+{
+    uv_loop_t loop;
+    CHECK(uv_loop_init(&loop) == 0, "uv_loop_init");
+    const char *env = getenv("AVATAR_POLL_MODIFY");
+    int expect_on = !(env && strcmp(env, "0") == 0);
+    CHECK(avd_poll_modify_enabled() == expect_on, "AVATAR_POLL_MODIFY=%s: in-place changes %s", env ? env : "(unset)", expect_on ? "on" : "off");
+    test_toggle(&loop);
+    test_narrow_in_batch(&loop);
+    avd_poll_modify_stats st = avd_poll_modify_get_stats();
+    if (expect_on) {
+        CHECK(st.modified >= 1000, "every change of a registered handle in place (%lu)", st.modified);
+        CHECK(st.passed <= 8, "only first starts and restarts go to libuv (%lu)", st.passed);
+    } else {
+        CHECK(st.modified == 0 && st.passed >= 1000, "off: every call to libuv (%lu in place, %lu)", st.modified, st.passed);
+    }
+    CHECK(uv_loop_close(&loop) == 0, "the loop closes: no handle left behind");
+    printf("poll_modify (%s): %lu in place, %lu to libuv\n", expect_on ? "on" : "off",
+           st.modified, st.passed);
+    return av_test_end();
+}

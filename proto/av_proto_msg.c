@@ -202,7 +202,8 @@ static int parse_hello(const vp *p, json_t *o, avp_msg *m)
         return bad(p, "avatar", "is missing (a %s speaks for an avatar)", avp_role_name(h->role));
     if (get_str(p, o, "token", 0, S_TEXT, AVP_TOKEN_MAX, &h->token) < 0 ||
         get_str(p, o, "client", 0, S_LABEL, AVP_CLIENT_MAX, &h->client) < 0 ||
-        get_bool(p, o, "telemetry", 0, &h->telemetry) < 0)
+        get_bool(p, o, "telemetry", 0, &h->telemetry) < 0 ||
+        get_bool(p, o, "batch", 0, &h->batch) < 0)
         return -1;
     return 0;
 }
@@ -425,6 +426,85 @@ static int parse_error(const vp *p, json_t *o, avp_msg *m)
     return 0;
 }
 
+void avp_msgs_free(avp_msg *m, size_t n)
+{
+    for (size_t i = 0; m && i < n; i++)
+        avp_msg_free(&m[i]);
+    free(m);
+}
+
+static int parse_batch(json_t *root, avp_dir dir, avp_msg **out, size_t *n, avp_error *err)
+{
+    size_t count = json_array_size(root);
+    if (count == 0 || count > AVP_BATCH_MAX)
+        return avp_error_set(err, AVP_ERR_BAD_MESSAGE,
+                             "message batch: holds %zu messages (1 to %d)", count, AVP_BATCH_MAX);
+    avp_msg *m = calloc(count, sizeof *m);
+    if (!m)
+        return avp_error_set(err, AVP_ERR_BAD_MESSAGE, "message batch: out of memory");
+    for (size_t i = 0; i < count; i++) {
+        if (avp_msg_from_json(json_array_get(root, i), dir, &m[i], err) != 0) {
+            char why[sizeof err->msg];
+            snprintf(why, sizeof why, "%s", err->msg);
+            avp_error_set(err, err->code, "message batch, element %zu: %s", i, why);
+            avp_msgs_free(m, i);
+            return -1;
+        }
+    }
+    *out = m;
+    *n = count;
+    return 0;
+}
+
+int avp_msgs_parse(const char *text, size_t len, avp_dir dir, avp_msg **out, size_t *n,
+                   avp_error *err)
+{
+    *out = NULL;
+    *n = 0;
+    json_error_t jerr;
+    json_t *root = json_loadb(text, len, 0, &jerr);
+    if (!root)
+        return avp_error_set(err, AVP_ERR_BAD_MESSAGE, "message: not JSON: %s (column %d)",
+                             jerr.text, jerr.column);
+    int rc;
+    if (json_is_array(root)) {
+        rc = parse_batch(root, dir, out, n, err);
+    } else {
+        avp_msg *m = calloc(1, sizeof *m);
+        rc = m ? avp_msg_from_json(root, dir, m, err)
+               : avp_error_set(err, AVP_ERR_BAD_MESSAGE, "message: out of memory");
+        if (rc == 0) {
+            *out = m;
+            *n = 1;
+        } else {
+            free(m);
+        }
+    }
+    json_decref(root);
+    return rc;
+}
+
+size_t avp_batch_append(char *frame, size_t len, size_t cap, unsigned *count, const char *msg,
+                        size_t n)
+{
+    size_t grown = *count == 1 ? len + n + 3 : len + n + 1; /* "[" "," "]" or "," */
+    if (*count == 0 || *count >= AVP_BATCH_MAX || grown > cap || grown < len)
+        return 0;
+    if (*count == 1) { /* X -> [X */
+        memmove(frame + 1, frame, len);
+        frame[0] = '[';
+        len++;
+    } else { /* [X,Y] -> [X,Y */
+        len--;
+    }
+    frame[len++] = ',';
+    memcpy(frame + len, msg, n);
+    len += n;
+    frame[len++] = ']';
+    (*count)++;
+    return len;
+}
+
 /* ==== Building ==== */
 
 static void set_str(json_t *o, const char *key, const char *s)
@@ -460,6 +540,8 @@ static void build_hello(json_t *o, const avp_msg *m)
     set_str(o, "client", h->client);
     if (h->telemetry)
         set_bool(o, "telemetry", 1);
+    if (h->batch)
+        set_bool(o, "batch", 1);
 }
 
 static void build_style(json_t *o, const avp_msg *m)

@@ -54,6 +54,7 @@ typedef struct avp_hello {
     const char *token;       /* NULL when the server runs without auth */
     const char *client;      /* NULL, or "name/version" */
     int telemetry;           /* 1: send me telemetry frames */
+    int batch;               /* 1: my text frames may hold an array of messages */
 } avp_hello;
 
 typedef struct avp_weight {
@@ -168,6 +169,22 @@ typedef struct avp_msg {
  * server message from a client is AVP_ERR_UNKNOWN_TYPE). On success call
  * avp_msg_free. On failure *out needs no freeing. */
 int avp_msg_parse(const char *text, size_t len, avp_dir dir, avp_msg *out, avp_error *err);
+/* A text frame as a client that said `batch` in its hello receives it: one
+ * message or a JSON array of 1..AVP_BATCH_MAX of them, checked each as
+ * avp_msg_parse does (an error names the element). On success *out holds
+ * *n messages in order, freed with avp_msgs_free. */
+#define AVP_BATCH_MAX 1024
+int avp_msgs_parse(const char *text, size_t len, avp_dir dir, avp_msg **out, size_t *n,
+                   avp_error *err);
+void avp_msgs_free(avp_msg *m, size_t n);
+/* Appends the message text `msg` (n bytes, one JSON object as the builders
+ * write it) to the text frame at `frame` (len bytes, room for cap) holding
+ * *count messages: "X" becomes "[X,Y]", "[X,Y]" becomes "[X,Y,Z]". Returns
+ * the new length and counts the message, or 0 (frame unchanged) when it
+ * would not fit in cap or exceed AVP_BATCH_MAX. Lets a server join the text
+ * still waiting for a client that said hello.batch. */
+size_t avp_batch_append(char *frame, size_t len, size_t cap, unsigned *count, const char *msg,
+                        size_t n);
 /* The same on a parsed JSON value (borrowed; *out keeps its own reference). */
 int avp_msg_from_json(json_t *root, avp_dir dir, avp_msg *out, avp_error *err);
 /* Frees what a parse allocated; never call it on a message you filled in. */

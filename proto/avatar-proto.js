@@ -473,7 +473,8 @@ function hello(r) {
   const token = r.str('token', false, 'text', L.TOKEN_MAX);
   const client = r.str('client', false, 'label', L.CLIENT_MAX);
   const telemetry = r.bool('telemetry', false) ? true : undefined;
-  return compact({ type: 'hello', room, role, avatar, token, client, telemetry });
+  const batch = r.bool('batch', false) ? true : undefined;
+  return compact({ type: 'hello', room, role, avatar, token, client, telemetry, batch });
 }
 
 function style(r) {
@@ -595,15 +596,40 @@ export function validateMessage(obj, dir = 'any') {
   return kind[1](new Reader(type, obj));
 }
 
-/** Parses and checks a text frame; returns the canonical message. */
-export function parseMessage(text, dir = 'any') {
-  let obj;
+function parseJson(text) {
   try {
-    obj = JSON.parse(text);
+    return JSON.parse(text);
   } catch (e) {
     fail(ERR.bad_message, `message: not JSON: ${e.message}`);
   }
-  return validateMessage(obj, dir);
+}
+
+/** Parses and checks a text frame; returns the canonical message. */
+export function parseMessage(text, dir = 'any') {
+  return validateMessage(parseJson(text), dir);
+}
+
+/** The most messages one batch frame holds (PROTOCOL.md, JSON rules). */
+export const BATCH_MAX = 1024;
+
+/**
+ * Parses a text frame as a client that said `batch` in its hello gets it:
+ * one message or an array of them. Returns the canonical messages in order;
+ * a bad element fails the whole frame, naming the element.
+ */
+export function parseMessages(text, dir = 'any') {
+  const obj = parseJson(text);
+  if (!Array.isArray(obj)) return [validateMessage(obj, dir)];
+  if (obj.length < 1 || obj.length > BATCH_MAX)
+    fail(ERR.bad_message, `message batch: holds ${obj.length} messages (1 to ${BATCH_MAX})`);
+  return obj.map((m, i) => {
+    try {
+      return validateMessage(m, dir);
+    } catch (e) {
+      if (e instanceof ProtocolError) fail(e.code, `message batch, element ${i}: ${e.message}`);
+      throw e;
+    }
+  });
 }
 
 /** The text frame of a message (checked first, as the peer will). */

@@ -590,44 +590,52 @@ static void on_welcome(lt_conn *c, const avp_welcome *w, double now)
         avatar_present(c, w->avatars[i].id, now);
 }
 
-static void on_text(lt_conn *c, const char *text, size_t len, double now)
+static void on_message(lt_conn *c, const avp_msg *m, double now)
 {
     lt_run *r = c->run;
-    avp_msg m;
-    avp_error e;
-    if (avp_msg_parse(text, len, AVP_TO_CLIENT, &m, &e) != 0) {
-        note_error(r, "a server message: %s", e.msg);
-        return;
-    }
-    switch (m.type) {
+    switch (m->type) {
     case AVP_MSG_WELCOME:
-        on_welcome(c, &m.welcome, now);
+        on_welcome(c, &m->welcome, now);
         break;
     case AVP_MSG_JOINED:
-        avatar_present(c, m.joined.avatar.id, now);
+        avatar_present(c, m->joined.avatar.id, now);
         break;
     case AVP_MSG_LEFT: {
-        lt_avatar *a = avmap_find(&c->avatars, m.left.avatar);
+        lt_avatar *a = avmap_find(&c->avatars, m->left.avatar);
         if (a)
             a->gone = 1;
         break;
     }
     case AVP_MSG_PONG: {
-        double c1 = real_us(), rtt = c1 - m.pong.client_time;
+        double c1 = real_us(), rtt = c1 - m->pong.client_time;
         if (rtt >= 0 && rtt < c->best_rtt_us) {
             c->best_rtt_us = rtt;
-            c->offset_us = (double)m.pong.server_time - (m.pong.client_time + c1) / 2;
+            c->offset_us = (double)m->pong.server_time - (m->pong.client_time + c1) / 2;
         }
         break;
     }
     case AVP_MSG_ERROR:
         note_error(r, "%s %d: server error %s: %s", c->is_speaker ? "speaker" : "listener",
-                   c->index, m.error.name, m.error.message);
+                   c->index, m->error.name, m->error.message);
         break;
     default:
         break;
     }
-    avp_msg_free(&m);
+}
+
+/* A text frame: one message or, since we say hello.batch, several. */
+static void on_text(lt_conn *c, const char *text, size_t len, double now)
+{
+    avp_msg *m;
+    size_t n;
+    avp_error e;
+    if (avp_msgs_parse(text, len, AVP_TO_CLIENT, &m, &n, &e) != 0) {
+        note_error(c->run, "a server message: %s", e.msg);
+        return;
+    }
+    for (size_t i = 0; i < n; i++)
+        on_message(c, &m[i], now);
+    avp_msgs_free(m, n);
 }
 
 static void on_binary(lt_conn *c, const uint8_t *buf, size_t len, double now)
@@ -777,7 +785,8 @@ static void conn_start(lt_run *r, lt_conn *c)
     m.hello = (avp_hello){.room = r->room,
                           .role = c->is_speaker ? AVP_ROLE_SPEAKER : AVP_ROLE_LISTENER,
                           .avatar = c->is_speaker ? name : NULL,
-                          .client = "avatar-loadtest/" AV_VERSION};
+                          .client = "avatar-loadtest/" AV_VERSION,
+                          .batch = 1}; /* as the web client: waiting messages in one frame */
     queue_msg(c, &m);
     if (!lws_client_connect_via_info(&ci) && c->state != LT_CLOSED) {
         note_error(r, "%s %d: cannot connect to %s:%d", c->is_speaker ? "speaker" : "listener",

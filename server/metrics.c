@@ -124,6 +124,7 @@ char *avd_metrics_render(size_t *len)
     metric(&o, "avatar_queue_drops_total", "counter", "messages dropped from full queues", (long long)atomic_load(&m->queue_drops));
     metric(&o, "avatar_coalesced_total", "counter", "events replaced by a newer one for a slow client", (long long)atomic_load(&m->coalesced));
     metric(&o, "avatar_merged_frames_total", "counter", "events frames merged into one still queued for a client", (long long)atomic_load(&m->merged_frames));
+    metric(&o, "avatar_batched_texts_total", "counter", "text messages joined to one still queued for a client (hello.batch)", (long long)atomic_load(&m->batched_texts));
     metric(&o, "avatar_slow_disconnects_total", "counter", "clients cut for staying over their send queue", (long long)atomic_load(&m->slow_disconnects));
     metric(&o, "avatar_relayed_frames_total", "counter", "voice frames relayed to listeners", (long long)atomic_load(&m->relayed_frames));
     metric(&o, "avatar_keywords_total", "counter", "spoken keywords spotted", (long long)atomic_load(&m->keywords));

@@ -25,7 +25,7 @@ typedef struct avd_metrics {
     atomic_llong connections, speakers, listeners, rooms;  /* gauges */
     atomic_ullong connections_total, connections_refused;
     atomic_ullong audio_frames_in, bad_frames, events_out, decisions;
-    atomic_ullong queue_drops, coalesced, merged_frames, slow_disconnects, relayed_frames;
+    atomic_ullong queue_drops, coalesced, merged_frames, batched_texts, slow_disconnects, relayed_frames;
     atomic_ullong keywords;          /* keyword messages sent (issue 10) */
     atomic_ullong errors_sent, rate_limited;
     atomic_ullong writable_renewed;  /* WRITEABLE asks that got no callback for a second */

@@ -45,12 +45,36 @@ static int merge_events(avd_session *s, const void *data, size_t len)
     return 1;
 }
 
+#define TEXT_SLACK 2048 /* a batch client's text frame takes in ~15-30 more messages */
+
+/* A text message for a client that said hello.batch joins the text frame
+ * still waiting at the tail of its queue: "X" becomes "[X,Y]", "[X,Y]"
+ * becomes "[X,Y,Z]" (PROTOCOL.md, JSON rules). When a room announces many
+ * joins or talk spurts at once to many listeners, each listener then costs
+ * one write for all of them instead of one per message. */
+static int merge_text(avd_session *s, const void *data, size_t len)
+{
+    avd_out *t = s->q_tail;
+    if (!s->batch_text || !t || t->binary || !t->nmsgs)
+        return 0;
+    size_t n = avp_batch_append((char *)t->buf + LWS_PRE, t->len, t->cap, &t->nmsgs, data, len);
+    if (!n)
+        return 0;
+    s->q_bytes += n - t->len;
+    t->len = n;
+    atomic_fetch_add(&avd_stats.batched_texts, 1);
+    return 1;
+}
+
 /* Appends a copy of the message to the session's send queue. */
 static int queue_append(avd_session *s, const void *data, size_t len, int binary, int is_events)
 {
     if (is_events && merge_events(s, data, len))
         return 0;
-    size_t cap = is_events ? len + EVENTS_SLACK : len;
+    int text = !binary;
+    if (text && merge_text(s, data, len))
+        return 0;
+    size_t cap = is_events ? len + EVENTS_SLACK : text && s->batch_text ? len + TEXT_SLACK : len;
     avd_out *o = malloc(sizeof *o + LWS_PRE + cap);
     if (!o) {
         atomic_fetch_add(&avd_stats.queue_drops, 1);
@@ -59,6 +83,7 @@ static int queue_append(avd_session *s, const void *data, size_t len, int binary
     o->next = NULL;
     o->binary = binary;
     o->is_events = is_events;
+    o->nmsgs = text && s->batch_text;
     o->len = len;
     o->cap = cap;
     o->queued_us = is_events ? avd_mono_us() : 0;
@@ -380,6 +405,7 @@ static void on_hello(avd_session *s, const avp_hello *h)
     }
     s->role = h->role;
     s->telemetry = h->telemetry;
+    s->batch_text = h->batch;
     avd_room_join(r, s);
     s->hello_done = 1;
     if ((h->role & AVP_ROLE_SPEAKER) && become_speaker(s, h) != 0)

@@ -23,7 +23,8 @@ typedef struct avd_out {
     struct avd_out *next;
     int binary;
     int is_events;            /* may be coalesced into a room snapshot, or merged */
-    size_t len, cap;          /* cap: room for the message (events frames get slack) */
+    unsigned nmsgs;           /* text to a batch client: messages held (2+: a JSON array) */
+    size_t len, cap;          /* cap: room for the message (events and batch text get slack) */
     uint64_t queued_us;       /* when it was queued, avd_mono_us (merged events: the first) */
     unsigned char buf[];      /* LWS_PRE bytes of headroom, then the message */
 } avd_out;
@@ -40,6 +41,7 @@ struct avd_session {
     avp_role role;
     int hello_done;
     int telemetry;
+    int batch_text;               /* hello.batch: waiting text goes out as one array */
     char id[24];
     /* speaking */
     avd_avatar *avatar;

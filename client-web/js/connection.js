@@ -4,7 +4,7 @@
 // synchronised with pings, and reconnects with exponential backoff (0.5 s
 // doubling to 30 s, with jitter) after the closes PROTOCOL.md ("Closing")
 // says to retry; after the others it stops and says why.
-import { SUBPROTOCOL, helloMessage, pingMessage, parseMessage, decodeFrame, codeName } from '../avatar-proto.js';
+import { SUBPROTOCOL, helloMessage, pingMessage, parseMessages, decodeFrame, codeName } from '../avatar-proto.js';
 import { ServerClock } from './clock.js';
 
 const RETRY = new Set([1001, 1006, 4008, 4016, 4017, 4023, 4024, 4025]);
@@ -39,7 +39,8 @@ export class Connection {
     this.welcome = null;
     this.h.state('connecting…', 'wait');
     ws.onopen = () => {
-      ws.send(helloMessage({ client: 'avatar-web/0.1', ...this.hello }));
+      // batch: a busy room may join our waiting messages into one text frame
+      ws.send(helloMessage({ client: 'avatar-web/0.1', batch: true, ...this.hello }));
       this.h.state('joining…', 'wait');
     };
     ws.onmessage = (e) => this.receive(e.data);
@@ -50,25 +51,28 @@ export class Connection {
   receive(data) {
     try {
       if (typeof data === 'string') {
-        const msg = parseMessage(data, 'to_client');
-        if (msg.type === 'welcome') {
-          this.welcome = msg;
-          this.backoff = 500;
-          this.clock.fromWelcome(msg.server_time);
-          clearInterval(this.pinger); // a second welcome: the room's library changed
-          this.pinger = setInterval(() => this.ping(), PING_MS);
-          this.ping();
-          this.h.state(`joined ${msg.room.name} as ${msg.role}`, 'ok');
-        } else if (msg.type === 'pong') {
-          this.clock.fromPong(msg.client_time, msg.server_time);
-        }
-        this.h.message(msg);
+        for (const msg of parseMessages(data, 'to_client')) this.message(msg);
       } else {
         this.h.frame(decodeFrame(data, 'to_client'));
       }
     } catch (e) {
       this.h.state(`protocol: ${e.message}`, 'warn');
     }
+  }
+
+  message(msg) {
+    if (msg.type === 'welcome') {
+      this.welcome = msg;
+      this.backoff = 500;
+      this.clock.fromWelcome(msg.server_time);
+      clearInterval(this.pinger); // a second welcome: the room's library changed
+      this.pinger = setInterval(() => this.ping(), PING_MS);
+      this.ping();
+      this.h.state(`joined ${msg.room.name} as ${msg.role}`, 'ok');
+    } else if (msg.type === 'pong') {
+      this.clock.fromPong(msg.client_time, msg.server_time);
+    }
+    this.h.message(msg);
   }
 
   ping() {

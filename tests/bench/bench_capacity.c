@@ -11,11 +11,14 @@
  * counter, over the middle 80% of the audio: joins and closes left out)
  * against Opus decode alone on the same packets measured in this run, RSS
  * growth per speaker, and the load tool's p50/p99 event latency, late events
- * and errors. BENCH_CAPACITY_STEPS="100 300" and BENCH_CAPACITY_SECONDS
+ * and errors. Before the steps it measures the transport's floor beside
+ * decode alone: receiving the same packets over loopback TCP with nothing
+ * else done (recv_floor.h). BENCH_CAPACITY_STEPS="100 300" and BENCH_CAPACITY_SECONDS
  * override the speaker steps and their length; BENCH_CAPACITY_FANOUT=0 skips
  * the fan-out steps. Prints figures; never fails on speed.
  */
 #include "bench_proc.h"
+#include "recv_floor.h"
 #include "../integration/daemon_harness.h"
 
 #include <jansson.h>
@@ -207,6 +210,12 @@ int main(void)
     printf("capacity: %g s per step (+2 s ramp), Opus decode alone %.1f us per 20 ms packet "
            "at 16 kHz, as the daemon decodes (%.1f us at 48 kHz, a full-band decode; "
            "ratio below: against 16 kHz)\n", seconds, dec_us, dec48_us);
+    /* The transport's floor: 500 connections x 200 packets (4 s) received alone. */
+    double floor_us = recv_floor_us(rec, nrec, 500, 200);
+    printf("transport floor: receiving a packet alone (500 loopback TCP connections, epoll_wait + "
+           "recv, no WebSocket library) %.1f us; with decode %.1f us = %.2fx decode alone, the "
+           "least a daemon that takes each speaker over its own TCP connection can cost here\n",
+           floor_us, floor_us + dec_us, (floor_us + dec_us) / dec_us);
     printf("%-22s %10s %9s %7s %11s %8s %8s %8s %6s %6s %8s %8s %6s %9s\n", "step",
            "daemon CPU", "us/packet", "ratio", "RSS/spk", "p50 ms", "p99 ms", "steady", "late",
            "errors", "relayed", "relay p99", "lost", "tool CPU");

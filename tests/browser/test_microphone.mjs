@@ -22,7 +22,9 @@ test('Talk sends the microphone as Opus, and the daemon decides from it', async 
     let lastWelcome = null, requested = 0;
     page.on('websocket', (ws) => ws.on('framereceived', ({ payload }) => {
       if (typeof payload === 'string') {
-        if (payload.includes('"welcome"')) lastWelcome = JSON.parse(payload);
+        // one message, or a batch of them (the page says hello.batch)
+        const welcome = [].concat(JSON.parse(payload)).find((m) => m.type === 'welcome');
+        if (welcome) lastWelcome = welcome;
       } else if (payload[0] === 0x81) { // events: flags at 24 of each 28-byte record
         for (let i = 4; i + 28 <= payload.length; i += 28) requested += (payload.readUInt16LE(i + 24) & 8) ? 1 : 0;
       }

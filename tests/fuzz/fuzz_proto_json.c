@@ -1,5 +1,6 @@
 /* fuzz_proto_json: the JSON messages of avatar.v1, as a server and as a
- * client would parse them, and the canonical re-encoding of what parses. */
+ * client would parse them (a client that said hello.batch: also batches),
+ * and the canonical re-encoding of what parses. */
 #include "fuzz_input.h"
 #include "av_proto_msg.h"
 #include "av_token.h"
@@ -13,6 +14,13 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t len)
             free(avp_msg_dump(&m, &e));
             avp_msg_free(&m);
         }
+    }
+    avp_msg *batch;
+    size_t n;
+    if (avp_msgs_parse((const char *)data, len, AVP_TO_CLIENT, &batch, &n, &e) == 0) {
+        for (size_t i = 0; i < n; i++)
+            free(avp_msg_dump(&batch[i], &e));
+        avp_msgs_free(batch, n);
     }
     char *s = fuzz_text(data, len);
     avp_token t;

@@ -81,9 +81,22 @@ test('json vectors', async (t) => {
   }
 });
 
+test('batch vectors', async (t) => {
+  for (const c of cases('batch')) {
+    await t.test(c.name, () => {
+      if (!c.decoded) {
+        assertProtocolError(() => P.parseMessages(c.text, c.dir), c);
+        return;
+      }
+      assert.deepEqual(P.parseMessages(c.text, c.dir), c.decoded);
+    });
+  }
+});
+
 test('the vectors hold only known kinds, and enough of each', () => {
   const kinds = new Set(vectors.cases.map((c) => c.kind));
-  assert.deepEqual([...kinds].sort(), ['binary', 'json', 'token']);
+  assert.deepEqual([...kinds].sort(), ['batch', 'binary', 'json', 'token']);
+  assert.ok(cases('batch').length >= 6);
   assert.ok(cases('binary').length >= 20 && cases('json').length >= 20);
 });
 

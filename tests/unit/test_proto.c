@@ -282,6 +282,35 @@ static void json_case(json_t *c)
     avp_msg_free(&m);
 }
 
+/* A batch frame (hello.batch): each element as its own message would be. */
+static void batch_case(json_t *c)
+{
+    const char *text = json_string_value(json_object_get(c, "text"));
+    json_t *want = json_object_get(c, "decoded");
+    avp_msg *m = NULL;
+    size_t n = 99;
+    avp_error err = {0};
+    int rc = avp_msgs_parse(text, strlen(text), case_dir(c), &m, &n, &err);
+    if (!want) {
+        CHECK(rc != 0 && !m && n == 0, "%s: an invalid batch parsed", case_name);
+        if (rc == 0)
+            avp_msgs_free(m, n);
+        else
+            check_error(&err, c);
+        return;
+    }
+    CHECK(rc == 0 && n == json_array_size(want), "%s: parsed %d, %zu messages: %s", case_name,
+          rc, n, err.msg);
+    for (size_t i = 0; rc == 0 && i < n && i < json_array_size(want); i++) {
+        json_t *built = avp_msg_json(&m[i], &err);
+        CHECK(built, "%s: build failed: %s", case_name, err.msg);
+        if (built)
+            check_same(built, json_array_get(want, i), "batch element");
+        json_decref(built);
+    }
+    avp_msgs_free(m, n);
+}
+
 /* ==== Tokens ==== */
 
 static void check_token_fields(const avp_token *t, json_t *d)
@@ -369,7 +398,7 @@ static void run_vectors(void)
     }
     CHECK(json_array_size(errors) == AVP_NCODES - 1, "the table has every code");
     json_t *cases = json_object_get(doc, "cases");
-    int counts[3] = {0};
+    int counts[4] = {0};
     for (i = 0; i < json_array_size(cases); i++) {
         json_t *c = json_array_get(cases, i);
         const char *kind = json_string_value(json_object_get(c, "kind"));
@@ -380,11 +409,15 @@ static void run_vectors(void)
             json_case(c), counts[1]++;
         else if (strcmp(kind, "token") == 0)
             token_case(c), counts[2]++;
+        else if (strcmp(kind, "batch") == 0)
+            batch_case(c), counts[3]++;
         else
             CHECK(0, "%s: unknown kind %s", case_name, kind);
     }
-    printf("vectors: %d binary, %d json, %d token cases\n", counts[0], counts[1], counts[2]);
-    CHECK(counts[0] >= 20 && counts[1] >= 20 && counts[2] >= 10, "vectors cover every kind");
+    printf("vectors: %d binary, %d json, %d token, %d batch cases\n", counts[0], counts[1],
+           counts[2], counts[3]);
+    CHECK(counts[0] >= 20 && counts[1] >= 20 && counts[2] >= 10 && counts[3] >= 6,
+          "vectors cover every kind");
     json_decref(doc);
 }
 
@@ -670,11 +703,57 @@ static void test_labels(void)
     free(s);
 }
 
+/* avp_batch_append builds what avp_msgs_parse reads: the messages in order. */
+static void test_batch_append(void)
+{
+    const char *msgs[] = {"{\"type\":\"joined\",\"avatar\":{\"id\":2,\"name\":\"bob\",\"speaking\":false}}",
+                          "{\"type\":\"speaking\",\"avatar\":2,\"speaking\":true,\"time\":5120000}",
+                          "{\"type\":\"left\",\"avatar\":2}"};
+    static char frame[1 << 17];
+    size_t len = strlen(msgs[0]);
+    memcpy(frame, msgs[0], len);
+    unsigned count = 1;
+    for (int i = 1; i < 3; i++) {
+        size_t n = avp_batch_append(frame, len, sizeof frame, &count, msgs[i], strlen(msgs[i]));
+        CHECK(n > len && count == (unsigned)i + 1, "append %d: length %zu -> %zu, count %u", i,
+              len, n, count);
+        len = n;
+    }
+    avp_msg *m = NULL;
+    size_t n = 0;
+    avp_error err = {0};
+    int rc = avp_msgs_parse(frame, len, AVP_TO_CLIENT, &m, &n, &err);
+    CHECK(rc == 0 && n == 3 && m[0].type == AVP_MSG_JOINED && m[1].type == AVP_MSG_SPEAKING &&
+              m[2].type == AVP_MSG_LEFT && m[1].speaking.time == 5120000,
+          "a built batch parses back in order (%d, %zu: %s)", rc, n, err.msg);
+    avp_msgs_free(m, n);
+    /* no room: the frame is left as it was */
+    static char before[sizeof frame];
+    memcpy(before, frame, len);
+    CHECK(avp_batch_append(frame, len, len + strlen(msgs[2]), &count, msgs[2], strlen(msgs[2])) == 0 &&
+              count == 3 && memcmp(before, frame, len) == 0,
+          "an append that does not fit changes nothing");
+    unsigned zero = 0;
+    CHECK(avp_batch_append(frame, len, sizeof frame, &zero, msgs[2], 4) == 0 && zero == 0,
+          "a frame of no message takes none");
+    /* up to AVP_BATCH_MAX, then no more */
+    len = strlen(msgs[2]);
+    memcpy(frame, msgs[2], len);
+    count = 1;
+    for (size_t k; (k = avp_batch_append(frame, len, sizeof frame, &count, msgs[2], strlen(msgs[2])));)
+        len = k;
+    CHECK(count == AVP_BATCH_MAX, "a batch stops at %d messages (%u)", AVP_BATCH_MAX, count);
+    rc = avp_msgs_parse(frame, len, AVP_TO_CLIENT, &m, &n, &err);
+    CHECK(rc == 0 && n == AVP_BATCH_MAX, "the full batch parses (%d, %zu: %s)", rc, n, err.msg);
+    avp_msgs_free(m, n);
+}
+
 int main(void)
 {
     run_vectors();
     test_opus_toc();
     test_events_append();
+    test_batch_append();
     test_truncation_and_garbage();
     test_json_truncation();
     test_builders();

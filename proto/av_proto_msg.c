@@ -444,9 +444,11 @@ static int parse_batch(json_t *root, avp_dir dir, avp_msg **out, size_t *n, avp_
         return avp_error_set(err, AVP_ERR_BAD_MESSAGE, "message batch: out of memory");
     for (size_t i = 0; i < count; i++) {
         if (avp_msg_from_json(json_array_get(root, i), dir, &m[i], err) != 0) {
-            char why[sizeof err->msg];
-            snprintf(why, sizeof why, "%s", err->msg);
-            avp_error_set(err, err->code, "message batch, element %zu: %s", i, why);
+            if (err) { /* optional, as for avp_msg_parse */
+                char why[sizeof err->msg];
+                snprintf(why, sizeof why, "%s", err->msg);
+                avp_error_set(err, err->code, "message batch, element %zu: %s", i, why);
+            }
             avp_msgs_free(m, i);
             return -1;
         }
@@ -487,8 +489,9 @@ int avp_msgs_parse(const char *text, size_t len, avp_dir dir, avp_msg **out, siz
 size_t avp_batch_append(char *frame, size_t len, size_t cap, unsigned *count, const char *msg,
                         size_t n)
 {
-    size_t grown = *count == 1 ? len + n + 3 : len + n + 1; /* "[" "," "]" or "," */
-    if (*count == 0 || *count >= AVP_BATCH_MAX || grown > cap || grown < len)
+    size_t extra = *count == 1 ? 3 : 1; /* "[" "," "]", or "," */
+    if (*count == 0 || *count >= AVP_BATCH_MAX || len > cap || n > cap - len ||
+        extra > cap - len - n)
         return 0;
     if (*count == 1) { /* X -> [X */
         memmove(frame + 1, frame, len);

@@ -132,6 +132,7 @@ char *avd_metrics_render(size_t *len)
     metric(&o, "avatar_writable_renewed_total", "counter", "asks for a WRITEABLE callback renewed after a second without one", (long long)atomic_load(&m->writable_renewed));
     avd_poll_modify_stats pm = avd_poll_modify_get_stats(); /* both: loop thread */
     metric(&o, "avatar_poll_changes_in_place_total", "counter", "socket event-mask changes made with one epoll_ctl (poll_modify.c)", (long long)pm.modified);
+    metric(&o, "avatar_poll_changes_unneeded_total", "counter", "socket event-mask changes asked for that changed nothing (no syscall)", (long long)pm.unchanged);
     metric(&o, "avatar_poll_changes_libuv_total", "counter", "socket event-mask changes left to libuv's uv_poll_start", (long long)pm.passed);
     metric(&o, "avatar_rate_limited_total", "counter", "audio packets dropped for coming faster than real time", (long long)atomic_load(&m->rate_limited));
     put(&o, "# HELP avatar_reloads_total config reloads (SIGHUP), by outcome\n# TYPE avatar_reloads_total counter\n"

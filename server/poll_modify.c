@@ -17,6 +17,7 @@
 
 #include <dlfcn.h>
 #include <poll.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/epoll.h>
@@ -30,19 +31,37 @@ static avd_poll_modify_stats stats;
 static int enabled = -1; /* -1: not decided yet */
 static uv_poll_start_fn libuv_poll_start;
 
-static uv_poll_start_fn libuv_uv_poll_start(void)
+/* libuv's own uv_poll_start, found once before main() runs: the next
+ * definition after ours, else libuv.so.1's by name. Without it no socket
+ * could ever be watched (lws ignores what uv_poll_start returns), so the
+ * process stops at once with the reason. */
+__attribute__((constructor)) static void find_libuv_poll_start(void)
 {
-    if (!libuv_poll_start)
-        libuv_poll_start = (uv_poll_start_fn)dlsym(RTLD_NEXT, "uv_poll_start");
-    return libuv_poll_start;
+    libuv_poll_start = (uv_poll_start_fn)dlsym(RTLD_NEXT, "uv_poll_start");
+    if (!libuv_poll_start) {
+        void *lib = dlopen("libuv.so.1", RTLD_NOW | RTLD_NOLOAD);
+        libuv_poll_start = lib ? (uv_poll_start_fn)dlsym(lib, "uv_poll_start") : NULL;
+    }
+    if (!libuv_poll_start) {
+        fprintf(stderr, "poll_modify: cannot find libuv's uv_poll_start: %s\n", dlerror());
+        abort();
+    }
 }
+
+/* The libuv the in-place change was checked against (its unix/linux-core.c
+ * watcher bookkeeping): 1.44, Debian 12's. Later ones (1.45 rewrote the
+ * Linux backend and may queue epoll_ctl through io_uring) get libuv's own
+ * uv_poll_start until checked. */
+#define TESTED_MAJOR 1
+#define TESTED_MINOR 44
 
 int avd_poll_modify_enabled(void)
 {
     if (enabled < 0) {
         const char *env = getenv("AVATAR_POLL_MODIFY");
-        /* the watcher fields and their meaning are libuv 1.x's on Linux */
-        enabled = (!env || strcmp(env, "0") != 0) && (uv_version() >> 16) == 1;
+        unsigned v = uv_version();
+        enabled = (!env || strcmp(env, "0") != 0) && (v >> 16) == TESTED_MAJOR &&
+                  ((v >> 8) & 0xff) == TESTED_MINOR;
     }
     return enabled;
 }
@@ -94,9 +113,9 @@ int uv_poll_start(uv_poll_t *h, int events, uv_poll_cb cb)
 {
     unsigned mask = epoll_mask(events);
     if (mask && avd_poll_modify_enabled() && registered_as_is(h)) {
-        if (h->io_watcher.events == mask) {
+        if (h->io_watcher.events == mask) { /* nothing to change */
             h->poll_cb = cb;
-            stats.modified++;
+            stats.unchanged++;
             return 0;
         }
         if (modify_in_place(h, mask, cb) == 0) {
@@ -105,6 +124,5 @@ int uv_poll_start(uv_poll_t *h, int events, uv_poll_cb cb)
         }
     }
     stats.passed++;
-    uv_poll_start_fn f = libuv_uv_poll_start();
-    return f ? f(h, events, cb) : UV_ENOSYS;
+    return libuv_poll_start(h, events, cb);
 }

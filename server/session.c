@@ -40,18 +40,22 @@ static int merge_events(avd_session *s, const void *data, size_t len)
     if (!n)
         return 0;
     s->q_bytes += n - t->len;
+    t->charged += n - t->len;
     t->len = n;
     atomic_fetch_add(&avd_stats.merged_frames, 1);
     return 1;
 }
 
-#define TEXT_SLACK 2048 /* a batch client's text frame takes in ~15-30 more messages */
+#define TEXT_SLACK_FIRST 256 /* a batch client's text frame: room for 2-3 more messages */
+#define TEXT_SLACK 2048      /* ... queued behind waiting text (a burst): ~15-30 more */
 
 /* A text message for a client that said hello.batch joins the text frame
  * still waiting at the tail of its queue: "X" becomes "[X,Y]", "[X,Y]"
  * becomes "[X,Y,Z]" (PROTOCOL.md, JSON rules). When a room announces many
  * joins or talk spurts at once to many listeners, each listener then costs
- * one write for all of them instead of one per message. */
+ * one write for all of them instead of one per message. The room to grow
+ * is counted in q_bytes whole (frame_cap), so the send limit bounds what a
+ * slow client's queue really holds. */
 static int merge_text(avd_session *s, const void *data, size_t len)
 {
     avd_out *t = s->q_tail;
@@ -60,10 +64,22 @@ static int merge_text(avd_session *s, const void *data, size_t len)
     size_t n = avp_batch_append((char *)t->buf + LWS_PRE, t->len, t->cap, &t->nmsgs, data, len);
     if (!n)
         return 0;
-    s->q_bytes += n - t->len;
-    t->len = n;
+    t->len = n; /* within cap, already charged */
     atomic_fetch_add(&avd_stats.batched_texts, 1);
     return 1;
+}
+
+/* Bytes a new frame gets: events frames room to take later events in; a
+ * batch client's text room for a few more messages, and for many when it
+ * is queued behind waiting text already (a burst is under way). */
+static size_t frame_cap(const avd_session *s, size_t len, int binary, int is_events)
+{
+    if (is_events)
+        return len + EVENTS_SLACK;
+    if (binary || !s->batch_text)
+        return len;
+    const avd_out *t = s->q_tail;
+    return len + (t && !t->binary ? TEXT_SLACK : TEXT_SLACK_FIRST);
 }
 
 /* Appends a copy of the message to the session's send queue. */
@@ -74,7 +90,7 @@ static int queue_append(avd_session *s, const void *data, size_t len, int binary
     int text = !binary;
     if (text && merge_text(s, data, len))
         return 0;
-    size_t cap = is_events ? len + EVENTS_SLACK : text && s->batch_text ? len + TEXT_SLACK : len;
+    size_t cap = frame_cap(s, len, binary, is_events);
     avd_out *o = malloc(sizeof *o + LWS_PRE + cap);
     if (!o) {
         atomic_fetch_add(&avd_stats.queue_drops, 1);
@@ -86,6 +102,7 @@ static int queue_append(avd_session *s, const void *data, size_t len, int binary
     o->nmsgs = text && s->batch_text;
     o->len = len;
     o->cap = cap;
+    o->charged = text && cap > len ? cap : len; /* events slack is not counted, as before */
     o->queued_us = is_events ? avd_mono_us() : 0;
     memcpy(o->buf + LWS_PRE, data, len);
     if (s->q_tail)
@@ -93,7 +110,7 @@ static int queue_append(avd_session *s, const void *data, size_t len, int binary
     else
         s->q_head = o;
     s->q_tail = o;
-    s->q_bytes += len;
+    s->q_bytes += o->charged;
     return 0;
 }
 
@@ -106,7 +123,7 @@ static void coalesce(avd_session *s)
         avd_out *o = *pp;
         if (o->is_events) {
             *pp = o->next;
-            s->q_bytes -= o->len;
+            s->q_bytes -= o->charged;
             free(o);
             dropped++;
         } else {
@@ -240,7 +257,7 @@ static int write_frame(avd_session *s)
     s->q_head = o->next;
     if (!s->q_head)
         s->q_tail = NULL;
-    s->q_bytes -= o->len;
+    s->q_bytes -= o->charged;
     free(o);
     return 0;
 }

@@ -25,6 +25,7 @@ typedef struct avd_out {
     int is_events;            /* may be coalesced into a room snapshot, or merged */
     unsigned nmsgs;           /* text to a batch client: messages held (2+: a JSON array) */
     size_t len, cap;          /* cap: room for the message (events and batch text get slack) */
+    size_t charged;           /* what it counts in the session's q_bytes (batch text: cap) */
     uint64_t queued_us;       /* when it was queued, avd_mono_us (merged events: the first) */
     unsigned char buf[];      /* LWS_PRE bytes of headroom, then the message */
 } avd_out;

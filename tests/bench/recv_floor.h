@@ -18,14 +18,18 @@
 
 #include "av_opus.h"
 
+#include <errno.h>
 #include <math.h>
 #include <netinet/in.h>
+#include <poll.h>
+#include <stdatomic.h>
 #include <netinet/tcp.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/epoll.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <time.h>
 #include <unistd.h>
@@ -37,7 +41,8 @@ typedef struct recv_floor_run {
     int *tx;                   /* sending ends (non-blocking) */
     const av_opus_stream *rec; /* packet sizes */
     int nrec;
-    long sent_bytes;
+    long sent_bytes, sent_packets; /* what the sender got into the sockets */
+    atomic_int done;               /* the sender has finished */
 } recv_floor_run;
 
 static double recv_floor_thread_cpu_s(void)
@@ -70,6 +75,7 @@ static void *recv_floor_sender(void *arg)
             size_t len = recv_floor_frame(r, c, tick / 20, buf);
             ssize_t w = send(r->tx[c], buf, len, MSG_NOSIGNAL);
             r->sent_bytes += w > 0 ? w : 0;
+            r->sent_packets += w == (ssize_t)len;
         }
         next.tv_nsec += RECV_FLOOR_TICK_NS;
         if (next.tv_nsec >= 1000000000L) {
@@ -78,44 +84,61 @@ static void *recv_floor_sender(void *arg)
         }
         clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, NULL);
     }
+    atomic_store(&r->done, 1);
     return NULL;
 }
 
-/* Connects n pairs over 127.0.0.1: tx[i] the sender's end, rx[i] ours. */
+/* Connects n pairs over 127.0.0.1: tx[i] the sender's end, rx[i] ours
+ * (both non-blocking); -1, with what is open in tx/rx, if any step fails. */
 static int recv_floor_connect(int n, int *tx, int *rx)
 {
-    int ls = socket(AF_INET, SOCK_STREAM, 0), one = 1;
+    int ls = socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK, 0), one = 1, rc = -1;
     struct sockaddr_in a = {.sin_family = AF_INET, .sin_addr.s_addr = htonl(INADDR_LOOPBACK)};
     socklen_t al = sizeof a;
     if (ls < 0 || bind(ls, (struct sockaddr *)&a, sizeof a) || listen(ls, 1024) ||
         getsockname(ls, (struct sockaddr *)&a, &al))
-        return -1;
+        goto out;
     for (int i = 0; i < n; i++) {
         tx[i] = socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK, 0);
-        connect(tx[i], (struct sockaddr *)&a, sizeof a); /* EINPROGRESS on loopback */
-        rx[i] = accept4(ls, NULL, NULL, SOCK_NONBLOCK);
-        if (tx[i] < 0 || rx[i] < 0)
-            return -1;
+        if (tx[i] < 0 ||
+            (connect(tx[i], (struct sockaddr *)&a, sizeof a) != 0 && errno != EINPROGRESS))
+            goto out;
+        struct pollfd p = {ls, POLLIN, 0};
+        if (poll(&p, 1, 2000) != 1 || (rx[i] = accept4(ls, NULL, NULL, SOCK_NONBLOCK)) < 0)
+            goto out;
         setsockopt(tx[i], IPPROTO_TCP, TCP_NODELAY, &one, sizeof one); /* as lws does */
         setsockopt(rx[i], IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
     }
-    close(ls);
-    return 0;
+    rc = 0;
+out:
+    if (rc)
+        perror("recv_floor: connecting over loopback");
+    if (ls >= 0)
+        close(ls);
+    return rc;
 }
 
 /* Receiving CPU per packet, in microseconds (NAN if the run failed). */
 static double recv_floor_us(const av_opus_stream *rec, int nrec, int n, int packets)
 {
-    int *tx = calloc((size_t)n, sizeof *tx), *rx = calloc((size_t)n, sizeof *rx);
+    struct rlimit rl; /* 2n sockets: past the usual soft limit of 1024 */
+    if (getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur < (rlim_t)(2 * n + 64) &&
+        rl.rlim_max >= (rlim_t)(2 * n + 64)) {
+        rl.rlim_cur = (rlim_t)(2 * n + 64);
+        setrlimit(RLIMIT_NOFILE, &rl);
+    }
+    int *tx = malloc((size_t)n * sizeof *tx), *rx = malloc((size_t)n * sizeof *rx);
     int ep = epoll_create1(0);
     double us = NAN;
+    for (int i = 0; tx && rx && i < n; i++)
+        tx[i] = rx[i] = -1;
     if (!tx || !rx || ep < 0 || recv_floor_connect(n, tx, rx) != 0)
         goto out;
     for (int i = 0; i < n; i++) {
         struct epoll_event e = {.events = EPOLLIN, .data.u32 = (uint32_t)i};
         epoll_ctl(ep, EPOLL_CTL_ADD, rx[i], &e);
     }
-    recv_floor_run r = {n, packets, tx, rec, nrec, 0};
+    recv_floor_run r = {.n = n, .packets = packets, .tx = tx, .rec = rec, .nrec = nrec};
     pthread_t th;
     if (pthread_create(&th, NULL, recv_floor_sender, &r) != 0)
         goto out;
@@ -124,9 +147,9 @@ static double recv_floor_us(const av_opus_stream *rec, int nrec, int n, int pack
     struct epoll_event ev[256];
     double cpu0 = recv_floor_thread_cpu_s();
     int idle = 0;
-    while (idle < 10) { /* until the sender is done and 10 quiet waits of 100 ms */
+    while (idle < 3) { /* until the sender is done and then 3 quiet waits of 100 ms */
         int k = epoll_wait(ep, ev, 256, 100);
-        idle = k > 0 ? 0 : idle + 1;
+        idle = k > 0 || !atomic_load(&r.done) ? 0 : idle + 1;
         for (int i = 0; i < k; i++) {
             ssize_t m = recv(rx[ev[i].data.u32], buf, sizeof buf, 0);
             got += m > 0 ? m : 0;
@@ -134,15 +157,15 @@ static double recv_floor_us(const av_opus_stream *rec, int nrec, int n, int pack
     }
     double cpu = recv_floor_thread_cpu_s() - cpu0; /* the quiet waits cost next to nothing */
     pthread_join(th, NULL);
-    if (got == r.sent_bytes && got > 0)
-        us = cpu / ((double)n * packets) * 1e6;
+    if (got == r.sent_bytes && r.sent_packets > 0)
+        us = cpu / (double)r.sent_packets * 1e6;
     else
         fprintf(stderr, "recv_floor: received %ld of %ld bytes\n", got, r.sent_bytes);
 out:
     for (int i = 0; tx && rx && i < n; i++) {
-        if (tx[i] > 0)
+        if (tx[i] >= 0)
             close(tx[i]);
-        if (rx[i] > 0)
+        if (rx[i] >= 0)
             close(rx[i]);
     }
     if (ep >= 0)

@@ -13,6 +13,7 @@
 #include "av_audio_file.h"
 #include "av_opus.h"
 #include "av_proto.h"
+#include "av_proto_msg.h"
 
 #include <jansson.h>
 #include <math.h>
@@ -448,6 +449,103 @@ static void test_sigterm(void)
     wsc_client_free(&b);
 }
 
+/* ==== Text batches (hello.batch) ==== */
+
+/* How many of c's text frames are batches, and the avatars a batch says
+ * stopped speaking (bit per avatar index in ids); -1 if a batch is bad. */
+static int batches_of(const wsc_client *c, const uint32_t *ids, int nids, unsigned *stopped)
+{
+    int batches = 0;
+    for (int i = 0; i < c->nmsgs; i++) {
+        const wsc_msg *f = &c->msgs[i];
+        if (f->binary || f->data[0] != '[')
+            continue;
+        avp_msg *m;
+        size_t n;
+        avp_error e;
+        if (avp_msgs_parse((const char *)f->data, f->len, AVP_TO_CLIENT, &m, &n, &e) != 0) {
+            CHECK(0, "a batch frame parses: %s", e.msg);
+            return -1;
+        }
+        batches++;
+        for (size_t k = 0; k < n; k++)
+            for (int a = 0; a < nids; a++)
+                if (m[k].type == AVP_MSG_SPEAKING && !m[k].speaking.speaking &&
+                    m[k].speaking.avatar == ids[a])
+                    *stopped |= 1u << a;
+        avp_msgs_free(m, n);
+    }
+    return batches;
+}
+
+static uint32_t avatar_id_of(wsc_client *c)
+{
+    json_t *w = welcome_of(c);
+    uint32_t id = (uint32_t)json_integer_value(json_object_get(w, "avatar_id"));
+    json_decref(w);
+    return id;
+}
+
+/* Three avatars stop talking at once (no end-of-talk: the daemon's
+ * housekeeping announces all three in one pass). A listener that said
+ * hello.batch gets those announcements joined in array frames, each
+ * element a valid message; one that did not gets only single objects. */
+static void test_text_batches(void)
+{
+    wsc_client lis_batch = {0}, lis_plain = {0}, spk[3] = {{0}};
+    wsc_connect(&world, &lis_batch, "avatar.v1");
+    wsc_connect(&world, &lis_plain, "avatar.v1");
+    wsc_send_text(&lis_batch, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"listener\","
+                              "\"batch\":true}");
+    hello(&lis_plain, "listener", NULL, 0);
+    uint32_t ids[3];
+    for (int i = 0; i < 3; i++) {
+        char name[16];
+        snprintf(name, sizeof name, "batch%d", i);
+        wsc_connect(&world, &spk[i], "avatar.v1");
+        hello(&spk[i], "speaker", name, 0);
+        ids[i] = avatar_id_of(&spk[i]);
+    }
+    CHECK(wait_text(&lis_batch, "\"welcome\"", 5) >= 0 && wait_text(&lis_plain, "\"welcome\"", 5) >= 0,
+          "both listeners are welcomed");
+    unsigned stopped = 0;
+    int batches = 0, round;
+    for (round = 0; round < 3 && stopped != 7; round++) { /* a tick may split the three */
+        for (int p = 0; p < 15; p++) { /* the three talk together, 0.3 s */
+            for (int i = 0; i < 3; i++) {
+                int k = (p * 7 + i * 50) % speech.npackets;
+                wsc_send_audio(&spk[i], speech.data + speech.offset[k], (size_t)speech.len[k],
+                               (uint32_t)(round * 100 + p), 0, 960);
+            }
+            wsc_wait(&world, 0.02, NULL, NULL);
+        }
+        wsc_wait(&world, 1.2, NULL, NULL); /* speaking times out after 0.5 s */
+        stopped = 0;
+        batches = batches_of(&lis_batch, ids, 3, &stopped);
+    }
+    CHECK(batches > 0 && stopped == 7, "the batch listener got the three stops in batches "
+          "(%d batch frames, avatars %x, %d rounds)", batches, stopped, round);
+    unsigned plain_stopped = 0;
+    CHECK(batches_of(&lis_plain, ids, 3, &plain_stopped) == 0,
+          "a listener that did not ask gets no batch frame");
+    int plain_stops = 0;
+    for (int i = 0; i < lis_plain.nmsgs; i++)
+        plain_stops += !lis_plain.msgs[i].binary &&
+                       strstr((const char *)lis_plain.msgs[i].data, "\"speaking\":false") != NULL;
+    CHECK(plain_stops >= 3, "... but each stop as a message of its own (%d)", plain_stops);
+    CHECK(daemon_metric(daemon_.port, "avatar_batched_texts_total") > 0,
+          "the daemon counts the messages it joined");
+    for (int i = 0; i < 3; i++)
+        wsc_close(&spk[i]);
+    wsc_close(&lis_batch);
+    wsc_close(&lis_plain);
+    wsc_wait(&world, 0.5, NULL, NULL);
+    for (int i = 0; i < 3; i++)
+        wsc_client_free(&spk[i]);
+    wsc_client_free(&lis_batch);
+    wsc_client_free(&lis_plain);
+}
+
 int main(void)
 {
     setvbuf(stdout, NULL, _IONBF, 0);
@@ -469,6 +567,7 @@ int main(void)
     }
     test_conversation(&m);
     test_errors();
+    test_text_batches();
     test_slow_listener();
     test_sigterm();
     free(m.dur);

@@ -8,6 +8,7 @@
 #include "av_test.h"
 #include "poll_modify.h"
 
+#include <sys/epoll.h>
 #include <sys/socket.h>
 #include <unistd.h>
 #include <uv.h>
@@ -53,12 +54,22 @@ static void closed_cb(uv_handle_t *h)
     p->fd = p->peer = -1;
 }
 
+/* What the kernel would report for the loop now, without dispatching it: a
+ * handle whose mask was narrowed only in libuv's books (no epoll_ctl) would
+ * still be reported writable here, and the loop would spin. */
+static int kernel_ready(uv_loop_t *loop)
+{
+    struct epoll_event ev[8];
+    return epoll_wait(uv_backend_fd(loop), ev, 8, 0);
+}
+
 /* Toggling POLLOUT on and off: a writable callback in every phase that asks
- * for it, none in the others; data is still heard. */
+ * for it, none in the others, and epoll itself quiet once it is off; data
+ * is still heard. */
 static void test_toggle(uv_loop_t *loop)
 {
     probe p = {0};
-    int bad_on = 0, bad_off = 0, bad_read = 0;
+    int bad_on = 0, bad_off = 0, bad_read = 0, bad_quiet = 0;
     open_probe(loop, &p);
     CHECK(uv_poll_start(&p.h, UV_READABLE, count_cb) == 0, "uv_poll_start");
     uv_run(loop, UV_RUN_NOWAIT);
@@ -74,6 +85,8 @@ static void test_toggle(uv_loop_t *loop)
         uv_run(loop, UV_RUN_NOWAIT);
         if (p.writable != before + 1)
             bad_off++;
+        if (kernel_ready(loop) != 0)
+            bad_quiet++;
         if (i % 50 == 0) {
             int r = p.readable;
             CHECK(write(p.peer, "x", 1) == 1, "write to the peer");
@@ -84,6 +97,7 @@ static void test_toggle(uv_loop_t *loop)
     }
     CHECK(bad_on == 0, "POLLOUT asked for: a writable callback in each of 500 phases (%d without)", bad_on);
     CHECK(bad_off == 0, "POLLOUT dropped: no writable callback (%d phases had one)", bad_off);
+    CHECK(bad_quiet == 0, "POLLOUT dropped: epoll reports nothing (%d phases it did)", bad_quiet);
     CHECK(bad_read == 0 && p.readable == 10, "data heard while toggling (%d of 10 missed)", bad_read);
     /* stopped, then started again: the first start after a stop is libuv's */
     CHECK(uv_poll_stop(&p.h) == 0, "uv_poll_stop");
@@ -128,7 +142,7 @@ static void test_narrow_in_batch(uv_loop_t *loop)
     uv_run(loop, UV_RUN_NOWAIT);
     CHECK(uv_poll_start(&a.h, UV_READABLE | UV_WRITABLE, narrow_cb) == 0, "uv_poll_start");
     CHECK(uv_poll_start(&b.h, UV_READABLE | UV_WRITABLE, narrow_cb) == 0, "uv_poll_start");
-    uv_run(loop, UV_RUN_NOWAIT); /* registers both */
+    uv_run(loop, UV_RUN_NOWAIT); /* both writable in one epoll batch */
     uv_run(loop, UV_RUN_NOWAIT);
     uv_run(loop, UV_RUN_NOWAIT);
     CHECK(a.writable + b.writable == 1, "POLLOUT taken back inside the batch is not delivered (a %d, b %d)", a.writable, b.writable);
@@ -150,6 +164,7 @@ int main(void)
     if (expect_on) {
         CHECK(st.modified >= 1000, "every change of a registered handle in place (%lu)", st.modified);
         CHECK(st.passed <= 8, "only first starts and restarts go to libuv (%lu)", st.passed);
+        CHECK(st.unchanged == 0, "no change asked for twice here (%lu)", st.unchanged);
     } else {
         CHECK(st.modified == 0 && st.passed >= 1000, "off: every call to libuv (%lu in place, %lu)", st.modified, st.passed);
     }

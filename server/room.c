@@ -247,10 +247,22 @@ static void send_unsent(avd_room *r, int lane, unsigned group)
     }
 }
 
+/* Asks the listeners of `lanes` with announcements waiting to be written. */
+static void kick_text_lanes(avd_room *r, unsigned lanes)
+{
+    if (!(r->text_lanes & lanes))
+        return;
+    for (avd_session *s = r->listeners; s; s = s->lnext)
+        if ((r->text_lanes & lanes) >> s->lane & 1)
+            avd_session_kick(s);
+    r->text_lanes &= ~lanes;
+}
+
 /* Lanes at the same cursor (all of them, after a pause) are sent together:
  * one encoding and one walk over the listeners, not one per lane. */
 void avd_room_flush_lanes(avd_room *r, unsigned lanes)
 {
+    kick_text_lanes(r, lanes);
     while (lanes) {
         int first = __builtin_ctz(lanes);
         unsigned group = 0;
@@ -269,6 +281,7 @@ void avd_room_flush_lanes(avd_room *r, unsigned lanes)
 void avd_room_drop_pending(avd_room *r)
 {
     avd_lanes_drop_all(&r->lanes);
+    kick_text_lanes(r, ALL_LANES); /* no turns to wait for now */
 }
 
 void avd_room_flush(avd_room *r)
@@ -301,7 +314,22 @@ void avd_room_broadcast(avd_room *r, const void *data, size_t len, int binary, i
     broadcast_to(r, ALL_LANES, data, len, binary, is_events, except);
 }
 
+/* While the room has events on their way (its lanes take turns, server.c),
+ * an announcement waits in each listener's queue for the listener's lane
+ * turn and goes out with that lane's events frame, joined with any other
+ * announcement since (hello.batch): a burst of joins or talk spurts then
+ * costs a listener one write per turn, not one per message, and never
+ * stalls the loop with a thousand writes at once. Otherwise it is sent now. */
 void avd_room_broadcast_text(avd_room *r, const char *text, const avd_session *except)
 {
-    avd_room_broadcast(r, text, strlen(text), 0, 0, except);
+    size_t len = strlen(text);
+    if (!r->lanes.n && !r->text_lanes) {
+        avd_room_broadcast(r, text, len, 0, 0, except);
+        return;
+    }
+    for (avd_session *s = r->listeners; s; s = s->lnext)
+        if (s != except && avd_session_listens(s))
+            avd_session_queue(s, text, len, 0, 0);
+    r->text_lanes = ALL_LANES;
 }
+

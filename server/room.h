@@ -53,6 +53,8 @@ typedef struct avd_room {
     int next_lane;            /* the lane the server flushes next, */
     uint64_t next_lane_us;    /* and when (avd_mono_us) */
     unsigned lanes_dealt;     /* listeners given a lane so far */
+    unsigned text_lanes;      /* lanes whose listeners have announcements queued, to be
+                               * written at their next turn (a bit per lane) */
     /* cluster mode (cluster.h): NULL without it */
     struct avd_cluster_room *cl;
     uint32_t id_high;         /* the node's bits in every avatar id made here */

@@ -258,7 +258,8 @@ static void flush_room_lanes(avd_server *srv, avd_room *r, uint64_t now)
 {
     uint64_t step = batch_us(srv, r) / AVD_LANES;
     unsigned due = 0;
-    for (int n = 0; n < AVD_LANES && avd_lanes_waiting(&r->lanes, due) && now >= r->next_lane_us;
+    for (int n = 0; n < AVD_LANES && now >= r->next_lane_us &&
+                    (avd_lanes_waiting(&r->lanes, due) || (r->text_lanes & ~due));
          n++) {
         due |= 1u << r->next_lane;
         r->next_lane = (r->next_lane + 1) % AVD_LANES;
@@ -277,10 +278,10 @@ static void flush_rooms(avd_server *srv, uint64_t now)
     uint64_t next = UINT64_MAX;
     for (int i = 0; i < srv->nrooms; i++) {
         avd_room *r = srv->rooms[i];
-        if (!r->lanes.n)
+        if (!r->lanes.n && !r->text_lanes)
             continue;
         flush_room_lanes(srv, r, now);
-        if (r->lanes.n && r->next_lane_us < next)
+        if ((r->lanes.n || r->text_lanes) && r->next_lane_us < next)
             next = r->next_lane_us;
     }
     if (next != UINT64_MAX && !srv->stopping)

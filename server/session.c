@@ -190,6 +190,19 @@ static void want_writable(avd_session *s, uint64_t now)
     lws_callback_on_writable(s->wsi);
 }
 
+void avd_session_queue(avd_session *s, const void *data, size_t len, int binary, int is_events)
+{
+    if (s->close_code || !s->wsi || queue_append(s, data, len, binary, is_events) != 0)
+        return;
+    check_backlog(s);
+}
+
+void avd_session_kick(avd_session *s)
+{
+    if (s->q_head && !s->close_code)
+        want_writable(s, avd_mono_us());
+}
+
 void avd_session_send(avd_session *s, const void *data, size_t len, int binary, int is_events)
 {
     if (s->close_code || !s->wsi || queue_append(s, data, len, binary, is_events) != 0)
@@ -518,7 +531,8 @@ static void on_audio(avd_session *s, const uint8_t *buf, size_t len)
         broadcast_speaking(s, 1, stamp);
     if (s->room->voice_relay && s->room->nlisteners > (s->role & AVP_ROLE_LISTENER ? 1 : 0))
         relay_audio(s, &a, stamp);
-    avd_workers_audio(s->srv->workers, s->speaker, a.opus, a.opus_len, stamp, now, a.seq, eot);
+    avd_workers_audio(s->srv->workers, s->speaker, a.opus, a.opus_len, stamp, now,
+                      (uint32_t)((uint64_t)a.duration * 1000000u / 48000u), a.seq, eot);
     if (eot) {
         s->next_audio_us = 0;
         if (s->avatar->speaking)

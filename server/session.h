@@ -76,6 +76,12 @@ int avd_session_callback(struct lws *wsi, enum lws_callback_reasons reason, void
 
 /* Queues a message (copied) for the session. */
 void avd_session_send(avd_session *s, const void *data, size_t len, int binary, int is_events);
+/* Queues like avd_session_send but leaves the writing to a later
+ * avd_session_kick (a room's lane turn): announcements to a big room then
+ * go out with its next events frame, joined, instead of in a burst each. */
+void avd_session_queue(avd_session *s, const void *data, size_t len, int binary, int is_events);
+/* Asks for a WRITEABLE callback if anything is queued. */
+void avd_session_kick(avd_session *s);
 /* Sends an error message; fatal codes close the session after it (4000 + code). */
 void avd_session_error(avd_session *s, avp_code code, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));

@@ -21,6 +21,7 @@ struct avd_speaker {
     avd_resources *res;              /* a reference, released on the loop thread */
     uint64_t t0_us;
     uint64_t last_arrival_us;
+    uint64_t next_arrival_us;        /* when its next packet can come (0: not talking) */
     uint32_t last_seq;
     int speaking;
     uint64_t last_telemetry_us;
@@ -42,7 +43,7 @@ typedef struct cmd {
     avd_speaker *s;
     avd_resources *res;              /* CMD_SWITCH */
     uint64_t stamp_us, arrival_us;
-    uint32_t seq;
+    uint32_t duration_us, seq;
     int end_of_talk;
     size_t len;                      /* CMD_REQUEST: data is the name; CMD_STYLE: len weights */
     int pooled;                      /* from the worker's free list, POOLED_BYTES of data */
@@ -228,6 +229,7 @@ static void handle_audio(worker *w, cmd *c)
         avd_hist_record(&avd_stats.audio, avd_mono_s() - t0);
     }
     s->last_arrival_us = c->arrival_us;
+    s->next_arrival_us = c->end_of_talk ? 0 : c->arrival_us + c->duration_us;
     s->last_seq = c->seq;
     s->speaking = !c->end_of_talk;
     if (c->end_of_talk)
@@ -306,11 +308,27 @@ static void set_style(avd_speaker *s, const uint8_t *sw, size_t n)
     free(d);
 }
 
+#define NEXT_PACKET_MARGIN_US 1000 /* a packet may come this much early */
+#define MAX_EARLY_US 60000         /* the longest packet we decide ahead of */
+
+/* The time up to which a talking speaker's decisions are made now: those
+ * due before its next packet can arrive would see nothing more at their
+ * deadline than they see now, so they are made at once and their events
+ * leave up to a packet sooner (with that much more lead before their
+ * segments start). Otherwise now. */
+static uint64_t decide_until(const avd_speaker *s, uint64_t now)
+{
+    if (!s->speaking || s->next_arrival_us <= now + NEXT_PACKET_MARGIN_US)
+        return now;
+    uint64_t until = s->next_arrival_us - NEXT_PACKET_MARGIN_US;
+    return until - now <= MAX_EARLY_US ? until : now;
+}
+
 static void tick_speaker(worker *w, avd_speaker *s, uint64_t now)
 {
     av_gesture_event ev[8];
     double t0 = avd_mono_s();
-    int n = av_gesture_advance(s->g, stream_s(s, now), ev, 8);
+    int n = av_gesture_advance(s->g, stream_s(s, decide_until(s, now)), ev, 8);
     if (n > 0)
         avd_hist_record(&avd_stats.decision, (avd_mono_s() - t0) / n);
     for (int i = 0; i < n; i++) {
@@ -576,7 +594,8 @@ void avd_workers_remove(avd_workers *p, avd_speaker *s)
  * (one lock for taking and queueing), so the steady state allocates nothing
  * per packet; the pool grows to the most packets ever waiting at once. */
 void avd_workers_audio(avd_workers *p, avd_speaker *s, const uint8_t *opus, size_t len,
-                       uint64_t stamp_us, uint64_t arrival_us, uint32_t seq, int end_of_talk)
+                       uint64_t stamp_us, uint64_t arrival_us, uint32_t duration_us, uint32_t seq,
+                       int end_of_talk)
 {
     worker *w = &p->w[s->worker];
     int pooled = len <= POOLED_BYTES;
@@ -595,6 +614,7 @@ void avd_workers_audio(avd_workers *p, avd_speaker *s, const uint8_t *opus, size
     c->s = s;
     c->stamp_us = stamp_us;
     c->arrival_us = arrival_us;
+    c->duration_us = duration_us;
     c->seq = seq;
     c->end_of_talk = end_of_talk;
     c->len = len;

@@ -72,9 +72,11 @@ avd_speaker *avd_workers_add(avd_workers *w, uint32_t key, avd_resources *res,
                              const avd_room_keywords *kw, uint64_t t0_us, double look_ahead_s,
                              av_error *err);
 void avd_workers_remove(avd_workers *w, avd_speaker *s);
-/* One packet, stamped on the server clock (its first sample), arrived at arrival_us. */
+/* One packet of duration_us, stamped on the server clock (its first sample),
+ * arrived at arrival_us. */
 void avd_workers_audio(avd_workers *w, avd_speaker *s, const uint8_t *opus, size_t len,
-                       uint64_t stamp_us, uint64_t arrival_us, uint32_t seq, int end_of_talk);
+                       uint64_t stamp_us, uint64_t arrival_us, uint32_t duration_us, uint32_t seq,
+                       int end_of_talk);
 void avd_results_free(avd_result *list);
 /* Asks for the controller's gesture `name` at the speaker's next decision
  * (resolved on the worker against the speaker's own controller). */

@@ -22,6 +22,7 @@ struct avd_speaker {
     uint64_t t0_us;
     uint64_t last_arrival_us;
     uint64_t next_arrival_us;        /* when its next packet can come (0: not talking) */
+    int decided;                     /* its controller has made a decision */
     uint32_t last_seq;
     int speaking;
     uint64_t last_telemetry_us;
@@ -308,17 +309,24 @@ static void set_style(avd_speaker *s, const uint8_t *sw, size_t n)
     free(d);
 }
 
-#define NEXT_PACKET_MARGIN_US 1000 /* a packet may come this much early */
-#define MAX_EARLY_US 60000         /* the longest packet we decide ahead of */
+/* A decision due this long before the next packet can arrive could not have
+ * used it even at its deadline: the packet would be handled at a tick after
+ * (one tick), and it may come a little early (2 ms). */
+#define NEXT_PACKET_MARGIN_US (TICK_NS / 1000 + 2000)
+#define MAX_EARLY_US 60000 /* the longest packet we decide ahead of */
 
 /* The time up to which a talking speaker's decisions are made now: those
- * due before its next packet can arrive would see nothing more at their
+ * due before its next packet could be heard would see nothing more at their
  * deadline than they see now, so they are made at once and their events
  * leave up to a packet sooner (with that much more lead before their
- * segments start). Otherwise now. */
+ * segments start). Otherwise, and for a stream's first decision (whose
+ * segment starts look_ahead after the decision), now. What can differ: a
+ * gesture request or style arriving between such a decision and its
+ * deadline waits for the next decision, and the keyword expiry (1.5 s) is
+ * checked up to a packet later. */
 static uint64_t decide_until(const avd_speaker *s, uint64_t now)
 {
-    if (!s->speaking || s->next_arrival_us <= now + NEXT_PACKET_MARGIN_US)
+    if (!s->speaking || !s->decided || s->next_arrival_us <= now + NEXT_PACKET_MARGIN_US)
         return now;
     uint64_t until = s->next_arrival_us - NEXT_PACKET_MARGIN_US;
     return until - now <= MAX_EARLY_US ? until : now;
@@ -329,6 +337,7 @@ static void tick_speaker(worker *w, avd_speaker *s, uint64_t now)
     av_gesture_event ev[8];
     double t0 = avd_mono_s();
     int n = av_gesture_advance(s->g, stream_s(s, decide_until(s, now)), ev, 8);
+    s->decided |= n > 0;
     if (n > 0)
         avd_hist_record(&avd_stats.decision, (avd_mono_s() - t0) / n);
     for (int i = 0; i < n; i++) {

@@ -433,18 +433,31 @@ void avp_msgs_free(avp_msg *m, size_t n)
     free(m);
 }
 
-static int parse_batch(json_t *root, avp_dir dir, avp_msg **out, size_t *n, avp_error *err)
+/* A text frame as JSON; NULL (err set) if it is not JSON. */
+static json_t *load_text(const char *text, size_t len, avp_error *err)
 {
-    size_t count = json_array_size(root);
+    json_error_t jerr;
+    json_t *root = json_loadb(text, len, 0, &jerr);
+    if (!root)
+        avp_error_set(err, AVP_ERR_BAD_MESSAGE, "message: not JSON: %s (column %d)", jerr.text,
+                      jerr.column);
+    return root;
+}
+
+/* The messages of a parsed frame: an array's elements, or the one object. */
+static int parse_messages(json_t *root, avp_dir dir, avp_msg **out, size_t *n, avp_error *err)
+{
+    int batch = json_is_array(root);
+    size_t count = batch ? json_array_size(root) : 1;
     if (count == 0 || count > AVP_BATCH_MAX)
         return avp_error_set(err, AVP_ERR_BAD_MESSAGE,
                              "message batch: holds %zu messages (1 to %d)", count, AVP_BATCH_MAX);
     avp_msg *m = calloc(count, sizeof *m);
     if (!m)
-        return avp_error_set(err, AVP_ERR_BAD_MESSAGE, "message batch: out of memory");
+        return avp_error_set(err, AVP_ERR_BAD_MESSAGE, "message: out of memory");
     for (size_t i = 0; i < count; i++) {
-        if (avp_msg_from_json(json_array_get(root, i), dir, &m[i], err) != 0) {
-            if (err) { /* optional, as for avp_msg_parse */
+        if (avp_msg_from_json(batch ? json_array_get(root, i) : root, dir, &m[i], err) != 0) {
+            if (batch && err) { /* err is optional, as for avp_msg_parse */
                 char why[sizeof err->msg];
                 snprintf(why, sizeof why, "%s", err->msg);
                 avp_error_set(err, err->code, "message batch, element %zu: %s", i, why);
@@ -463,25 +476,10 @@ int avp_msgs_parse(const char *text, size_t len, avp_dir dir, avp_msg **out, siz
 {
     *out = NULL;
     *n = 0;
-    json_error_t jerr;
-    json_t *root = json_loadb(text, len, 0, &jerr);
+    json_t *root = load_text(text, len, err);
     if (!root)
-        return avp_error_set(err, AVP_ERR_BAD_MESSAGE, "message: not JSON: %s (column %d)",
-                             jerr.text, jerr.column);
-    int rc;
-    if (json_is_array(root)) {
-        rc = parse_batch(root, dir, out, n, err);
-    } else {
-        avp_msg *m = calloc(1, sizeof *m);
-        rc = m ? avp_msg_from_json(root, dir, m, err)
-               : avp_error_set(err, AVP_ERR_BAD_MESSAGE, "message: out of memory");
-        if (rc == 0) {
-            *out = m;
-            *n = 1;
-        } else {
-            free(m);
-        }
-    }
+        return -1;
+    int rc = parse_messages(root, dir, out, n, err);
     json_decref(root);
     return rc;
 }
@@ -717,11 +715,9 @@ int avp_msg_from_json(json_t *root, avp_dir dir, avp_msg *out, avp_error *err)
 
 int avp_msg_parse(const char *text, size_t len, avp_dir dir, avp_msg *out, avp_error *err)
 {
-    json_error_t jerr;
-    json_t *root = json_loadb(text, len, 0, &jerr);
+    json_t *root = load_text(text, len, err);
     if (!root)
-        return avp_error_set(err, AVP_ERR_BAD_MESSAGE, "message: not JSON: %s (column %d)",
-                             jerr.text, jerr.column);
+        return -1;
     int rc = avp_msg_from_json(root, dir, out, err);
     json_decref(root);
     return rc;

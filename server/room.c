@@ -215,24 +215,29 @@ static uint8_t *encode_events(const avp_event *ev, int n, size_t *len)
 
 #define ALL_LANES ((1u << AVD_LANES) - 1)
 
-/* Sends to the listening members in `lanes` (a bit per lane) but `except`;
+/* Sends to the listening members in `lanes` (a bit per lane) but `except`,
+ * or with `hold` only queues it for them (their lane turn writes it);
  * returns how many. */
 static int broadcast_to(avd_room *r, unsigned lanes, const void *data, size_t len, int binary,
-                        int is_events, const avd_session *except)
+                        int is_events, const avd_session *except, int hold)
 {
     int n = 0;
     for (avd_session *s = r->listeners; s; s = s->lnext)
         if ((lanes >> s->lane & 1) && s != except && avd_session_listens(s)) {
-            avd_session_send(s, data, len, binary, is_events);
+            if (hold)
+                avd_session_queue(s, data, len, binary, is_events);
+            else
+                avd_session_send(s, data, len, binary, is_events);
             n++;
         }
     return n;
 }
 
-/* Sends the lanes in `group`, which all stand at lane's cursor, what lane has not had. */
-static void send_unsent(avd_room *r, int lane, unsigned group)
+/* Sends the lanes in `group`, which all stand at lane's cursor, what lane
+ * has not had; whether it sent them anything. */
+static int send_unsent(avd_room *r, int lane, unsigned group)
 {
-    int from, n = avd_lanes_unsent(&r->lanes, lane, &from);
+    int from, n = avd_lanes_unsent(&r->lanes, lane, &from), sent = 0;
     if (n > 0)
         avd_hist_record(&avd_stats.batch_wait, (avd_mono_us() - r->lanes.at_us[from]) * 1e-6);
     for (int off = from; off < from + n; off += AVP_EVENTS_MAX) {
@@ -241,47 +246,54 @@ static void send_unsent(avd_room *r, int lane, unsigned group)
         uint8_t *buf = encode_events(r->lanes.ev + off, k, &len);
         if (!buf)
             continue;
-        int got = broadcast_to(r, group, buf, len, 1, 1, NULL);
+        int got = broadcast_to(r, group, buf, len, 1, 1, NULL, 0);
         atomic_fetch_add(&avd_stats.events_out, (unsigned long long)k * (unsigned long long)got);
+        sent |= got > 0;
         free(buf);
     }
+    return sent;
 }
 
-/* Asks the listeners of `lanes` with announcements waiting to be written. */
-static void kick_text_lanes(avd_room *r, unsigned lanes)
+/* The held announcements of `lanes` are due: the lanes that were just sent
+ * events have asked to write already (avd_session_send); the listeners of
+ * the others are asked here. */
+static void release_text(avd_room *r, unsigned lanes, unsigned sent)
 {
-    if (!(r->text_lanes & lanes))
+    unsigned kick = r->text_lanes & lanes & ~sent;
+    r->text_lanes &= ~lanes;
+    if (!kick)
         return;
     for (avd_session *s = r->listeners; s; s = s->lnext)
-        if ((r->text_lanes & lanes) >> s->lane & 1)
+        if (kick >> s->lane & 1)
             avd_session_kick(s);
-    r->text_lanes &= ~lanes;
 }
 
 /* Lanes at the same cursor (all of them, after a pause) are sent together:
  * one encoding and one walk over the listeners, not one per lane. */
 void avd_room_flush_lanes(avd_room *r, unsigned lanes)
 {
-    kick_text_lanes(r, lanes);
+    unsigned due = lanes, sent = 0;
     while (lanes) {
         int first = __builtin_ctz(lanes);
         unsigned group = 0;
         for (int l = first; l < AVD_LANES; l++)
             if ((lanes >> l & 1) && r->lanes.sent[l] == r->lanes.sent[first])
                 group |= 1u << l;
-        send_unsent(r, first, group);
+        if (send_unsent(r, first, group))
+            sent |= group;
         for (int l = first; l < AVD_LANES; l++)
             if (group >> l & 1)
                 avd_lanes_mark_sent(&r->lanes, l);
         lanes &= ~group;
     }
+    release_text(r, due, sent);
     avd_cluster_flush(r);
 }
 
 void avd_room_drop_pending(avd_room *r)
 {
     avd_lanes_drop_all(&r->lanes);
-    kick_text_lanes(r, ALL_LANES); /* no turns to wait for now */
+    release_text(r, ALL_LANES, 0); /* no turns to wait for now */
 }
 
 void avd_room_flush(avd_room *r)
@@ -311,7 +323,7 @@ uint8_t *avd_room_snapshot(const avd_room *r, size_t *len)
 void avd_room_broadcast(avd_room *r, const void *data, size_t len, int binary, int is_events,
                         const avd_session *except)
 {
-    broadcast_to(r, ALL_LANES, data, len, binary, is_events, except);
+    broadcast_to(r, ALL_LANES, data, len, binary, is_events, except, 0);
 }
 
 /* While the room has events on their way (its lanes take turns, server.c),
@@ -322,14 +334,8 @@ void avd_room_broadcast(avd_room *r, const void *data, size_t len, int binary, i
  * stalls the loop with a thousand writes at once. Otherwise it is sent now. */
 void avd_room_broadcast_text(avd_room *r, const char *text, const avd_session *except)
 {
-    size_t len = strlen(text);
-    if (!r->lanes.n && !r->text_lanes) {
-        avd_room_broadcast(r, text, len, 0, 0, except);
-        return;
-    }
-    for (avd_session *s = r->listeners; s; s = s->lnext)
-        if (s != except && avd_session_listens(s))
-            avd_session_queue(s, text, len, 0, 0);
-    r->text_lanes = ALL_LANES;
+    int hold = avd_room_pending(r);
+    broadcast_to(r, ALL_LANES, text, strlen(text), 0, 0, except, hold);
+    if (hold)
+        r->text_lanes = ALL_LANES;
 }
-

@@ -82,6 +82,9 @@ void avd_room_event(avd_room *r, avd_avatar *a, const avp_event *ev);
 /* Sends the listeners of the lanes in `lanes` (a bit per lane) the queued
  * events they have not had, as one frame. */
 void avd_room_flush_lanes(avd_room *r, unsigned lanes);
+/* Whether the room has events or announcements waiting for lane turns (the
+ * server's flush timer is then armed). */
+static inline int avd_room_pending(const avd_room *r) { return r->lanes.n || r->text_lanes; }
 /* Every lane at once (and the cluster's outbox). */
 void avd_room_flush(avd_room *r);
 /* Forgets the queued events unsent (a reload's new library makes them stale). */

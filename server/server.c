@@ -278,10 +278,10 @@ static void flush_rooms(avd_server *srv, uint64_t now)
     uint64_t next = UINT64_MAX;
     for (int i = 0; i < srv->nrooms; i++) {
         avd_room *r = srv->rooms[i];
-        if (!r->lanes.n && !r->text_lanes)
+        if (!avd_room_pending(r))
             continue;
         flush_room_lanes(srv, r, now);
-        if ((r->lanes.n || r->text_lanes) && r->next_lane_us < next)
+        if (avd_room_pending(r) && r->next_lane_us < next)
             next = r->next_lane_us;
     }
     if (next != UINT64_MAX && !srv->stopping)

@@ -102,7 +102,7 @@ static int queue_append(avd_session *s, const void *data, size_t len, int binary
     o->nmsgs = text && s->batch_text;
     o->len = len;
     o->cap = cap;
-    o->charged = text && cap > len ? cap : len; /* events slack is not counted, as before */
+    o->charged = is_events ? len : cap; /* events slack is not counted, as before */
     o->queued_us = is_events ? avd_mono_us() : 0;
     memcpy(o->buf + LWS_PRE, data, len);
     if (s->q_tail)
@@ -205,10 +205,8 @@ void avd_session_kick(avd_session *s)
 
 void avd_session_send(avd_session *s, const void *data, size_t len, int binary, int is_events)
 {
-    if (s->close_code || !s->wsi || queue_append(s, data, len, binary, is_events) != 0)
-        return;
-    check_backlog(s);
-    want_writable(s, avd_mono_us());
+    avd_session_queue(s, data, len, binary, is_events);
+    avd_session_kick(s);
 }
 
 static void send_text(avd_session *s, char *text)
@@ -276,8 +274,8 @@ static int write_frame(avd_session *s)
 }
 
 /* Writes queued frames while the socket takes them: each WRITEABLE round
- * costs lws two poll changes (four epoll_ctl calls under libuv), far more
- * than a send, so a backlog goes out in one round, not one per frame. After
+ * costs lws two poll changes (two epoll_ctl calls with poll_modify.c, four
+ * under libuv alone), more than a send, so a backlog goes out in one round, not one per frame. After
  * each write lws_partial_buffered() says whether the kernel took it all (as
  * lws documents for several writes per callback); lws_send_pipe_choked()
  * would ask with a poll() syscall per frame, 9% of a room's ramp-up. */
@@ -524,15 +522,16 @@ static void on_audio(avd_session *s, const uint8_t *buf, size_t len)
     uint64_t stamp = s->next_audio_us;
     if (!stamp || now > stamp + SPURT_GAP_US || stamp > now + 1000000u)
         stamp = now;
-    s->next_audio_us = stamp + (uint64_t)a.duration * 1000000u / 48000u;
+    uint32_t duration_us = (uint32_t)((uint64_t)a.duration * 1000000u / 48000u);
+    s->next_audio_us = stamp + duration_us;
     int eot = (a.flags & AVP_AUDIO_END_OF_TALK) != 0;
     s->avatar->last_audio_us = now;
     if (!s->avatar->speaking && !eot)
         broadcast_speaking(s, 1, stamp);
     if (s->room->voice_relay && s->room->nlisteners > (s->role & AVP_ROLE_LISTENER ? 1 : 0))
         relay_audio(s, &a, stamp);
-    avd_workers_audio(s->srv->workers, s->speaker, a.opus, a.opus_len, stamp, now,
-                      (uint32_t)((uint64_t)a.duration * 1000000u / 48000u), a.seq, eot);
+    avd_workers_audio(s->srv->workers, s->speaker, a.opus, a.opus_len, stamp, now, duration_us,
+                      a.seq, eot);
     if (eot) {
         s->next_audio_us = 0;
         if (s->avatar->speaking)

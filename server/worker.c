@@ -326,7 +326,7 @@ static void set_style(avd_speaker *s, const uint8_t *sw, size_t n)
  * checked up to a packet later. */
 static uint64_t decide_until(const avd_speaker *s, uint64_t now)
 {
-    if (!s->speaking || !s->decided || s->next_arrival_us <= now + NEXT_PACKET_MARGIN_US)
+    if (!s->decided || s->next_arrival_us <= now + NEXT_PACKET_MARGIN_US) /* 0: not talking */
         return now;
     uint64_t until = s->next_arrival_us - NEXT_PACKET_MARGIN_US;
     return until - now <= MAX_EARLY_US ? until : now;

@@ -17,6 +17,7 @@
 #define RECV_FLOOR_H
 
 #include "av_opus.h"
+#include "fd_limit.h" /* server/fd_limit.c, linked in */
 
 #include <errno.h>
 #include <math.h>
@@ -29,7 +30,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/epoll.h>
-#include <sys/resource.h>
 #include <sys/socket.h>
 #include <time.h>
 #include <unistd.h>
@@ -121,12 +121,7 @@ out:
 /* Receiving CPU per packet, in microseconds (NAN if the run failed). */
 static double recv_floor_us(const av_opus_stream *rec, int nrec, int n, int packets)
 {
-    struct rlimit rl; /* 2n sockets: past the usual soft limit of 1024 */
-    if (getrlimit(RLIMIT_NOFILE, &rl) == 0 && rl.rlim_cur < (rlim_t)(2 * n + 64) &&
-        rl.rlim_max >= (rlim_t)(2 * n + 64)) {
-        rl.rlim_cur = (rlim_t)(2 * n + 64);
-        setrlimit(RLIMIT_NOFILE, &rl);
-    }
+    avd_fd_limit_raise((unsigned long)(2 * n + 64)); /* 2n sockets: past the usual 1024 */
     int *tx = malloc((size_t)n * sizeof *tx), *rx = malloc((size_t)n * sizeof *rx);
     int ep = epoll_create1(0);
     double us = NAN;

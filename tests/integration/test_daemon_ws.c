@@ -226,8 +226,12 @@ static void test_conversation(manifest *m)
         wsc_connect(&world, &LL[i], NULL);
         hello(&LL[i], "listener", NULL, 0);
     }
+    /* every listener in the room before alice: all of them hear her first event */
+    json_t *wl = welcome_of(&L1);
+    for (int i = 0; i < NLANE_LISTENERS; i++)
+        wait_text(&LL[i], "\"welcome\"", 5);
     hello(&S, "speaker", "alice", 0);
-    json_t *wl = welcome_of(&L1), *ws = welcome_of(&S);
+    json_t *ws = welcome_of(&S);
     CHECK(wl && ws, "listener and speaker are welcomed");
     if (!wl || !ws)
         return;

@@ -357,9 +357,16 @@ struct lt_run {
  * handshakes and announcements is over by then. */
 #define SETTLE_S 1.0
 
+/* The steady part of a run: from SETTLE_S after the ramp until the avatars
+ * stop talking at --duration. Both ends are bursts the run itself makes:
+ * every avatar joins within the ramp, and every avatar stops at once at the
+ * end, so that each listener is sent a `speaking` message per avatar in the
+ * same moment (with 100 avatars and 1,000 listeners, 100,000 messages for
+ * us to parse beside the events). */
 static int is_steady(const lt_run *r, double now)
 {
-    return now - r->t0 >= r->ramp + SETTLE_S;
+    double t = now - r->t0;
+    return t >= r->ramp + SETTLE_S && t < r->duration;
 }
 
 static double mono_s(void)
@@ -875,7 +882,9 @@ static void every_second(lt_run *r, double now)
         lt_conn *c = &r->conn[i];
         if (c->is_speaker || c->state != LT_WELCOMED || now < c->next_ping)
             continue;
-        c->next_ping = now + 1.0;
+        /* about once a second, each listener on its own phase: listeners
+         * that joined together must not ping (and be answered) together */
+        c->next_ping = now + 0.5 + rand_r(&r->rng) / (double)RAND_MAX;
         avp_msg m = {.type = AVP_MSG_PING, .ping.client_time = floor(real_us())};
         queue_msg(c, &m);
         if (!r->stopping)
@@ -1115,8 +1124,8 @@ static void print_summary(lt_run *r, double seconds, int as_json)
            r->frames_dropped);
     printf("  events received     %ld\n", r->events);
     latency_line("event latency", &r->ev_lat);
-    latency_line("  after the ramp", &r->ev_steady);
-    printf("  late events         %ld (%ld after the ramp)\n", r->late, r->late_steady);
+    latency_line("  steady part", &r->ev_steady);
+    printf("  late events         %ld (%ld in the steady part)\n", r->late, r->late_steady);
     printf("  relayed frames      %ld (%ld lost)\n", r->relay_frames, r->relay_lost);
     if (r->relay_frames)
         latency_line("relay latency", &r->relay_lat);
@@ -1172,7 +1181,8 @@ static void usage(FILE *out)
         "runs from our sending the audio packet an event's decision saw last (audio_seq)\n"
         "to the event's arrival, while the avatar talks; late events arrive after their\n"
         "start time (server clock from welcome and ping/pong); both are also given for\n"
-        "the steady part alone, from %.0f s after the ramp on. In a room that relays\n"
+        "the steady part alone, from %.0f s after the ramp until --duration, when every\n"
+        "avatar stops talking at once. In a room that relays\n"
         "voices, relay latency runs from our sending a packet to a listener receiving it,\n"
         "and relay_lost counts the packets of an avatar missing between two a listener\n"
         "got (packets we dropped ourselves, frames_dropped, count too). Progress goes to\n"

@@ -237,7 +237,7 @@ int main(void)
     printf("(daemon CPU and us/packet: between 10%% and 90%% of the step's audio packets "
            "received, all daemon threads; ratio: us/packet over decode alone; RSS/spk: peak RSS growth per speaker; "
            "p50/p99: the load tool's event latency, packet sent -> event received, steady: its p99 "
-           "from 1 s after the ramp on; errors: "
+           "from 1 s after the ramp until every avatar stops at once at the end; errors: "
            "errors + disconnects; relayed: voice frames the listeners received, relay p99 their "
            "latency (ms, packet sent -> relay received), lost: relay frames missing; tool CPU: the "
            "load tool's, same window)\n");

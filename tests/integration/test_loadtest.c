@@ -48,6 +48,16 @@ static void short_run(int port, const char *wav, const char *rttm)
     CHECK(isfinite(p50) && isfinite(p99) && isfinite(max), "latency %g %g %g", p50, p99, max);
     CHECK(p50 >= 0 && p50 <= p99 && p99 <= max && max < 5000, "latency ordered: %g %g %g", p50,
           p99, max);
+    /* the steady part (from 1 s after the 0.5 s ramp until the 6 s end) is a
+     * part of the run: no more samples, no more late events */
+    json_t *st = json_object_get(o, "steady_event_latency_ms");
+    CHECK(num(st, "samples") > 0 && num(st, "samples") <= num(lat, "samples") &&
+              num(st, "max") <= max,
+          "steady samples %g of %g, max %g of %g", num(st, "samples"), num(lat, "samples"),
+          num(st, "max"), max);
+    CHECK(num(o, "steady_late_events") >= 0 &&
+              num(o, "steady_late_events") <= num(o, "late_events"),
+          "steady late events %g of %g", num(o, "steady_late_events"), num(o, "late_events"));
     /* the room relays voices: the listeners hear every packet, in time */
     double relayed = num(o, "relay_frames_received");
     CHECK(relayed > 0 && relayed <= sent * 4, "relay frames received %g (sent %g)", relayed, sent);

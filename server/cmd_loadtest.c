@@ -18,6 +18,7 @@
  */
 #include "cli.h"
 #include "fd_limit.h"
+#include "write_first.h"
 #include "av_audio_file.h"
 #include "av_config.h"
 #include "av_opus.h"
@@ -954,6 +955,7 @@ static void run_finish_in_loop(lt_run *r)
 {
     uv_timer_stop(&r->tick);
     uv_close((uv_handle_t *)&r->tick, on_tick_closed);
+    avd_write_first_stop();
     if (r->ctx_live) {
         r->ctx_live = 0;
         lws_context_destroy(r->ctx);
@@ -1019,6 +1021,7 @@ static int run_setup(lt_run *r, int nspeakers, int nlisteners)
     if (uv_loop_init(&r->loop) != 0)
         return -1;
     r->loop_live = 1;
+    avd_write_first_start(&r->loop); /* our POLLOUT requests too: one per packet */
     uv_timer_init(&r->loop, &r->tick);
     r->tick.data = r;
     void *loops[1] = {&r->loop};

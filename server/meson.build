@@ -13,6 +13,7 @@ avatar_cli_sources = files(
   'cmd_keywords.c',
   'fd_limit.c',
   'poll_modify.c',
+  'write_first.c',
 )
 
 # poll_modify.c's uv_poll_start() must be the one libwebsockets' libuv
@@ -43,6 +44,7 @@ avatard_sources = files(
   'server.c',
   'session.c',
   'worker.c',
+  'write_first.c',
 )
 
 avatard_exe = executable('avatard', avatard_sources,

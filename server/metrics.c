@@ -1,6 +1,7 @@
 /* metrics: Prometheus text rendering of the daemon's figures (see metrics.h). */
 #include "metrics.h"
 #include "poll_modify.h"
+#include "write_first.h"
 
 #include <stdarg.h>
 #include <stdio.h>
@@ -134,6 +135,10 @@ char *avd_metrics_render(size_t *len)
     metric(&o, "avatar_poll_changes_in_place_total", "counter", "socket event-mask changes made with one epoll_ctl (poll_modify.c)", (long long)pm.modified);
     metric(&o, "avatar_poll_changes_unneeded_total", "counter", "socket event-mask changes asked for that changed nothing (no syscall)", (long long)pm.unchanged);
     metric(&o, "avatar_poll_changes_libuv_total", "counter", "socket event-mask changes left to libuv's uv_poll_start", (long long)pm.passed);
+    avd_write_first_stats wf = avd_write_first_get_stats();
+    metric(&o, "avatar_write_first_presumed_total", "counter", "requests for POLLOUT answered by one poll() per loop turn instead of epoll_ctl (write_first.c)", (long long)wf.presumed);
+    metric(&o, "avatar_write_first_writable_total", "counter", "... of them writable at once: the writable callback in the same turn", (long long)wf.writable);
+    metric(&o, "avatar_write_first_not_writable_total", "counter", "... of them with a full socket: given to epoll", (long long)wf.not_writable);
     metric(&o, "avatar_rate_limited_total", "counter", "audio packets dropped for coming faster than real time", (long long)atomic_load(&m->rate_limited));
     put(&o, "# HELP avatar_reloads_total config reloads (SIGHUP), by outcome\n# TYPE avatar_reloads_total counter\n"
         "avatar_reloads_total{result=\"ok\"} %llu\navatar_reloads_total{result=\"failed\"} %llu\n",

@@ -14,6 +14,7 @@
  * would have. A failed MOD falls back to libuv's function.
  */
 #include "poll_modify.h"
+#include "write_first.h"
 
 #include <dlfcn.h>
 #include <poll.h>
@@ -109,7 +110,7 @@ static int modify_in_place(uv_poll_t *h, unsigned mask, uv_poll_cb cb)
     return 0;
 }
 
-int uv_poll_start(uv_poll_t *h, int events, uv_poll_cb cb)
+int avd_poll_start_epoll(uv_poll_t *h, int events, uv_poll_cb cb)
 {
     unsigned mask = epoll_mask(events);
     if (mask && avd_poll_modify_enabled() && registered_as_is(h)) {
@@ -125,4 +126,17 @@ int uv_poll_start(uv_poll_t *h, int events, uv_poll_cb cb)
     }
     stats.passed++;
     return libuv_poll_start(h, events, cb);
+}
+
+/* A request that only adds POLLOUT to a socket registered for reading may
+ * be answered without epoll (write_first.c); anything else voids a request
+ * of the handle's that is still waiting there. */
+int uv_poll_start(uv_poll_t *h, int events, uv_poll_cb cb)
+{
+    unsigned mask = epoll_mask(events);
+    if ((mask & POLLOUT) && avd_poll_modify_enabled() && registered_as_is(h) &&
+        h->io_watcher.events == (mask & ~(unsigned)POLLOUT) && avd_write_first_take(h, cb))
+        return 0;
+    avd_write_first_forget(h);
+    return avd_poll_start_epoll(h, events, cb);
 }

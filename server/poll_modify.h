@@ -23,6 +23,8 @@
 #ifndef AVD_POLL_MODIFY_H
 #define AVD_POLL_MODIFY_H
 
+#include <uv.h>
+
 typedef struct avd_poll_modify_stats {
     unsigned long modified;  /* changes made in place (one EPOLL_CTL_MOD) */
     unsigned long unchanged; /* calls asking for the events already registered: none */
@@ -33,5 +35,8 @@ avd_poll_modify_stats avd_poll_modify_get_stats(void);
 /* Whether changes are made in place: off if AVATAR_POLL_MODIFY=0 or this
  * libuv is not the one the in-place change was checked against (1.44). */
 int avd_poll_modify_enabled(void);
+/* uv_poll_start() without write_first.c: the change goes to epoll now (in
+ * place when it can). */
+int avd_poll_start_epoll(uv_poll_t *h, int events, uv_poll_cb cb);
 
 #endif

@@ -3,6 +3,7 @@
 #include "clock.h"
 #include "cluster.h"
 #include "fd_limit.h"
+#include "write_first.h"
 #include "http.h"
 #include "log.h"
 #include "metrics.h"
@@ -233,9 +234,10 @@ static void send_telemetry(avd_session *s, const avd_result *r)
 
 /* ==== Paced room flushes ==== */
 
-/* A frame to one listener costs the loop about 15-20 us (a send, two
- * epoll_ctl for POLLOUT on and off, lws); 30 us of wait per listener keeps
- * a big room's sending near half the loop thread. */
+/* A frame to one listener costs the loop about 10-15 us (a send, with the
+ * receiving side's TCP work on loopback; lws; POLLOUT from write_first.c's
+ * poll()); 30 us of wait per listener keeps a big room's sending under half
+ * the loop thread (45% with 1,000 listeners, 100 speakers: issue 9). */
 #define BATCH_US_PER_LISTENER 30u
 
 /* How long a room's events may wait to share a frame: nothing for a small
@@ -363,6 +365,7 @@ static void finish_shutdown(uv_timer_t *t)
     uv_close((uv_handle_t *)&srv->shutdown_timer, close_cb);
     avd_workers_stop(srv->workers);
     srv->workers = NULL;
+    avd_write_first_stop(); /* the sessions' last frames wait for epoll's POLLOUT */
     /* First of the two destroys a foreign-loop context needs: inside the loop. */
     lws_context_destroy(srv->lws);
     avd_cluster_stop(srv->cluster);
@@ -500,6 +503,7 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
                             cfg->listen, cfg->port);
     }
     srv->port = lws_get_vhost_listen_port(srv->vhost);
+    avd_write_first_start(&srv->loop); /* off (-1) is fine: POLLOUT from epoll then */
     srv->workers = avd_workers_start(cfg->workers, &srv->loop, on_results, srv);
     uv_signal_init(&srv->loop, &srv->sigint);
     uv_signal_init(&srv->loop, &srv->sigterm);

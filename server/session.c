@@ -177,7 +177,8 @@ static void check_backlog(avd_session *s)
 /* Asks lws for a WRITEABLE callback unless one is already asked for. Every
  * lws_callback_on_writable() is a uv_poll_start(): under libuv 1.44 alone
  * an epoll DEL at once and an ADD on the next loop turn even when nothing
- * changes (poll_modify.c makes it one MOD, or nothing). A room's "speaking" and
+ * changes (poll_modify.c makes it one MOD, or nothing; write_first.c no
+ * epoll_ctl at all while the socket can take data). A room's "speaking" and
  * "joined" messages to 1,000 listeners made 60 epoll_ctl calls per frame
  * sent. The request stands until the callback (lws keeps POLLOUT on when it
  * uses a turn for its own pong), so one per queue that becomes non-empty
@@ -274,8 +275,9 @@ static int write_frame(avd_session *s)
 }
 
 /* Writes queued frames while the socket takes them: each WRITEABLE round
- * costs lws two poll changes (two epoll_ctl calls with poll_modify.c, four
- * under libuv alone), more than a send, so a backlog goes out in one round, not one per frame. After
+ * costs lws two poll changes (a poll() share with write_first.c, two
+ * epoll_ctl calls with poll_modify.c alone, four under libuv alone), so a
+ * backlog goes out in one round, not one per frame. After
  * each write lws_partial_buffered() says whether the kernel took it all (as
  * lws documents for several writes per callback); lws_send_pipe_choked()
  * would ask with a poll() syscall per frame, 9% of a room's ramp-up. */

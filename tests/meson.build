@@ -70,12 +70,21 @@ test('event_lanes', executable('test_event_lanes',
     dependencies : [libavatar_dep, avproto_dep]),
   suite : 'unit', env : test_env)
 test_poll_modify_exe = executable('test_poll_modify',
-    ['unit' / 'test_poll_modify.c', meson.project_source_root() / 'server' / 'poll_modify.c'],
+    ['unit' / 'test_poll_modify.c', meson.project_source_root() / 'server' / 'poll_modify.c',
+     meson.project_source_root() / 'server' / 'write_first.c'],
     include_directories : [test_inc, config_inc, include_directories('../server')],
     dependencies : [libuv_dep, dependency('dl')])
 test('poll_modify', test_poll_modify_exe, suite : 'unit', env : test_env)
 poll_modify_off_env = environment({'AVATAR_POLL_MODIFY' : '0'})
 test('poll_modify_off', test_poll_modify_exe, suite : 'unit', env : poll_modify_off_env)
+test_write_first_exe = executable('test_write_first',
+    ['unit' / 'test_write_first.c', meson.project_source_root() / 'server' / 'poll_modify.c',
+     meson.project_source_root() / 'server' / 'write_first.c'],
+    include_directories : [test_inc, config_inc, include_directories('../server')],
+    dependencies : [libuv_dep, dependency('dl')])
+test('write_first', test_write_first_exe, suite : 'unit', env : test_env)
+write_first_off_env = environment({'AVATAR_WRITE_FIRST' : '0'})
+test('write_first_off', test_write_first_exe, suite : 'unit', env : write_first_off_env)
 test('semantic', executable('test_semantic',
     'unit' / 'test_semantic.c',
     include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),

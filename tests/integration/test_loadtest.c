@@ -77,13 +77,19 @@ static void short_run(int port, const char *wav, const char *rttm)
               frames1 - frames0, sent);
     else
         CHECK(0, "no avatar_audio_frames_in_total in /metrics");
-    /* listeners were sent frames, so POLLOUT went on and off: the changes
-     * went through poll_modify.c's uv_poll_start (the lws plugin bound to
-     * the daemon's export), not libuv's stop + start */
-    long in_place = daemon_metric(port, "avatar_poll_changes_in_place_total");
+    /* listeners were sent frames, so POLLOUT was asked for and dropped: the
+     * requests went through poll_modify.c's uv_poll_start (the lws plugin
+     * bound to the daemon's export), which gave them to write_first.c (one
+     * poll() per loop turn, the sockets were writable) instead of epoll;
+     * only first registrations and removals were left to libuv */
+    long writable = daemon_metric(port, "avatar_write_first_writable_total"); /* read first: */
+    long presumed = daemon_metric(port, "avatar_write_first_presumed_total"); /* each a GET */
+    long unneeded = daemon_metric(port, "avatar_poll_changes_unneeded_total");
     long to_libuv = daemon_metric(port, "avatar_poll_changes_libuv_total");
-    CHECK(in_place > 2 * to_libuv && to_libuv > 0,
-          "socket event changes in place %ld, left to libuv %ld", in_place, to_libuv);
+    CHECK(presumed > 2 * to_libuv && to_libuv > 0 && writable > 0 && writable <= presumed &&
+              unneeded >= writable / 2,
+          "POLLOUT requests presumed %ld (writable at once %ld), changes that needed no "
+          "syscall %ld, left to libuv %ld", presumed, writable, unneeded, to_libuv);
     json_decref(o);
 }
 

@@ -6,6 +6,7 @@
  * reported it, and stop/start and close behave as libuv's own.
  */
 #include "av_test.h"
+#include "poll_probe.h"
 #include "poll_modify.h"
 
 #include <sys/epoll.h>
@@ -35,15 +36,7 @@ static void count_cb(uv_poll_t *h, int status, int events)
 
 static void open_probe(uv_loop_t *loop, probe *p)
 {
-    int sv[2];
-    if (socketpair(AF_UNIX, SOCK_STREAM | SOCK_NONBLOCK, 0, sv) != 0) {
-        perror("socketpair");
-        exit(1);
-    }
-    p->fd = sv[0];
-    p->peer = sv[1];
-    CHECK(uv_poll_init(loop, &p->h, p->fd) == 0, "uv_poll_init");
-    p->h.data = p;
+    poll_probe_open(loop, &p->h, p, &p->fd, &p->peer);
 }
 
 static void closed_cb(uv_handle_t *h)

@@ -1,0 +1,221 @@
+/* test_write_first: server/write_first.c on real sockets. A POLLOUT request
+ * on a writable socket gets its writable callback in the same loop turn
+ * without epoll ever being asked; a full socket waits for epoll's POLLOUT
+ * and the loop does not spin meanwhile; a request withdrawn, stopped or
+ * closed before its turn is never answered, not even on a handle that
+ * reuses its fd; stopping gives waiting requests to epoll. With
+ * AVATAR_WRITE_FIRST=0 it stays off and the same callbacks come from epoll.
+ * Like lws, the callbacks drop POLLOUT once they have written.
+ */
+#include "av_test.h"
+#include "poll_probe.h"
+#include "poll_modify.h"
+#include "write_first.h"
+
+#include <errno.h>
+#include <sys/epoll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+#include <uv.h>
+
+typedef struct probe {
+    uv_poll_t h;
+    int fd, peer;
+    int writable;
+} probe;
+
+/* What lws does: write, then drop POLLOUT. */
+static void write_cb(uv_poll_t *h, int status, int events)
+{
+    probe *p = h->data;
+    CHECK(status == 0, "poll callback status %d", status);
+    if (!(events & UV_WRITABLE))
+        return;
+    p->writable++;
+    CHECK(uv_poll_start(h, UV_READABLE, write_cb) == 0, "uv_poll_start");
+}
+
+static void open_probe(uv_loop_t *loop, probe *p)
+{
+    poll_probe_open(loop, &p->h, p, &p->fd, &p->peer);
+    CHECK(uv_poll_start(&p->h, UV_READABLE, write_cb) == 0, "uv_poll_start");
+    uv_run(loop, UV_RUN_NOWAIT); /* registered with epoll for reading */
+}
+
+static void closed_cb(uv_handle_t *h)
+{
+    probe *p = h->data;
+    close(p->fd);
+    close(p->peer);
+    p->fd = p->peer = -1;
+}
+
+static void close_probe(uv_loop_t *loop, probe *p)
+{
+    uv_close((uv_handle_t *)&p->h, closed_cb);
+    uv_run(loop, UV_RUN_DEFAULT);
+}
+
+/* What epoll would report now, without dispatching it. */
+static int kernel_ready(uv_loop_t *loop)
+{
+    struct epoll_event ev[8];
+    return epoll_wait(uv_backend_fd(loop), ev, 8, 0);
+}
+
+static void want_write(probe *p)
+{
+    CHECK(uv_poll_start(&p->h, UV_READABLE | UV_WRITABLE, write_cb) == 0, "uv_poll_start");
+}
+
+/* 500 requests, each answered in the turn it was made in; epoll quiet between. */
+static void test_answered(uv_loop_t *loop, int on)
+{
+    probe p = {0};
+    open_probe(loop, &p);
+    avd_write_first_stats s0 = avd_write_first_get_stats();
+    int late = 0, loud = 0;
+    for (int i = 0; i < 500; i++) {
+        int before = p.writable;
+        want_write(&p);
+        uv_run(loop, UV_RUN_NOWAIT);
+        late += p.writable != before + 1;
+        uv_run(loop, UV_RUN_NOWAIT);
+        loud += p.writable != before + 1 || kernel_ready(loop) != 0;
+    }
+    CHECK(late == 0, "a writable callback in the turn of each of 500 requests (%d late)", late);
+    CHECK(loud == 0, "none after it was dropped, and epoll quiet (%d turns were not)", loud);
+    avd_write_first_stats s1 = avd_write_first_get_stats();
+    if (on)
+        CHECK(s1.presumed - s0.presumed == 500 && s1.writable - s0.writable == 500,
+              "on: all 500 answered without epoll (%lu presumed, %lu writable)",
+              s1.presumed - s0.presumed, s1.writable - s0.writable);
+    else
+        CHECK(s1.presumed == s0.presumed, "off: none presumed (%lu)", s1.presumed - s0.presumed);
+    close_probe(loop, &p);
+}
+
+static int iterations;
+static void count_turn(uv_check_t *c)
+{
+    (void)c;
+    iterations++;
+}
+static void stop_loop(uv_timer_t *t)
+{
+    uv_stop(t->loop);
+}
+
+/* A socket that cannot take more: no callback until the peer reads, and the
+ * loop sleeps in epoll meanwhile instead of turning. */
+static void test_full_socket(uv_loop_t *loop, int on)
+{
+    probe p = {0};
+    open_probe(loop, &p);
+    char buf[4096] = {0};
+    while (write(p.fd, buf, sizeof buf) > 0)
+        ;
+    CHECK(errno == EAGAIN || errno == EWOULDBLOCK, "filled the socket (%s)", strerror(errno));
+    avd_write_first_stats s0 = avd_write_first_get_stats();
+    want_write(&p);
+    uv_check_t turns;
+    uv_timer_t timer;
+    uv_check_init(loop, &turns);
+    uv_check_start(&turns, count_turn);
+    uv_timer_init(loop, &timer);
+    uv_timer_start(&timer, stop_loop, 100, 0);
+    iterations = 0;
+    uv_run(loop, UV_RUN_DEFAULT);
+    CHECK(p.writable == 0, "full: no writable callback (%d)", p.writable);
+    CHECK(iterations <= 5, "full: the loop slept for 100 ms, it did not spin (%d turns)",
+          iterations);
+    if (on)
+        CHECK(avd_write_first_get_stats().not_writable - s0.not_writable == 1,
+              "full: the request was given to epoll");
+    while (read(p.peer, buf, sizeof buf) > 0) /* the peer reads it all */
+        ;
+    uv_timer_start(&timer, stop_loop, 100, 0);
+    uv_run(loop, UV_RUN_DEFAULT);
+    CHECK(p.writable == 1, "drained: epoll's writable callback (%d)", p.writable);
+    uv_close((uv_handle_t *)&turns, NULL);
+    uv_close((uv_handle_t *)&timer, NULL);
+    close_probe(loop, &p);
+}
+
+/* Requests withdrawn, stopped or closed before their turn are not answered. */
+static void test_void_requests(uv_loop_t *loop, int on)
+{
+    probe a = {0}, b = {0}, c = {0};
+    avd_write_first_stats s0 = avd_write_first_get_stats();
+    open_probe(loop, &a);
+    open_probe(loop, &b);
+    open_probe(loop, &c);
+    want_write(&a);
+    CHECK(uv_poll_start(&a.h, UV_READABLE, write_cb) == 0, "uv_poll_start"); /* withdrawn */
+    want_write(&b);
+    CHECK(uv_poll_stop(&b.h) == 0, "uv_poll_stop");
+    want_write(&c);
+    int fd = c.fd;
+    uv_close((uv_handle_t *)&c.h, closed_cb);
+    uv_run(loop, UV_RUN_NOWAIT);
+    uv_run(loop, UV_RUN_NOWAIT);
+    CHECK(a.writable == 0 && b.writable == 0 && c.writable == 0,
+          "withdrawn %d, stopped %d, closed %d: no callbacks", a.writable, b.writable, c.writable);
+    if (on)
+        CHECK(avd_write_first_get_stats().forgotten - s0.forgotten == 3,
+              "the three requests are off the books (%lu)",
+              avd_write_first_get_stats().forgotten - s0.forgotten);
+    /* a new handle on the closed one's fd number, asked for a write and
+     * withdrawn at once: nothing of the old request carries over */
+    probe d = {0};
+    open_probe(loop, &d);
+    CHECK(d.fd == fd, "the new socket reuses the closed one's fd (%d, %d)", d.fd, fd);
+    uv_run(loop, UV_RUN_NOWAIT);
+    CHECK(d.writable == 0, "the reused fd hears no old request");
+    want_write(&d);
+    uv_run(loop, UV_RUN_NOWAIT);
+    CHECK(d.writable == 1, "its own request is answered (%d)", d.writable);
+    CHECK(uv_poll_start(&b.h, UV_READABLE, write_cb) == 0, "uv_poll_start");
+    uv_close((uv_handle_t *)&a.h, closed_cb);
+    uv_close((uv_handle_t *)&b.h, closed_cb);
+    close_probe(loop, &d);
+}
+
+/* Stopping with a request waiting: epoll answers it. */
+static void test_stop_hands_over(uv_loop_t *loop, int on)
+{
+    probe p = {0};
+    open_probe(loop, &p);
+    want_write(&p);
+    avd_write_first_stop();
+    uv_run(loop, UV_RUN_NOWAIT);
+    CHECK(p.writable == 1, "the request made before the stop is answered (%d)", p.writable);
+    CHECK(avd_write_first_start(loop) == (on ? 0 : -1), "started again");
+    want_write(&p);
+    uv_run(loop, UV_RUN_NOWAIT);
+    CHECK(p.writable == 2, "and after the restart (%d)", p.writable);
+    close_probe(loop, &p);
+}
+
+int main(void)
+{
+    uv_loop_t loop, other;
+    CHECK(uv_loop_init(&loop) == 0 && uv_loop_init(&other) == 0, "uv_loop_init");
+    const char *env = getenv("AVATAR_WRITE_FIRST");
+    int on = !(env && strcmp(env, "0") == 0) && avd_poll_modify_enabled();
+    CHECK(avd_write_first_start(&loop) == (on ? 0 : -1), "AVATAR_WRITE_FIRST=%s: %s",
+          env ? env : "(unset)", on ? "on" : "off");
+    CHECK(avd_write_first_start(&other) == -1, "one loop at a time");
+    test_answered(&loop, on);
+    test_full_socket(&loop, on);
+    test_void_requests(&loop, on);
+    test_stop_hands_over(&loop, on);
+    avd_write_first_stats st = avd_write_first_get_stats();
+    avd_write_first_stop();
+    uv_run(&loop, UV_RUN_DEFAULT);
+    CHECK(uv_loop_close(&loop) == 0 && uv_loop_close(&other) == 0,
+          "the loops close: no handle left behind");
+    printf("write_first (%s): %lu presumed, %lu writable at once, %lu to epoll, %lu void\n",
+           on ? "on" : "off", st.presumed, st.writable, st.not_writable, st.forgotten);
+    return av_test_end();
+}

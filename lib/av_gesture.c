@@ -348,6 +348,16 @@ int av_gesture_advance(av_gesture *g, double now, av_gesture_event *out, int max
     return n;
 }
 
+double av_gesture_next_due(const av_gesture *g)
+{
+    if (g->piece_end_s < 0)
+        return -INFINITY;
+    double due = g->piece_end_s - g->opt.look_ahead_s;
+    if (g->pro && g->audio_end_s + g->opt.silence_grace_s < due)
+        due = g->audio_end_s + g->opt.silence_grace_s;
+    return due;
+}
+
 /* ==== Labels and style ==== */
 
 int av_gesture_request(av_gesture *g, const int *gestures, int n, unsigned source, double t,

@@ -91,6 +91,14 @@ void av_gesture_end_of_talk(av_gesture *g);
  * by now + look_ahead); writes up to max events; returns how many. Call it
  * often (every 10-20 ms); a decision never waits for audio. */
 int av_gesture_advance(av_gesture *g, double now, av_gesture_event *out, int max);
+/* The stream time from which av_gesture_advance() has something to do that
+ * no audio asked for: the next decision's deadline, or the end of the
+ * talk spurt's silence grace if that comes first; -INFINITY before the first
+ * decision. Calling advance after each packet fed and otherwise only once
+ * `now` has reached this makes exactly the decisions, at exactly the times,
+ * that calling it on every tick does (tests/unit/test_gesture_due.c):
+ * in silence the belief's steps are the same whenever they are pushed. */
+double av_gesture_next_due(const av_gesture *g);
 
 /* Asks for one of `gestures` (n controller gesture indices,
  * av_controller_gesture_find) at stream time t (the word's end, or now for a

@@ -139,6 +139,7 @@ char *avd_metrics_render(size_t *len)
     metric(&o, "avatar_write_first_presumed_total", "counter", "requests for POLLOUT answered by one poll() per loop turn instead of epoll_ctl (write_first.c)", (long long)wf.presumed);
     metric(&o, "avatar_write_first_writable_total", "counter", "... of them writable at once: the writable callback in the same turn", (long long)wf.writable);
     metric(&o, "avatar_write_first_not_writable_total", "counter", "... of them with a full socket: given to epoll", (long long)wf.not_writable);
+    metric(&o, "avatar_write_first_forgotten_total", "counter", "... of them withdrawn, stopped or closed before their turn", (long long)wf.forgotten);
     metric(&o, "avatar_rate_limited_total", "counter", "audio packets dropped for coming faster than real time", (long long)atomic_load(&m->rate_limited));
     put(&o, "# HELP avatar_reloads_total config reloads (SIGHUP), by outcome\n# TYPE avatar_reloads_total counter\n"
         "avatar_reloads_total{result=\"ok\"} %llu\navatar_reloads_total{result=\"failed\"} %llu\n",

@@ -135,7 +135,7 @@ int uv_poll_start(uv_poll_t *h, int events, uv_poll_cb cb)
 {
     unsigned mask = epoll_mask(events);
     if ((mask & POLLOUT) && avd_poll_modify_enabled() && registered_as_is(h) &&
-        h->io_watcher.events == (mask & ~(unsigned)POLLOUT) && avd_write_first_take(h, cb))
+        h->io_watcher.events == (mask & ~(unsigned)POLLOUT) && avd_write_first_take(h, events, cb))
         return 0;
     avd_write_first_forget(h);
     return avd_poll_start_epoll(h, events, cb);

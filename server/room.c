@@ -4,6 +4,7 @@
 #include "cluster.h"
 #include "metrics.h"
 #include "session.h"
+#include "worker.h"
 
 #include "av_proto_msg.h"
 
@@ -62,6 +63,8 @@ void avd_room_join(avd_room *r, avd_session *s)
     if (s->role & AVP_ROLE_LISTENER) {
         s->lane = (int)(r->lanes_dealt++ % AVD_LANES);
         r->ntelemetry += s->telemetry != 0;
+        if (s->telemetry)
+            avd_workers_telemetry_listeners(1);
         s->lprev = NULL;
         s->lnext = r->listeners;
         if (r->listeners)
@@ -90,6 +93,8 @@ void avd_room_leave(avd_room *r, avd_session *s)
         s->lprev = s->lnext = NULL;
         r->nlisteners--;
         r->ntelemetry -= s->telemetry != 0;
+        if (s->telemetry)
+            avd_workers_telemetry_listeners(-1);
     }
     s->room = NULL;
     r->nmembers--;

@@ -6,6 +6,8 @@
 #include "log.h"
 #include "metrics.h"
 
+#include <math.h>
+#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -26,6 +28,8 @@ struct avd_speaker {
     uint32_t last_seq;
     int speaking;
     uint64_t last_telemetry_us;
+    int fed;                         /* given audio or a command since its last advance */
+    uint64_t due_us;                 /* when its controller next has something to do unasked */
     const avd_room_keywords *kw;     /* the room's keywords (NULL: none) */
     avd_kws *kws;                    /* their spotter, made by the worker thread */
 };
@@ -77,6 +81,13 @@ struct avd_workers {
     void *ud;
     uint32_t rr;                     /* round-robin assignment */
 };
+
+static atomic_int telemetry_listeners; /* loop thread writes, workers read */
+
+void avd_workers_telemetry_listeners(int delta)
+{
+    atomic_fetch_add(&telemetry_listeners, delta);
+}
 
 /* ==== Results, worker → loop ==== */
 
@@ -229,6 +240,7 @@ static void handle_audio(worker *w, cmd *c)
     } else if (c->len) {
         avd_hist_record(&avd_stats.audio, avd_mono_s() - t0);
     }
+    s->fed = 1;
     s->last_arrival_us = c->arrival_us;
     s->next_arrival_us = c->end_of_talk ? 0 : c->arrival_us + c->duration_us;
     s->last_seq = c->seq;
@@ -262,6 +274,7 @@ static void switch_speaker(worker *w, avd_speaker *s, avd_resources *res)
     }
     post_release(w->pool, s->res);
     s->res = res;
+    s->fed = 1; /* its next decision is a fresh start: advance at the next tick */
     atomic_fetch_add(&avd_stats.switches, 1);
 }
 
@@ -332,11 +345,38 @@ static uint64_t decide_until(const avd_speaker *s, uint64_t now)
     return until - now <= MAX_EARLY_US ? until : now;
 }
 
+/* When the speaker's controller next has something to do that no audio
+ * asked for (av_gesture_next_due), rounded down to the µs: a tick at or
+ * after it advances, as every tick would. */
+static uint64_t due_us(const avd_speaker *s)
+{
+    double due = av_gesture_next_due(s->g);
+    if (!(due > 0))
+        return 0; /* -INFINITY before the first decision: now */
+    return s->t0_us + (uint64_t)floor(due * 1e6);
+}
+
+/* The controller is advanced when it was fed or given a command, when its
+ * next decision (or the end of its silence grace) is due, or to read its
+ * belief for telemetry; not on every tick: with 250 speakers per worker
+ * those calls, each touching a controller's state out of cache, were 6% of
+ * the daemon's time. Same decisions at the same times (av_gesture.h). */
+static int tick_due(const avd_speaker *s, uint64_t now, int telemetry)
+{
+    return s->fed || now >= s->due_us || telemetry;
+}
+
 static void tick_speaker(worker *w, avd_speaker *s, uint64_t now)
 {
+    int telemetry = atomic_load_explicit(&telemetry_listeners, memory_order_relaxed) > 0 &&
+                    now - s->last_telemetry_us >= TELEMETRY_US;
+    if (!tick_due(s, now, telemetry))
+        return;
     av_gesture_event ev[8];
     double t0 = avd_mono_s();
     int n = av_gesture_advance(s->g, stream_s(s, decide_until(s, now)), ev, 8);
+    s->fed = 0;
+    s->due_us = due_us(s);
     s->decided |= n > 0;
     if (n > 0)
         avd_hist_record(&avd_stats.decision, (avd_mono_s() - t0) / n);
@@ -357,7 +397,7 @@ static void tick_speaker(worker *w, avd_speaker *s, uint64_t now)
         atomic_fetch_add(&avd_stats.decisions, 1);
         post(w->pool, r);
     }
-    if (now - s->last_telemetry_us >= TELEMETRY_US) {
+    if (telemetry) {
         s->last_telemetry_us = now;
         avd_result *r = calloc(1, sizeof *r);
         if (!r)

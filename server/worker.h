@@ -88,5 +88,9 @@ void avd_workers_style(avd_workers *w, avd_speaker *s, const char *const *names,
 /* Moves the speaker to res at its next decision (av_gesture_switch), keeping
  * its session and voice; the old resources are released once it has. */
 void avd_workers_switch(avd_workers *w, avd_speaker *s, avd_resources *res);
+/* Listeners anywhere that asked for telemetry (hello.telemetry) come and
+ * go (delta +1/-1, loop thread): while there are none, the workers post no
+ * telemetry (5 results per second per speaker that nobody would be sent). */
+void avd_workers_telemetry_listeners(int delta);
 
 #endif

@@ -18,8 +18,10 @@
 #include <string.h>
 
 typedef struct waiting {
-    uv_poll_t *h; /* NULL: no request for this fd */
+    uv_poll_t *h;  /* NULL: no request for this fd */
     uv_poll_cb cb;
+    int events;    /* the uv events asked for, UV_WRITABLE among them */
+    unsigned turn; /* the check turn that last polled it (an fd is polled once a turn) */
 } waiting;
 
 static struct {
@@ -28,10 +30,14 @@ static struct {
     uv_idle_t idle;
     waiting *by_fd;
     unsigned nfd;
-    int *order; /* fds with a request, in arrival order (may hold forgotten ones) */
+    int *order; /* fds with a request, in arrival order (may hold void ones) */
     unsigned n, cap;
     struct pollfd *pfd;
     unsigned pcap;
+    unsigned turn;
+    uv_poll_t *dispatching; /* the handle whose writable callback runs now */
+    int touched;            /* ... and uv_poll_start() was called for it meanwhile */
+    int in_check, free_later;
     avd_write_first_stats stats;
 } wf;
 
@@ -40,12 +46,11 @@ avd_write_first_stats avd_write_first_get_stats(void)
     return wf.stats;
 }
 
-/* Whether libuv still watches fd with h (compared as addresses: h may be gone). */
-static int still_watched(uv_poll_t *h, int fd)
+/* Whether loop still watches fd with h (compared as addresses: h may be gone). */
+static int still_watched(const uv_loop_t *loop, uv_poll_t *h, int fd)
 {
     uintptr_t w = (uintptr_t)h + offsetof(uv_poll_t, io_watcher);
-    return fd >= 0 && (unsigned)fd < wf.loop->nwatchers &&
-           (uintptr_t)wf.loop->watchers[fd] == w;
+    return h && fd >= 0 && (unsigned)fd < loop->nwatchers && (uintptr_t)loop->watchers[fd] == w;
 }
 
 /* Makes *a (of *cap elements of size) hold need; new elements zeroed. */
@@ -70,89 +75,137 @@ static void on_idle(uv_idle_t *i)
     (void)i; /* only there so that the poll phase does not block */
 }
 
-int avd_write_first_take(uv_poll_t *h, uv_poll_cb cb)
+/* Books h's request for the next check turn; -1 when out of memory. */
+static int book(uv_poll_t *h, int events, uv_poll_cb cb)
 {
     int fd = h->io_watcher.fd;
-    if (!wf.loop || h->loop != wf.loop || fd < 0)
-        return 0;
     if ((unsigned)fd < wf.nfd && wf.by_fd[fd].h == h) { /* asked again before its turn */
         wf.by_fd[fd].cb = cb;
-        h->poll_cb = cb;
-        return 1;
+        wf.by_fd[fd].events = events;
+        return 0;
     }
     if (grow((void **)&wf.by_fd, &wf.nfd, (unsigned)fd + 1, sizeof *wf.by_fd) != 0 ||
         grow((void **)&wf.order, &wf.cap, wf.n + 1, sizeof *wf.order) != 0)
-        return 0;
-    wf.by_fd[fd] = (waiting){h, cb};
+        return -1;
+    wf.by_fd[fd].h = h;
+    wf.by_fd[fd].cb = cb;
+    wf.by_fd[fd].events = events;
     wf.order[wf.n++] = fd;
-    h->poll_cb = cb;
     if (wf.n == 1)
         uv_idle_start(&wf.idle, on_idle);
+    return 0;
+}
+
+int avd_write_first_take(uv_poll_t *h, int events, uv_poll_cb cb)
+{
+    if (h == wf.dispatching)
+        wf.touched = 1;
+    if (!wf.loop || h->loop != wf.loop || h->io_watcher.fd < 0 || book(h, events, cb) != 0)
+        return 0;
+    h->poll_cb = cb;
     wf.stats.presumed++;
     return 1;
 }
 
-/* Any other start on fd: its request is void, and so is one left by an
- * older handle of the fd (closed without our hearing of it). */
+/* Any other start on h: its request is void, and so is one left on its fd
+ * by an older handle (closed without our hearing of it). */
 void avd_write_first_forget(uv_poll_t *h)
 {
+    if (h == wf.dispatching)
+        wf.touched = 1;
     int fd = h->io_watcher.fd;
-    if (wf.loop && fd >= 0 && (unsigned)fd < wf.nfd && wf.by_fd[fd].h) {
+    if (!wf.loop || fd < 0 || (unsigned)fd >= wf.nfd || !wf.by_fd[fd].h)
+        return;
+    if (wf.by_fd[fd].h == h || !still_watched(wf.loop, wf.by_fd[fd].h, fd)) {
         wf.by_fd[fd].h = NULL;
         wf.stats.forgotten++;
     }
 }
 
 /* Takes fd's request off the books; its handle if it is still live. */
-static waiting take_request(int fd)
+static waiting take_request(const uv_loop_t *loop, int fd)
 {
     waiting w = wf.by_fd[fd];
     wf.by_fd[fd].h = NULL;
-    if (w.h && !still_watched(w.h, fd)) {
+    if (w.h && !still_watched(loop, w.h, fd)) {
         wf.stats.forgotten++;
         w.h = NULL;
     }
     return w;
 }
 
-/* The requests that were waiting when the check phase began: one poll()
- * for all of them, then each its writable callback or, if its socket is
- * full, POLLOUT from epoll. Requests made by those callbacks wait for the
- * next turn (the idle handle keeps that turn's poll from blocking). */
+/* The writable callback, as epoll would deliver it. lws sometimes leaves
+ * POLLOUT on after its callback (a pong sent, the rest of a frame written):
+ * epoll, level-triggered, would report the socket again, so the request is
+ * booked again for the next turn unless the callback changed the handle's
+ * events or closed it. */
+static void dispatch(const uv_loop_t *loop, int fd, waiting w)
+{
+    wf.dispatching = w.h;
+    wf.touched = 0;
+    wf.stats.writable++;
+    w.cb(w.h, 0, UV_WRITABLE);
+    wf.dispatching = NULL;
+    if (wf.touched || !still_watched(loop, w.h, fd))
+        return;
+    if (!wf.loop || book(w.h, w.events, w.cb) != 0)
+        avd_poll_start_epoll(w.h, w.events, w.cb); /* stopped meanwhile, or no memory */
+}
+
+static void free_books(void)
+{
+    wf.free_later = 0;
+    free(wf.by_fd);
+    free(wf.order);
+    free(wf.pfd);
+    wf.by_fd = NULL;
+    wf.order = NULL;
+    wf.pfd = NULL;
+    wf.nfd = wf.cap = wf.pcap = 0;
+}
+
+/* The requests that were waiting when the check phase began, each fd once:
+ * one poll() for all of them, then each its writable callback or, if its
+ * socket is full, POLLOUT from epoll. Requests made by those callbacks wait
+ * for the next turn (the idle handle keeps that turn's poll from blocking). */
 static void on_check(uv_check_t *c)
 {
-    (void)c;
+    uv_loop_t *loop = c->loop;
     unsigned n = wf.n, m = 0;
-    if (!n)
-        return;
-    if (grow((void **)&wf.pfd, &wf.pcap, n, sizeof *wf.pfd) != 0)
-        return; /* tried again next turn */
+    if (!n || grow((void **)&wf.pfd, &wf.pcap, n, sizeof *wf.pfd) != 0)
+        return; /* nothing to do, or no memory: tried again next turn */
+    wf.turn++;
     for (unsigned i = 0; i < n; i++) {
         int fd = wf.order[i];
-        if (!wf.by_fd[fd].h)
+        if (!wf.by_fd[fd].h || wf.by_fd[fd].turn == wf.turn)
             continue;
-        if (still_watched(wf.by_fd[fd].h, fd))
+        wf.by_fd[fd].turn = wf.turn;
+        if (still_watched(loop, wf.by_fd[fd].h, fd))
             wf.pfd[m++] = (struct pollfd){.fd = fd, .events = POLLOUT};
         else
-            take_request(fd); /* stopped or closed: off the books with the list */
+            take_request(loop, fd); /* stopped or closed: off the books with the list */
     }
     wf.n = 0;
     uv_idle_stop(&wf.idle);
     if (m && poll(wf.pfd, m, 0) < 0)
         for (unsigned i = 0; i < m; i++)
             wf.pfd[i].revents = 0; /* cannot tell: let epoll say */
+    wf.in_check = 1;
     for (unsigned i = 0; i < m; i++) {
-        waiting w = take_request(wf.pfd[i].fd); /* an earlier callback may have closed it */
+        int fd = wf.pfd[i].fd;
+        waiting w = take_request(loop, fd); /* an earlier callback may have closed it */
         if (!w.h)
             continue;
-        if (wf.pfd[i].revents & POLLOUT) {
-            wf.stats.writable++;
-            w.cb(w.h, 0, UV_WRITABLE);
+        if (wf.loop && (wf.pfd[i].revents & POLLOUT)) {
+            dispatch(loop, fd, w);
         } else {
-            wf.stats.not_writable++;
-            avd_poll_start_epoll(w.h, UV_READABLE | UV_WRITABLE, w.cb);
+            wf.stats.not_writable += wf.loop != NULL;
+            avd_poll_start_epoll(w.h, w.events, w.cb);
         }
     }
+    wf.in_check = 0;
+    if (wf.free_later)
+        free_books();
 }
 
 static int enabled(void)
@@ -163,7 +216,7 @@ static int enabled(void)
 
 int avd_write_first_start(uv_loop_t *loop)
 {
-    if (wf.loop || !enabled())
+    if (wf.loop || wf.in_check || !enabled())
         return -1;
     uv_check_init(loop, &wf.check);
     uv_idle_init(loop, &wf.idle);
@@ -182,22 +235,19 @@ static void on_closed(uv_handle_t *h)
 
 void avd_write_first_stop(void)
 {
-    if (!wf.loop)
+    uv_loop_t *loop = wf.loop;
+    if (!loop)
         return;
+    wf.loop = NULL; /* from here on every request goes to epoll */
     for (unsigned i = 0; i < wf.n; i++) {
-        waiting w = take_request(wf.order[i]);
+        waiting w = take_request(loop, wf.order[i]);
         if (w.h)
-            avd_poll_start_epoll(w.h, UV_READABLE | UV_WRITABLE, w.cb);
+            avd_poll_start_epoll(w.h, w.events, w.cb);
     }
     wf.n = 0;
     uv_close((uv_handle_t *)&wf.check, on_closed);
     uv_close((uv_handle_t *)&wf.idle, on_closed);
-    wf.loop = NULL;
-    free(wf.by_fd);
-    free(wf.order);
-    free(wf.pfd);
-    wf.by_fd = NULL;
-    wf.order = NULL;
-    wf.pfd = NULL;
-    wf.nfd = wf.cap = wf.pcap = 0;
+    wf.free_later = 1;
+    if (!wf.in_check) /* else on_check frees them when its pass is over */
+        free_books();
 }

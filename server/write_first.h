@@ -22,7 +22,11 @@
  * A request is forgotten when anything else is asked for its socket (lws
  * dropping POLLOUT before its turn, a stop, a new handle on a reused fd);
  * a handle closed while its request waits is recognised by libuv no longer
- * watching it. avd_write_first_stop() gives the waiting requests to epoll
+ * watching it. A callback that returns without changing the handle's events
+ * leaves POLLOUT on, in lws's books as in epoll's level-triggered ones (lws
+ * does so after sending a pong): its request is booked again for the next
+ * turn, so it hears the socket writable again as epoll would have said.
+ * avd_write_first_stop() gives the waiting requests to epoll
  * (a closing session still sends its close frame) and closes the handles.
  * AVATAR_WRITE_FIRST=0 in the environment leaves it off, for comparisons;
  * it is also off whenever poll_modify is. Loop thread only.
@@ -43,14 +47,15 @@ typedef struct avd_write_first_stats {
  * it is off (AVATAR_WRITE_FIRST=0, poll_modify off) or started elsewhere. */
 int avd_write_first_start(uv_loop_t *loop);
 /* Gives the waiting requests to epoll and closes the two handles (the loop
- * must run once more for their close callbacks, as for any handle). */
+ * must run once more for their close callbacks, as for any handle). May be
+ * called from a writable callback write_first dispatched. */
 void avd_write_first_stop(void);
 avd_write_first_stats avd_write_first_get_stats(void);
 
 /* For poll_modify.c: takes the request to add POLLOUT to h (registered
- * with epoll as it stands, without POLLOUT); 1 if taken, 0 if h must go to
- * epoll as usual. */
-int avd_write_first_take(uv_poll_t *h, uv_poll_cb cb);
+ * with epoll as it stands, without POLLOUT; `events` the uv events asked
+ * for); 1 if taken, 0 if h must go to epoll as usual. */
+int avd_write_first_take(uv_poll_t *h, int events, uv_poll_cb cb);
 /* For poll_modify.c: anything else asked for h: a waiting request of h is void. */
 void avd_write_first_forget(uv_poll_t *h);
 

@@ -63,6 +63,9 @@ test('default_controller', executable('test_default_controller',
 test('gesture_switch', executable('test_gesture_switch', 'unit' / 'test_gesture_switch.c',
     include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
   suite : 'unit', env : test_env, depends : [default_controller])
+test('gesture_due', executable('test_gesture_due', 'unit' / 'test_gesture_due.c',
+    include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
+  suite : 'unit', env : test_env, depends : [default_controller])
 # A server part that is pure computation: the queue behind a room's flush lanes.
 test('event_lanes', executable('test_event_lanes',
     ['unit' / 'test_event_lanes.c', meson.project_source_root() / 'server' / 'event_lanes.c'],
@@ -101,6 +104,7 @@ integration_tests = {
   'daemon_reload' : [libavatar_dep, avproto_dep, lws_dep, opus_dep, jansson_dep, m_dep],
   'daemon_auth' : [avproto_dep, lws_dep],
   'daemon_limits' : [avproto_dep, lws_dep],
+  'daemon_control_frames' : [],
   'daemon_tls' : [avproto_dep, lws_dep], # ws_client.h speaks the codec
   'atomic_writes' : [libavatar_dep],
   'cli_generate' : [jansson_dep],

@@ -126,8 +126,8 @@ static inline int daemon_stop(daemon_proc *d, double *seconds)
     return st >= 0 && WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
-/* GET path over a fresh TCP connection; the whole response into buf. */
-static inline int http_get(int port, const char *path, char *buf, size_t cap)
+/* A TCP connection to 127.0.0.1:port; -1 if refused. */
+static inline int harness_connect(int port)
 {
     int fd = socket(AF_INET, SOCK_STREAM, 0);
     struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
@@ -136,6 +136,15 @@ static inline int http_get(int port, const char *path, char *buf, size_t cap)
         close(fd);
         return -1;
     }
+    return fd;
+}
+
+/* GET path over a fresh TCP connection; the whole response into buf. */
+static inline int http_get(int port, const char *path, char *buf, size_t cap)
+{
+    int fd = harness_connect(port);
+    if (fd < 0)
+        return -1;
     char req[512];
     int n = snprintf(req, sizeof req, "GET %s HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n", path);
     if (write(fd, req, (size_t)n) != n) {

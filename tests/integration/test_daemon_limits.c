@@ -16,13 +16,9 @@ static int is_closed(void *ud) { return ((wsc_client *)ud)->closed; }
 /* The HTTP status of a WebSocket upgrade request with this Origin (NULL: none). */
 static int upgrade_status(int port, const char *origin)
 {
-    int fd = socket(AF_INET, SOCK_STREAM, 0);
-    struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
-    inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
-    if (connect(fd, (struct sockaddr *)&a, sizeof a) != 0) {
-        close(fd);
+    int fd = harness_connect(port);
+    if (fd < 0)
         return -1;
-    }
     char req[1024], hdr[256] = "";
     if (origin)
         snprintf(hdr, sizeof hdr, "Origin: %s\r\n", origin);

@@ -90,6 +90,8 @@ static void short_run(int port, const char *wav, const char *rttm)
               unneeded >= writable / 2,
           "POLLOUT requests presumed %ld (writable at once %ld), changes that needed no "
           "syscall %ld, left to libuv %ld", presumed, writable, unneeded, to_libuv);
+    CHECK(daemon_metric(port, "avatar_writable_renewed_total") == 0,
+          "no session waited a second for a writable callback");
     json_decref(o);
 }
 

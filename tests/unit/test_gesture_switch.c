@@ -5,44 +5,7 @@
  * ends where it would have, the next decision is a fresh start exactly at that
  * end, and decisions go on back to back; a controller that does not fit the
  * library is refused and changes nothing. */
-#include "av_test.h"
-#include "av_gesture.h"
-
-#include <math.h>
-
-typedef struct files { av_controller ctl; av_model model; av_library lib; char *dir; } files;
-
-static int load(files *f, const char *ctl, const char *model)
-{
-    av_error err;
-    if (av_controller_load(&f->ctl, ctl, &err) != 0 || av_model_load(&f->model, model, &err) != 0) {
-        CHECK(0, "load: %s", err.msg);
-        return -1;
-    }
-    f->dir = av_controller_library_dir(&f->ctl, ctl);
-    if (av_library_load(&f->lib, f->dir, &err) != 0) {
-        CHECK(0, "library: %s", err.msg);
-        return -1;
-    }
-    return 0;
-}
-
-static void unload(files *f)
-{
-    av_library_free(&f->lib);
-    av_model_free(&f->model);
-    av_controller_free(&f->ctl);
-    free(f->dir);
-}
-
-/* 20 ms of syllable-like 150 Hz bursts at stream time t. */
-static void voice(float *pcm, double t)
-{
-    for (int i = 0; i < 320; i++) {
-        double s = t + i / 16000.0, ph = fmod(s, 0.25);
-        pcm[i] = ph < 0.15 ? (float)(0.3 * sin(2 * M_PI * 150 * s) * sin(M_PI * ph / 0.15)) : 0;
-    }
-}
+#include "gesture_fixture.h"
 
 int main(void)
 {

@@ -13,6 +13,7 @@
 #include "write_first.h"
 
 #include <errno.h>
+#include <poll.h>
 #include <sys/epoll.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -33,6 +34,13 @@ static void write_cb(uv_poll_t *h, int status, int events)
         return;
     p->writable++;
     CHECK(uv_poll_start(h, UV_READABLE, write_cb) == 0, "uv_poll_start");
+}
+
+/* Opens and registers for reading, without a loop turn (from a callback). */
+static void open_socket_only(uv_loop_t *loop, probe *p)
+{
+    poll_probe_open(loop, &p->h, p, &p->fd, &p->peer);
+    CHECK(uv_poll_start(&p->h, UV_READABLE, write_cb) == 0, "uv_poll_start");
 }
 
 static void open_probe(uv_loop_t *loop, probe *p)
@@ -116,8 +124,11 @@ static void test_full_socket(uv_loop_t *loop, int on)
     while (write(p.fd, buf, sizeof buf) > 0)
         ;
     CHECK(errno == EAGAIN || errno == EWOULDBLOCK, "filled the socket (%s)", strerror(errno));
+    CHECK(uv_poll_start(&p.h, UV_READABLE | UV_DISCONNECT, write_cb) == 0, "uv_poll_start");
+    uv_run(loop, UV_RUN_NOWAIT);
     avd_write_first_stats s0 = avd_write_first_get_stats();
-    want_write(&p);
+    CHECK(uv_poll_start(&p.h, UV_READABLE | UV_WRITABLE | UV_DISCONNECT, write_cb) == 0,
+          "uv_poll_start");
     uv_check_t turns;
     uv_timer_t timer;
     uv_check_init(loop, &turns);
@@ -132,6 +143,9 @@ static void test_full_socket(uv_loop_t *loop, int on)
     if (on)
         CHECK(avd_write_first_get_stats().not_writable - s0.not_writable == 1,
               "full: the request was given to epoll");
+    CHECK((p.h.io_watcher.pevents & (POLLOUT | EPOLLRDHUP)) == (POLLOUT | EPOLLRDHUP),
+          "full: epoll watches what was asked for, UV_DISCONNECT too (%#x)",
+          p.h.io_watcher.pevents);
     while (read(p.peer, buf, sizeof buf) > 0) /* the peer reads it all */
         ;
     uv_timer_start(&timer, stop_loop, 100, 0);
@@ -181,6 +195,100 @@ static void test_void_requests(uv_loop_t *loop, int on)
     close_probe(loop, &d);
 }
 
+/* A callback that leaves POLLOUT on (lws does, after a pong) hears the
+ * socket writable again on the next turn, as from level-triggered epoll,
+ * until it drops POLLOUT. */
+static void sticky_cb(uv_poll_t *h, int status, int events)
+{
+    probe *p = h->data;
+    CHECK(status == 0, "poll callback status %d", status);
+    if (events & UV_WRITABLE && ++p->writable == 3)
+        CHECK(uv_poll_start(h, UV_READABLE, sticky_cb) == 0, "uv_poll_start");
+}
+
+static void test_left_on(uv_loop_t *loop)
+{
+    probe p = {0};
+    open_probe(loop, &p);
+    CHECK(uv_poll_start(&p.h, UV_READABLE | UV_WRITABLE, sticky_cb) == 0, "uv_poll_start");
+    int seen[6];
+    for (int i = 0; i < 6; i++) {
+        uv_run(loop, UV_RUN_NOWAIT);
+        seen[i] = p.writable;
+    }
+    CHECK(seen[0] == 1 && seen[1] == 2 && seen[2] == 3 && seen[5] == 3,
+          "left on: writable in turns 1, 2, 3 and not after it was dropped (%d %d %d .. %d)",
+          seen[0], seen[1], seen[2], seen[5]);
+    close_probe(loop, &p);
+}
+
+/* A callback that asks again and closes its handle; the close callback
+ * opens a new socket on the same fd number in the very same struct: the old
+ * request must not reach the new handle. Another callback closes a handle
+ * whose request waits behind it in the same turn. */
+static probe reuse;
+static int reused_fd = -1;
+
+static void reopen_cb(uv_handle_t *h)
+{
+    uv_loop_t *loop = h->loop; /* h is reuse.h, cleared below */
+    closed_cb(h);
+    memset(&reuse, 0, sizeof reuse);
+    open_socket_only(loop, &reuse);
+}
+
+static void ask_and_close_cb(uv_poll_t *h, int status, int events)
+{
+    probe *p = h->data;
+    (void)status;
+    if (!(events & UV_WRITABLE))
+        return;
+    p->writable++;
+    reused_fd = p->fd;
+    CHECK(uv_poll_start(h, UV_READABLE | UV_WRITABLE, ask_and_close_cb) == 0, "uv_poll_start");
+    uv_close((uv_handle_t *)h, reopen_cb);
+}
+
+static probe *victim;
+static void close_other_cb(uv_poll_t *h, int status, int events)
+{
+    probe *p = h->data;
+    (void)status;
+    if (!(events & UV_WRITABLE))
+        return;
+    p->writable++;
+    CHECK(uv_poll_start(h, UV_READABLE, close_other_cb) == 0, "uv_poll_start");
+    if (victim && !uv_is_closing((uv_handle_t *)&victim->h))
+        uv_close((uv_handle_t *)&victim->h, closed_cb);
+}
+
+static void test_closed_in_callbacks(uv_loop_t *loop)
+{
+    memset(&reuse, 0, sizeof reuse);
+    open_probe(loop, &reuse);
+    CHECK(uv_poll_start(&reuse.h, UV_READABLE | UV_WRITABLE, ask_and_close_cb) == 0,
+          "uv_poll_start");
+    for (int i = 0; i < 4; i++)
+        uv_run(loop, UV_RUN_NOWAIT);
+    CHECK(reuse.fd == reused_fd && reuse.writable == 0,
+          "the new handle on fd %d (the old one's: %d) hears no old request (%d callbacks)",
+          reuse.fd, reused_fd, reuse.writable);
+    close_probe(loop, &reuse);
+    probe a = {0}, b = {0};
+    open_probe(loop, &a);
+    open_probe(loop, &b);
+    CHECK(uv_poll_start(&a.h, UV_READABLE | UV_WRITABLE, close_other_cb) == 0, "uv_poll_start");
+    CHECK(uv_poll_start(&b.h, UV_READABLE | UV_WRITABLE, close_other_cb) == 0, "uv_poll_start");
+    victim = &b;
+    uv_run(loop, UV_RUN_NOWAIT);
+    uv_run(loop, UV_RUN_NOWAIT);
+    victim = NULL;
+    CHECK(a.writable == 1 && b.writable == 0 && b.fd == -1,
+          "closed by an earlier callback of the turn: not called (a %d, b %d)", a.writable,
+          b.writable);
+    close_probe(loop, &a);
+}
+
 /* Stopping with a request waiting: epoll answers it. */
 static void test_stop_hands_over(uv_loop_t *loop, int on)
 {
@@ -209,6 +317,8 @@ int main(void)
     test_answered(&loop, on);
     test_full_socket(&loop, on);
     test_void_requests(&loop, on);
+    test_left_on(&loop);
+    test_closed_in_callbacks(&loop);
     test_stop_hands_over(&loop, on);
     avd_write_first_stats st = avd_write_first_get_stats();
     avd_write_first_stop();

@@ -442,6 +442,11 @@ static void worker_main(void *arg)
     worker *w = arg;
     uv_mutex_lock(&w->mutex);
     while (!w->stop) {
+        /* Without speakers there is nothing to tick: it sleeps until one is
+         * added (avd_workers_add signals) or it is stopped; every command
+         * concerns one of its speakers. An idle daemon's workers never wake. */
+        while (!w->stop && !w->nspeakers && !w->nincoming && !w->head)
+            uv_cond_wait(&w->cond, &w->mutex);
         uint64_t next_tick = uv_hrtime() + TICK_NS;
         while (!w->stop && uv_hrtime() < next_tick)
             uv_cond_timedwait(&w->cond, &w->mutex, next_tick - uv_hrtime());

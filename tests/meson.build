@@ -105,6 +105,7 @@ integration_tests = {
   'daemon_auth' : [avproto_dep, lws_dep],
   'daemon_limits' : [avproto_dep, lws_dep],
   'daemon_control_frames' : [],
+  'daemon_idle' : [],
   'daemon_tls' : [avproto_dep, lws_dep], # ws_client.h speaks the codec
   'atomic_writes' : [libavatar_dep],
   'cli_generate' : [jansson_dep],

@@ -8,6 +8,8 @@
 #ifndef DAEMON_HARNESS_H
 #define DAEMON_HARNESS_H
 
+#include "av_test.h"
+
 #include <arpa/inet.h>
 #include <errno.h>
 #include <netinet/in.h>
@@ -101,6 +103,24 @@ static inline int daemon_start(daemon_proc *d, const char *const *extra)
     const char *p = strstr(buf, "127.0.0.1:");
     d->port = p ? atoi(p + 10) : 0;
     return d->port > 0 ? 0 : -1;
+}
+
+/* Starts a daemon on a free port with one room, lobby, on the fixture
+ * controller and model; `extra` is more top-level config JSON members (""
+ * or e.g. "\"workers\": 2, "). The config is written to the test's tmpdir
+ * as name.json. */
+static inline int daemon_start_lobby(daemon_proc *d, const char *name, const char *extra)
+{
+    char cfg[4200], text[8192];
+    snprintf(cfg, sizeof cfg, "%s/%s.json", av_test_tmpdir(), name);
+    snprintf(text, sizeof text,
+             "{%s\"port\": 0, \"rooms\": {\"lobby\": {\"controller\": \"%s\", "
+             "\"model\": \"%s\"}}}",
+             extra, daemon_fixture("AVATAR_FIXTURE_CONTROLLER"),
+             daemon_fixture("AVATAR_FIXTURE_MODEL"));
+    av_test_write(cfg, text);
+    const char *args[] = {"--config", cfg, NULL};
+    return daemon_start(d, args);
 }
 
 /* SIGTERM and wait; returns the exit status, and the seconds it took. */

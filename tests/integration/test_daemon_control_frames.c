@@ -81,16 +81,8 @@ static int read_frame(int fd, frame *f, double timeout)
 
 int main(void)
 {
-    const char *dir = av_test_tmpdir();
-    char cfg[4200], text[8192];
-    snprintf(cfg, sizeof cfg, "%s/control.json", dir);
-    snprintf(text, sizeof text,
-             "{\"port\": 0, \"rooms\": {\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"}}}",
-             daemon_fixture("AVATAR_FIXTURE_CONTROLLER"), daemon_fixture("AVATAR_FIXTURE_MODEL"));
-    av_test_write(cfg, text);
     daemon_proc d;
-    const char *args[] = {"--config", cfg, NULL};
-    if (daemon_start(&d, args) != 0) {
+    if (daemon_start_lobby(&d, "control", "") != 0) {
         CHECK(0, "the daemon starts");
         return av_test_end();
     }

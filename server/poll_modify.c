@@ -110,10 +110,11 @@ static int modify_in_place(uv_poll_t *h, unsigned mask, uv_poll_cb cb)
     return 0;
 }
 
-int avd_poll_start_epoll(uv_poll_t *h, int events, uv_poll_cb cb)
+/* The change to epoll now; as_is: h is registered as it stands (and the
+ * in-place path is on), so it can be changed in place. */
+static int start_epoll(uv_poll_t *h, unsigned mask, int as_is, int events, uv_poll_cb cb)
 {
-    unsigned mask = epoll_mask(events);
-    if (mask && avd_poll_modify_enabled() && registered_as_is(h)) {
+    if (as_is) {
         if (h->io_watcher.events == mask) { /* nothing to change */
             h->poll_cb = cb;
             stats.unchanged++;
@@ -128,15 +129,27 @@ int avd_poll_start_epoll(uv_poll_t *h, int events, uv_poll_cb cb)
     return libuv_poll_start(h, events, cb);
 }
 
+static int changeable_in_place(const uv_poll_t *h, unsigned mask)
+{
+    return mask && avd_poll_modify_enabled() && registered_as_is(h);
+}
+
+int avd_poll_start_epoll(uv_poll_t *h, int events, uv_poll_cb cb)
+{
+    unsigned mask = epoll_mask(events);
+    return start_epoll(h, mask, changeable_in_place(h, mask), events, cb);
+}
+
 /* A request that only adds POLLOUT to a socket registered for reading may
  * be answered without epoll (write_first.c); anything else voids a request
  * of the handle's that is still waiting there. */
 int uv_poll_start(uv_poll_t *h, int events, uv_poll_cb cb)
 {
     unsigned mask = epoll_mask(events);
-    if ((mask & POLLOUT) && avd_poll_modify_enabled() && registered_as_is(h) &&
-        h->io_watcher.events == (mask & ~(unsigned)POLLOUT) && avd_write_first_take(h, events, cb))
+    int as_is = changeable_in_place(h, mask);
+    if (as_is && (mask & POLLOUT) && h->io_watcher.events == (mask & ~(unsigned)POLLOUT) &&
+        avd_write_first_take(h, events, cb))
         return 0;
     avd_write_first_forget(h);
-    return avd_poll_start_epoll(h, events, cb);
+    return start_epoll(h, mask, as_is, events, cb);
 }

@@ -59,7 +59,7 @@ static int merge_events(avd_session *s, const void *data, size_t len)
 static int merge_text(avd_session *s, const void *data, size_t len)
 {
     avd_out *t = s->q_tail;
-    if (!s->batch_text || !t || t->binary || !t->nmsgs)
+    if (!t || !t->nmsgs) /* nmsgs: text to a batch client (queue_append) */
         return 0;
     size_t n = avp_batch_append((char *)t->buf + LWS_PRE, t->len, t->cap, &t->nmsgs, data, len);
     if (!n)

@@ -24,12 +24,12 @@ struct avd_speaker {
     uint64_t t0_us;
     uint64_t last_arrival_us;
     uint64_t next_arrival_us;        /* when its next packet can come (0: not talking) */
-    int decided;                     /* its controller has made a decision */
     uint32_t last_seq;
     int speaking;
     uint64_t last_telemetry_us;
     int fed;                         /* given audio or a command since its last advance */
-    uint64_t due_us;                 /* when its controller next has something to do unasked */
+    uint64_t due_us;                 /* when its controller next has something to do unasked;
+                                      * 0 until its first decision (due_us()) */
     const avd_room_keywords *kw;     /* the room's keywords (NULL: none) */
     avd_kws *kws;                    /* their spotter, made by the worker thread */
 };
@@ -339,7 +339,8 @@ static void set_style(avd_speaker *s, const uint8_t *sw, size_t n)
  * checked up to a packet later. */
 static uint64_t decide_until(const avd_speaker *s, uint64_t now)
 {
-    if (!s->decided || s->next_arrival_us <= now + NEXT_PACKET_MARGIN_US) /* 0: not talking */
+    /* due_us 0: no decision yet; next_arrival_us 0: not talking */
+    if (!s->due_us || s->next_arrival_us <= now + NEXT_PACKET_MARGIN_US)
         return now;
     uint64_t until = s->next_arrival_us - NEXT_PACKET_MARGIN_US;
     return until - now <= MAX_EARLY_US ? until : now;
@@ -377,7 +378,6 @@ static void tick_speaker(worker *w, avd_speaker *s, uint64_t now)
     int n = av_gesture_advance(s->g, stream_s(s, decide_until(s, now)), ev, 8);
     s->fed = 0;
     s->due_us = due_us(s);
-    s->decided |= n > 0;
     if (n > 0)
         avd_hist_record(&avd_stats.decision, (avd_mono_s() - t0) / n);
     for (int i = 0; i < n; i++) {

@@ -37,7 +37,7 @@ static struct {
     unsigned turn;
     uv_poll_t *dispatching; /* the handle whose writable callback runs now */
     int touched;            /* ... and uv_poll_start() was called for it meanwhile */
-    int in_check, free_later;
+    int in_check;           /* on_check is dispatching (stop then defers the freeing) */
     avd_write_first_stats stats;
 } wf;
 
@@ -154,7 +154,6 @@ static void dispatch(const uv_loop_t *loop, int fd, waiting w)
 
 static void free_books(void)
 {
-    wf.free_later = 0;
     free(wf.by_fd);
     free(wf.order);
     free(wf.pfd);
@@ -204,7 +203,7 @@ static void on_check(uv_check_t *c)
         }
     }
     wf.in_check = 0;
-    if (wf.free_later)
+    if (!wf.loop) /* stopped by one of the callbacks */
         free_books();
 }
 
@@ -247,7 +246,6 @@ void avd_write_first_stop(void)
     wf.n = 0;
     uv_close((uv_handle_t *)&wf.check, on_closed);
     uv_close((uv_handle_t *)&wf.idle, on_closed);
-    wf.free_later = 1;
     if (!wf.in_check) /* else on_check frees them when its pass is over */
         free_books();
 }

@@ -2,8 +2,8 @@
  *
  * libwebsockets writes only from its WRITEABLE callback, which it asks for
  * with uv_poll_start(POLLOUT) and drops after the callback. With a thousand
- * listeners sent a frame each per batch, that is two epoll_ctl calls per
- * frame (one with poll_modify.c; four without): 19% of the daemon's time
+ * listeners sent a frame each per batch, that is two poll changes per
+ * frame (two epoll_ctl calls with poll_modify.c; four without): 19% of the daemon's time
  * in the 1,000-listener benchmark step (perf, issue 9), for sockets that
  * are nearly always writable anyway (a listener is sent a few hundred bytes
  * per batch; its send buffer holds megabytes).

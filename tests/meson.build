@@ -72,22 +72,17 @@ test('event_lanes', executable('test_event_lanes',
     include_directories : [test_inc, config_inc, include_directories('../server')],
     dependencies : [libavatar_dep, avproto_dep]),
   suite : 'unit', env : test_env)
-test_poll_modify_exe = executable('test_poll_modify',
-    ['unit' / 'test_poll_modify.c', meson.project_source_root() / 'server' / 'poll_modify.c',
-     meson.project_source_root() / 'server' / 'write_first.c'],
+# server/poll_modify.c and write_first.c on real sockets, each also with
+# itself turned off (every request then goes to epoll as libuv would).
+poll_sources = [meson.project_source_root() / 'server' / 'poll_modify.c',
+                meson.project_source_root() / 'server' / 'write_first.c']
+foreach name, off_var : {'poll_modify' : 'AVATAR_POLL_MODIFY', 'write_first' : 'AVATAR_WRITE_FIRST'}
+  exe = executable('test_' + name, ['unit' / 'test_' + name + '.c'] + poll_sources,
     include_directories : [test_inc, config_inc, include_directories('../server')],
     dependencies : [libuv_dep, dependency('dl')])
-test('poll_modify', test_poll_modify_exe, suite : 'unit', env : test_env)
-poll_modify_off_env = environment({'AVATAR_POLL_MODIFY' : '0'})
-test('poll_modify_off', test_poll_modify_exe, suite : 'unit', env : poll_modify_off_env)
-test_write_first_exe = executable('test_write_first',
-    ['unit' / 'test_write_first.c', meson.project_source_root() / 'server' / 'poll_modify.c',
-     meson.project_source_root() / 'server' / 'write_first.c'],
-    include_directories : [test_inc, config_inc, include_directories('../server')],
-    dependencies : [libuv_dep, dependency('dl')])
-test('write_first', test_write_first_exe, suite : 'unit', env : test_env)
-write_first_off_env = environment({'AVATAR_WRITE_FIRST' : '0'})
-test('write_first_off', test_write_first_exe, suite : 'unit', env : write_first_off_env)
+  test(name, exe, suite : 'unit', env : test_env)
+  test(name + '_off', exe, suite : 'unit', env : environment({off_var : '0'}))
+endforeach
 test('semantic', executable('test_semantic',
     'unit' / 'test_semantic.c',
     include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),

@@ -169,7 +169,6 @@ static void test_void_requests(uv_loop_t *loop, int on)
     want_write(&b);
     CHECK(uv_poll_stop(&b.h) == 0, "uv_poll_stop");
     want_write(&c);
-    int fd = c.fd;
     uv_close((uv_handle_t *)&c.h, closed_cb);
     uv_run(loop, UV_RUN_NOWAIT);
     uv_run(loop, UV_RUN_NOWAIT);
@@ -179,20 +178,11 @@ static void test_void_requests(uv_loop_t *loop, int on)
         CHECK(avd_write_first_get_stats().forgotten - s0.forgotten == 3,
               "the three requests are off the books (%lu)",
               avd_write_first_get_stats().forgotten - s0.forgotten);
-    /* a new handle on the closed one's fd number, asked for a write and
-     * withdrawn at once: nothing of the old request carries over */
-    probe d = {0};
-    open_probe(loop, &d);
-    CHECK(d.fd == fd, "the new socket reuses the closed one's fd (%d, %d)", d.fd, fd);
-    uv_run(loop, UV_RUN_NOWAIT);
-    CHECK(d.writable == 0, "the reused fd hears no old request");
-    want_write(&d);
-    uv_run(loop, UV_RUN_NOWAIT);
-    CHECK(d.writable == 1, "its own request is answered (%d)", d.writable);
+    /* (a request outliving its closed handle into a new one on the same fd
+     * is test_closed_in_callbacks': here c's is gone by the first turn) */
     CHECK(uv_poll_start(&b.h, UV_READABLE, write_cb) == 0, "uv_poll_start");
     uv_close((uv_handle_t *)&a.h, closed_cb);
-    uv_close((uv_handle_t *)&b.h, closed_cb);
-    close_probe(loop, &d);
+    close_probe(loop, &b);
 }
 
 /* A callback that leaves POLLOUT on (lws does, after a pong) hears the

@@ -102,6 +102,14 @@ static int place_audio(av_gesture *g, double t, int opus, av_error *err)
     return 0;
 }
 
+/* Silence inside a spurt is final as soon as the front-end has seen it. */
+static void settle(av_gesture *g)
+{
+    double s = av_prosody_settled_s(g->pro);
+    if (s > g->known_s)
+        g->known_s = s;
+}
+
 int av_gesture_feed_opus(av_gesture *g, const unsigned char *pkt, int len, double t,
                          av_error *err)
 {
@@ -111,6 +119,7 @@ int av_gesture_feed_opus(av_gesture *g, const unsigned char *pkt, int len, doubl
     if (av_prosody_feed_opus(g->pro, pkt, len, err) != 0)
         return -1;
     g->audio_end_s += (av_prosody_hops(g->pro) - before) * AV_PROSODY_HOP_S;
+    settle(g);
     return 0;
 }
 
@@ -121,6 +130,7 @@ int av_gesture_feed_pcm(av_gesture *g, const float *pcm, size_t n, double t, av_
     if (av_prosody_feed_pcm(g->pro, pcm, n, err) != 0)
         return -1;
     g->audio_end_s += (double)n / g->opt.rate;
+    settle(g);
     return 0;
 }
 

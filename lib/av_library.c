@@ -1,5 +1,6 @@
 /* av_library: building, saving and loading motion libraries (see av_library.h). */
 #include "av_library.h"
+#include "av_motion_file.h"
 #include "av_binfile.h"
 #include "av_fileio.h"
 
@@ -48,11 +49,6 @@ static int cmp_str(const void *a, const void *b)
     return strcmp(*(char *const *)a, *(char *const *)b);
 }
 
-static int has_bvh_ext(const char *name)
-{
-    size_t n = strlen(name);
-    return n > 4 && strcasecmp(name + n - 4, ".bvh") == 0;
-}
 
 static int collect_dir(const char *dir, strvec *out, int depth, av_error *err)
 {
@@ -78,7 +74,7 @@ static int collect_dir(const char *dir, strvec *out, int depth, av_error *err)
         } else if (stat(path, &st) == 0 && S_ISDIR(st.st_mode)) {
             rc = collect_dir(path, out, depth + 1, err);
             free(path);
-        } else if (has_bvh_ext(names.v[i])) {
+        } else if (av_motion_file_is(names.v[i])) {
             if (strvec_push(out, path) != 0)
                 rc = av_error_set(err, "%s: out of memory", dir);
         } else {
@@ -89,7 +85,7 @@ static int collect_dir(const char *dir, strvec *out, int depth, av_error *err)
     return rc;
 }
 
-int av_collect_bvh(const char *const *inputs, int ninputs, char ***paths, int *npaths,
+int av_collect_motion(const char *const *inputs, int ninputs, char ***paths, int *npaths,
                    av_error *err)
 {
     strvec out = {0};
@@ -154,7 +150,7 @@ static int build_clip(const char *path, const av_library_options *opt, av_librar
                       clip_work *w, av_error *err)
 {
     av_bvh bvh;
-    if (av_bvh_load(&bvh, path, err) != 0)
+    if (av_motion_load(&bvh, path, err) != 0)
         return -1;
     av_traj traj;
     if (av_traj_compute(&bvh, &opt->traj, path, &traj, err) != 0) {
@@ -262,11 +258,11 @@ int av_library_build(const char *const *inputs, int ninputs, const av_library_op
     memset(lib, 0, sizeof *lib);
     char **paths;
     int n;
-    if (av_collect_bvh(inputs, ninputs, &paths, &n, err) != 0)
+    if (av_collect_motion(inputs, ninputs, &paths, &n, err) != 0)
         return -1;
     if (n == 0) {
         av_free_paths(paths, n);
-        return av_error_set(err, "no .bvh files in the given inputs");
+        return av_error_set(err, "no motion files (.bvh, .npy) in the given inputs");
     }
     lib->seg = opt->seg;
     lib->name = strdup(opt->name ? opt->name : "library");
@@ -388,11 +384,25 @@ static json_t *manifest_json(const av_library *lib)
     return root;
 }
 
+/* A BVH source is copied byte for byte; any other motion file (a ZEGGS
+ * .npy) is converted and written as the BVH it was read as. */
+static int read_clip_bvh(const av_clip *c, char **data, size_t *len, av_error *err)
+{
+    if (av_motion_file_is_bvh(c->source))
+        return av_file_read_all(c->source, data, len, err);
+    av_bvh b;
+    if (av_motion_load(&b, c->source, err) != 0)
+        return -1;
+    *data = av_bvh_format(&b, len);
+    av_bvh_free(&b);
+    return *data ? 0 : av_error_set(err, "%s: out of memory", c->source);
+}
+
 static int copy_clip(const av_clip *c, const char *dir, av_error *err)
 {
     char *data;
     size_t len;
-    if (av_file_read_all(c->source, &data, &len, err) != 0)
+    if (read_clip_bvh(c, &data, &len, err) != 0)
         return av_error_prefix(err, "copying clip '%s'", c->name);
     char *dst = av_path_join(dir, c->file);
     int rc = dst ? av_file_write_atomic(dst, data, len, err)

@@ -90,9 +90,10 @@ void av_library_free(av_library *lib);
 long av_library_frames(const av_library *lib);
 double av_library_seconds(const av_library *lib);
 
-/* Lists *.bvh under the given files/directories (recursive, sorted). */
-int av_collect_bvh(const char *const *inputs, int ninputs, char ***paths, int *npaths,
-                   av_error *err);
+/* Lists the motion files (*.bvh, *.npy: av_motion_file.h) under the given
+ * files/directories (recursive, sorted). */
+int av_collect_motion(const char *const *inputs, int ninputs, char ***paths, int *npaths,
+                      av_error *err);
 void av_free_paths(char **paths, int n);
 
 #endif

@@ -73,8 +73,16 @@ int av_model_finish(av_model *m, av_error *err)
     m->T = malloc((size_t)m->K * m->K * sizeof *m->T);
     if (!m->T)
         return av_error_set(err, "model: out of memory");
-    av_crf_transition(&m->crf, m->T);
+    av_model_set_transitions(m, AV_T_HMM);
     return 0;
+}
+
+void av_model_set_transitions(av_model *m, av_transitions source)
+{
+    if (source == AV_T_CRF_SOFTMAX)
+        av_crf_transition(&m->crf, m->T);
+    else
+        memcpy(m->T, m->hmm.A, (size_t)m->K * m->K * sizeof *m->T);
 }
 
 void av_model_free(av_model *m)

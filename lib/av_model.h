@@ -61,7 +61,7 @@ typedef struct av_model {
     av_hmm hmm;
     av_gmm gmm;
     av_crf crf;                 /* the online CRF, window W */
-    double *T;                  /* K × K, row-softmax of crf.lambda */
+    double *T;                  /* K × K: how the belief moves on (below) */
     int nvariants;              /* evaluation CRFs for windows 0..nvariants-1 */
     av_crf *variants;
     av_remap remap;             /* remapped HMM, windows 1..remap.W (0: absent) */
@@ -76,6 +76,20 @@ int av_model_add_source(av_model *m, const char *role, const char *path, av_erro
 /* Computes T and checks that the parts agree on K, C, W (after training
  * fills the parts, and on load). */
 int av_model_finish(av_model *m, av_error *err);
+
+/* T, the transition matrix the control layer plans with and the online
+ * controller carries the belief forward by (α · T^m). The paper (and
+ * METHOD.md §5) take the row-softmax of the CRF's λ. We take the kinematic
+ * HMM's A instead (lib/README.md, "Departures"): λ is a log-potential that
+ * shares the work of keeping a state with the observation features, so its
+ * softmax keeps a state for ~2 steps (self-transitions 0.5-0.6 where the
+ * HMM's are 0.94-0.99); planned with it, every belief looks uniform a
+ * third of a second ahead and the policy stops listening to the speech
+ * (held-out hand-speed coupling 0.07 -> 0.20 on the same controller,
+ * tests/bench/bench_quality.c prints both). av_model_finish sets AV_T_HMM;
+ * the bench switches to the paper's to measure it. */
+typedef enum av_transitions { AV_T_HMM, AV_T_CRF_SOFTMAX } av_transitions;
+void av_model_set_transitions(av_model *m, av_transitions source);
 
 int av_model_save(const av_model *m, const char *path, av_error *err);
 int av_model_load(av_model *m, const char *path, av_error *err);

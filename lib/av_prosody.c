@@ -555,6 +555,12 @@ void av_prosody_flush(av_prosody *p)
     }
 }
 
+double av_prosody_settled_s(const av_prosody *p)
+{
+    long long h = p->det.state == SILENT ? p->hops_smoothed : p->det.start;
+    return h * AV_PROSODY_HOP_S - p->opt.time_offset_s;
+}
+
 long long av_prosody_hops(const av_prosody *p)
 {
     return p->hops_done;

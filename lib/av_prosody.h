@@ -117,6 +117,13 @@ typedef struct av_syllable_list {
 
 void av_syllable_list_add(void *list, const av_syllable *syl);
 
+/* Stream time (seconds, with time_offset_s applied as for syllables) before
+ * which every syllable has been emitted: the start of the syllable the
+ * detector is inside, or, in silence, the end of the hops it has seen. A
+ * consumer may treat everything before it as final (silence included), so a
+ * pause inside a talk spurt is known as it happens, not when the next
+ * syllable ends. */
+double av_prosody_settled_s(const av_prosody *p);
 /* Hops seen so far; bytes of state of this stream (everything it allocated). */
 long long av_prosody_hops(const av_prosody *p);
 size_t av_prosody_state_bytes(const av_prosody *p);

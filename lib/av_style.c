@@ -204,7 +204,7 @@ int av_style_fit(const char *const *dirs, int ndirs, const char *tones, const av
     memset(out, 0, sizeof *out);
     char **paths = NULL;
     int npaths = 0;
-    if (av_collect_bvh(dirs, ndirs, &paths, &npaths, err) != 0)
+    if (av_collect_motion(dirs, ndirs, &paths, &npaths, err) != 0)
         return -1;
     fit_ctx f = {.norm = norm, .progress = progress, .ud = ud};
     int rc = group_files(&f, paths, npaths, err);

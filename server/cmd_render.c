@@ -7,6 +7,7 @@
  */
 #include "cli.h"
 #include "av_png.h"
+#include "av_motion_file.h"
 #include "av_render.h"
 
 #include <getopt.h>
@@ -96,7 +97,7 @@ int cmd_render(int argc, char **argv)
         return cli_usage_error(cmd, "--size must be 32..2048 and --columns 1..64");
     av_bvh bvh;
     av_error err;
-    if (av_bvh_load(&bvh, argv[optind], &err) != 0) {
+    if (av_motion_load(&bvh, argv[optind], &err) != 0) {
         fprintf(stderr, "avatar %s: %s\n", cmd, err.msg);
         return CLI_FAIL;
     }

@@ -17,6 +17,8 @@ test_inc = include_directories('.')
 # One file per feature; each is its own executable in the 'unit' suite.
 unit_tests = {
   'bvh' : [],
+  'npy' : [],
+  'coupling' : [],
   'fk' : [],
   'segment' : [],
   'kinematics' : [],

@@ -52,7 +52,7 @@ int main(void)
     char **paths;
     int npaths;
     av_error err;
-    if (av_collect_bvh(inputs, 2, &paths, &npaths, &err) != 0) {
+    if (av_collect_motion(inputs, 2, &paths, &npaths, &err) != 0) {
         fprintf(stderr, "%s\n", err.msg);
         return 1;
     }

@@ -27,7 +27,7 @@ int main(void)
     char **paths;
     int n;
     av_error err;
-    if (av_collect_bvh(inputs, 2, &paths, &n, &err) != 0) {
+    if (av_collect_motion(inputs, 2, &paths, &n, &err) != 0) {
         fprintf(stderr, "%s\n", err.msg);
         return 1;
     }

@@ -3,6 +3,7 @@ fuzz_harnesses = {
   'proto_frames' : [[], [avproto_dep]],
   'proto_json' : [[], [avproto_dep]],
   'bvh' : [[], []],
+  'npy' : [[], []],
   'files' : [[], []],
   'textgrid' : [[], []],
   'rttm' : [[], []],

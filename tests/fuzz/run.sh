@@ -57,6 +57,15 @@ Frame Time: 0.033333
 0 90 0 0 0 0 0 0 0
 1 90 0 5 0 0 10 0 0
 BVH
+corpus[npy]=$(seed npy); maxlen[npy]=4096
+python3 - "${corpus[npy]}/two-frames.npy" <<'PY'
+import struct, sys
+h = "{'descr': '<f8', 'fortran_order': False, 'shape': (2, 9, 7), }"
+h += " " * ((64 - (10 + len(h) + 1) % 64) % 64) + "\n"
+rows = [[0.0, 1.0 + 0.1 * j, 0.0, 0.0, 0.0, 0.0, 1.0] for f in range(2) for j in range(9)]
+body = b"".join(struct.pack("<7d", *r) for r in rows)
+open(sys.argv[1], "wb").write(b"\x93NUMPY\x01\x00" + struct.pack("<H", len(h)) + h.encode() + body)
+PY
 corpus[files]=$(seed files); maxlen[files]=32768
 for f in "$src/configs/default/model.avm" "$bin/../../configs/default-controller.avc"; do
     [ -f "$f" ] && { printf '\001' | cat - "$f" > "${corpus[files]}/model-$(basename "$f")"; printf '\002' | cat - "$f" > "${corpus[files]}/ctl-$(basename "$f")"; }
@@ -94,7 +103,7 @@ corpus[config]=$(seed config "$src/configs/avatard.json"); maxlen[config]=8192
 status=0
 printf '%-14s %14s %10s  %s\n' harness executions exec/s result
 if [ -n "${FUZZ_RUNS:-}" ]; then limit=(-runs="$FUZZ_RUNS"); else limit=(-max_total_time="$secs"); fi
-for h in ${FUZZ_ONLY:-proto_frames proto_json bvh files textgrid rttm prosody_opus config}; do
+for h in ${FUZZ_ONLY:-proto_frames proto_json bvh npy files textgrid rttm prosody_opus config}; do
     exe="$bin/fuzz_$h"
     [ -x "$exe" ] || { echo "$h: not built"; status=1; continue; }
     log="$work/$h.log"

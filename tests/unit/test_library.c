@@ -167,7 +167,7 @@ static void test_errors(void)
     av_mkdir_p(bad, &err);
     const char *none[] = {bad};
     CHECK(av_library_build(none, 1, &opt, NULL, NULL, &lib, &err) == -1, "no clips fails");
-    CHECK_ERR(err.msg, "no .bvh files");
+    CHECK_ERR(err.msg, "no motion files");
     CHECK(av_library_load(&lib, "/nonexistent/lib", &err) == -1, "missing library fails");
     CHECK_ERR(err.msg, "/nonexistent/lib");
 }

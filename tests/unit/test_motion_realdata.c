@@ -13,7 +13,7 @@ static void test_parse_all(const char *beat, const char *bandai)
     char **paths;
     int n;
     av_error err;
-    if (av_collect_bvh(inputs, 2, &paths, &n, &err) != 0) {
+    if (av_collect_motion(inputs, 2, &paths, &n, &err) != 0) {
         CHECK(0, "collect: %s", err.msg);
         return;
     }

@@ -1,0 +1,252 @@
+/* test_npy: ZEGGS .npy motion arrays as BVH (av_npy, av_zeggs, av_motion_file).
+ *
+ * A synthetic ZEGGS take is made in the test: a 9-joint upper body whose
+ * joints turn over time, with a "shoulder" that slides in its parent's frame
+ * as ZEGGS's dropped clavicles make it. Written as a real .npy file, it must
+ * come back as a BVH whose forward kinematics gives every position again,
+ * with ZEGGS's joint names and 60 fps, through av_motion_load and through a
+ * library build (whose clip is a BVH file). Every malformed file is refused
+ * with an error naming it: wrong magic, another dtype, Fortran order, a shape
+ * that is not (T, 9, 7), truncated data, bytes past the data, a NaN, a
+ * quaternion that is not unit length.
+ */
+#include "av_test.h"
+#include "av_fk.h"
+#include "av_library.h"
+#include "av_motion_file.h"
+#include "av_trajectory.h"
+#include "av_zeggs.h"
+
+#include <math.h>
+#include <stdint.h>
+
+#define NF 90
+
+static const int PARENT[9] = {-1, 0, 1, 2, 3, 4, 2, 6, 7};
+static const double BONE[9][3] = {{0, 0, 0}, {0, .25, .02}, {0, .12, 0}, {-.15, .1, 0}, {0, .28, 0},
+                                  {0, .24, 0}, {.15, .1, 0}, {0, .28, 0}, {0, .24, 0}};
+
+static void mat_quat(const double R[9], double q[4])
+{
+    double w = sqrt(fmax(0, 1 + R[0] + R[4] + R[8])) / 2;
+    q[0] = (R[7] - R[5]) / (4 * w);
+    q[1] = (R[2] - R[6]) / (4 * w);
+    q[2] = (R[3] - R[1]) / (4 * w);
+    q[3] = w;
+}
+
+/* (NF, 9, 7) global positions and quaternions of a moving chain. */
+static double *make_take(void)
+{
+    double *a = calloc(NF * 9 * 7, sizeof *a);
+    for (int f = 0; f < NF; f++) {
+        double G[9][9], P[9][3];
+        for (int j = 0; j < 9; j++) {
+            double L[9], ang = 20 * sin(0.1 * f + j);
+            av_rot_zxy(ang / 2, ang, ang / 3, L); /* well inside x in [-90, 90] */
+            double bone[3] = {BONE[j][0], BONE[j][1], BONE[j][2]};
+            if (j == 3 || j == 6)
+                bone[0] += 0.03 * sin(0.2 * f); /* a sliding shoulder */
+            if (PARENT[j] < 0) {
+                memcpy(G[j], L, sizeof L);
+                P[j][0] = 0.01 * f;
+                P[j][1] = 1.0;
+                P[j][2] = 0.2;
+            } else {
+                int p = PARENT[j];
+                av_mat3_mul(G[p], L, G[j]);
+                double d[3];
+                av_mat3_apply(G[p], bone, d);
+                for (int k = 0; k < 3; k++)
+                    P[j][k] = P[p][k] + d[k];
+            }
+            double *row = a + ((size_t)f * 9 + j) * 7;
+            memcpy(row, P[j], sizeof P[j]);
+            mat_quat(G[j], row + 3);
+        }
+    }
+    return a;
+}
+
+/* The bytes of a .npy file: header dict `dict` (padded as NumPy does), then
+ * `n` float64 values, then `extra` stray bytes. */
+static unsigned char *npy_bytes(const char *magic, const char *dict, const double *v, size_t n,
+                                size_t extra, size_t *len)
+{
+    char h[256];
+    int hl = snprintf(h, sizeof h, "%s", dict);
+    while ((10 + hl + 1) % 64)
+        h[hl++] = ' ';
+    h[hl++] = '\n';
+    *len = 10 + (size_t)hl + 8 * n + extra;
+    unsigned char *b = calloc(*len, 1);
+    memcpy(b, magic, 6);
+    b[6] = 1;
+    b[8] = (unsigned char)(hl & 0xff);
+    b[9] = (unsigned char)(hl >> 8);
+    memcpy(b + 10, h, (size_t)hl);
+    for (size_t i = 0; i < n; i++) {
+        uint64_t u;
+        memcpy(&u, &v[i], 8);
+        for (int k = 0; k < 8; k++)
+            b[10 + (size_t)hl + 8 * i + (size_t)k] = (unsigned char)(u >> (8 * k));
+    }
+    return b;
+}
+
+static const char *GOOD = "{'descr': '<f8', 'fortran_order': False, 'shape': (90, 9, 7), }";
+
+static void test_convert(const double *take)
+{
+    size_t len;
+    unsigned char *b = npy_bytes("\x93NUMPY", GOOD, take, NF * 63, 0, &len);
+    av_npy a;
+    av_error err;
+    CHECK(av_npy_parse(&a, b, len, "take.npy", &err) == 0, "%s", err.msg);
+    CHECK(a.ndim == 3 && a.shape[0] == NF && a.shape[1] == 9 && a.shape[2] == 7, "shape");
+    CHECK(a.count == NF * 63 && a.data[5] == take[5], "values");
+    CHECK(av_zeggs_offset_spread(&a) > 0.01, "the sliding shoulder is seen: %g",
+          av_zeggs_offset_spread(&a));
+    av_bvh bvh;
+    CHECK(av_zeggs_to_bvh(&a, "take.npy", &bvh, &err) == 0, "%s", err.msg);
+    CHECK(bvh.nframes == NF && fabs(bvh.frame_time - 1 / 60.0) < 1e-12, "60 fps, all frames");
+    const char *names[9] = {"Hips", "Spine", "Spine2", "RightArm", "RightForeArm", "RightHand",
+                            "LeftArm", "LeftForeArm", "LeftHand"};
+    int idx[9];
+    for (int j = 0; j < 9; j++) {
+        idx[j] = av_bvh_find_joint(&bvh, names[j]);
+        CHECK(idx[j] >= 0, "joint %s", names[j]);
+    }
+    int l, r;
+    CHECK(av_find_hands(&bvh, &l, &r) == 0 && l == idx[8] && r == idx[5], "hands by name");
+    CHECK(fabs(av_detect_unit_scale(&bvh) - 0.01) < 1e-12, "centimetres");
+    /* Through text and back, then FK against the array. */
+    size_t tl;
+    char *text = av_bvh_format(&bvh, &tl);
+    av_bvh back;
+    CHECK(av_bvh_parse(&back, text, tl, "take.bvh", &err) == 0, "%s", err.msg);
+    double(*pos)[3] = malloc((size_t)back.njoints * sizeof *pos);
+    double(*rot)[9] = malloc((size_t)back.njoints * sizeof *rot);
+    double worst = 0;
+    for (int f = 0; f < NF; f++) {
+        av_fk_frame(&back, f, pos, rot);
+        for (int j = 0; j < 9; j++)
+            for (int k = 0; k < 3; k++)
+                worst = fmax(worst, fabs(pos[idx[j]][k] / 100 - take[((size_t)f * 9 + j) * 7 + k]));
+    }
+    CHECK(worst < 1e-6, "FK of the BVH gives the array's positions: off by %g m", worst);
+    free(pos);
+    free(rot);
+    free(text);
+    av_bvh_free(&back);
+    av_bvh_free(&bvh);
+    av_npy_free(&a);
+    free(b);
+}
+
+static void test_files(const double *take, const char *dir)
+{
+    char path[4200], lib_dir[4200];
+    snprintf(path, sizeof path, "%s/walk.npy", dir);
+    size_t len;
+    unsigned char *b = npy_bytes("\x93NUMPY", GOOD, take, NF * 63, 0, &len);
+    FILE *f = fopen(path, "wb");
+    CHECK(f && fwrite(b, 1, len, f) == len && fclose(f) == 0, "write %s", path);
+    free(b);
+    CHECK(av_motion_file_is(path) && !av_motion_file_is_bvh(path) && av_motion_file_is("a.BVH"),
+          "extensions");
+    av_bvh bvh;
+    av_error err;
+    CHECK(av_motion_load(&bvh, path, &err) == 0, "%s", err.msg);
+    CHECK(bvh.nframes == NF, "frames through av_motion_load");
+    av_bvh_free(&bvh);
+    /* A library from the directory: the clip is written as BVH. */
+    av_library_options lo = {0};
+    lo.seg = (av_seg_options)AV_SEG_OPTIONS_DEFAULT;
+    lo.smooth_sigma_s = AV_KIN_SMOOTH_SIGMA;
+    const char *in[] = {dir};
+    av_library lib;
+    CHECK(av_library_build(in, 1, &lo, NULL, NULL, &lib, &err) == 0, "%s", err.msg);
+    snprintf(lib_dir, sizeof lib_dir, "%s/lib", dir);
+    CHECK(av_library_save(&lib, lib_dir, &err) == 0, "%s", err.msg);
+    snprintf(path, sizeof path, "%s/lib/clips/walk.bvh", dir);
+    CHECK(av_bvh_load(&bvh, path, &err) == 0 && bvh.nframes == NF, "clip is a BVH: %s", err.msg);
+    av_bvh_free(&bvh);
+    av_library_free(&lib);
+}
+
+static void expect_error(const char *what, const unsigned char *b, size_t len, const char *frag)
+{
+    av_npy a;
+    av_bvh bvh;
+    av_error err = {{0}};
+    int rc = av_npy_parse(&a, b, len, "bad.npy", &err);
+    if (rc == 0) {
+        rc = av_zeggs_to_bvh(&a, "bad.npy", &bvh, &err);
+        av_npy_free(&a);
+        if (rc == 0)
+            av_bvh_free(&bvh);
+    }
+    CHECK(rc == -1, "%s is refused", what);
+    CHECK_ERR(err.msg, "bad.npy");
+    CHECK_ERR(err.msg, frag);
+}
+
+static void test_malformed(const double *take)
+{
+    size_t len;
+    unsigned char *b;
+    b = npy_bytes("\x93NUMPX", GOOD, take, NF * 63, 0, &len);
+    expect_error("wrong magic", b, len, "magic");
+    free(b);
+    b = npy_bytes("\x93NUMPY", "{'descr': '<f4', 'fortran_order': False, 'shape': (90, 9, 7), }",
+                  take, NF * 63, 0, &len);
+    expect_error("float32", b, len, "<f4");
+    free(b);
+    b = npy_bytes("\x93NUMPY", "{'descr': '<f8', 'fortran_order': True, 'shape': (90, 9, 7), }",
+                  take, NF * 63, 0, &len);
+    expect_error("Fortran order", b, len, "Fortran");
+    free(b);
+    b = npy_bytes("\x93NUMPY", "{'descr': '<f8', 'fortran_order': False, 'shape': (90, 63), }",
+                  take, NF * 63, 0, &len);
+    expect_error("shape (90, 63)", b, len, "(T, 9, 7)");
+    free(b);
+    b = npy_bytes("\x93NUMPY", GOOD, take, NF * 63, 0, &len);
+    expect_error("truncated", b, len - 9, "truncated");
+    expect_error("truncated header", b, 40, "truncated");
+    free(b);
+    b = npy_bytes("\x93NUMPY", GOOD, take, NF * 63, 3, &len);
+    expect_error("trailing bytes", b, len, "after the data");
+    free(b);
+    b = npy_bytes("\x93NUMPY", "{'descr': '<f8', 'fortran_order': False, 'shape': (999999999999, 9, 7), }",
+                  take, NF * 63, 0, &len);
+    expect_error("a shape larger than the file", b, len, "truncated");
+    free(b);
+    double *bad = malloc(NF * 63 * sizeof *bad);
+    memcpy(bad, take, NF * 63 * sizeof *bad);
+    bad[63 * 5 + 2] = NAN;
+    b = npy_bytes("\x93NUMPY", GOOD, bad, NF * 63, 0, &len);
+    expect_error("a NaN", b, len, "frame 5");
+    free(b);
+    memcpy(bad, take, NF * 63 * sizeof *bad);
+    bad[63 * 7 + 7 * 4 + 6] *= 3; /* frame 7, joint 4's w */
+    b = npy_bytes("\x93NUMPY", GOOD, bad, NF * 63, 0, &len);
+    expect_error("a non-unit quaternion", b, len, "RightForeArm");
+    free(b);
+    free(bad);
+    av_bvh bvh;
+    av_error err;
+    CHECK(av_motion_load(&bvh, "/nonexistent/x.npy", &err) == -1, "missing file");
+    CHECK_ERR(err.msg, "/nonexistent/x.npy");
+}
+
+int main(void)
+{
+    double *take = make_take();
+    const char *dir = av_test_tmpdir();
+    test_convert(take);
+    test_files(take, dir);
+    test_malformed(take);
+    free(take);
+    return av_test_end();
+}

@@ -246,3 +246,23 @@ int av_synth_render(const av_library *lib, const char *dir, const av_play *plays
     }
     return 0;
 }
+
+/* ==== Variety ==== */
+
+void av_synth_variety(const av_play *plays, int nplays, double step, double window_s,
+                      av_variety *out)
+{
+    int *seg = malloc((size_t)(nplays ? nplays : 1) * sizeof *seg);
+    double *t = malloc((size_t)(nplays ? nplays : 1) * sizeof *t);
+    int n = 0;
+    for (int i = 0; seg && t && i < nplays; i++) {
+        if (n && plays[i].segment == seg[n - 1] &&
+            plays[i].first_frame == plays[i - 1].last_frame + 1)
+            continue;
+        seg[n] = plays[i].segment;
+        t[n++] = plays[i].start_step * step;
+    }
+    av_variety_measure(seg, t, n, window_s, out);
+    free(seg);
+    free(t);
+}

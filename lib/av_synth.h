@@ -17,6 +17,7 @@
 #include "av_gesture.h"
 #include "av_library.h"
 #include "av_model.h"
+#include "av_variety.h"
 
 /* Syllables of a recording (PCM at `rate`), with our pitch tracker. */
 int av_synth_syllables(const float *pcm, size_t n, int rate, av_syllable **syl, int *nsyl,
@@ -52,6 +53,11 @@ int av_synth_online_ex(const av_model *m, const av_controller *ctl, const av_lib
                        const float *pcm, size_t n, int rate, const av_synth_online_opts *o,
                        av_play **plays, int *nplays, av_gesture_event **events, int *nevents,
                        av_error *err);
+
+/* Variety of the plays (av_variety.h): a play that continues the previous
+ * one's segment where it stopped counts as one play with it. */
+void av_synth_variety(const av_play *plays, int nplays, double step, double window_s,
+                      av_variety *out);
 
 /* Frames of the plays, in order, from the library's clips (DIR/clips/...):
  * a BVH on the first clip's skeleton. Every clip must share that skeleton. */

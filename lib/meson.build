@@ -35,6 +35,7 @@ lib_sources = files(
   'av_train.c',
   'av_motion_stats.c',
   'av_coupling.c',
+  'av_variety.c',
   'av_gesture.c',
   'av_synth.c',
   'av_resample.c',

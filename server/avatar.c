@@ -22,6 +22,7 @@ static const struct command {
     {"keywords", cmd_keywords, "spoken keywords in a recording (the daemon's spotter)"},
     {"model", cmd_model, "train, evaluate and inspect inference models (motion x speech)"},
     {"controller", cmd_controller, "build and inspect gesture controllers (library x model)"},
+    {"eval", cmd_eval, "measure how motion goes with speech (hand speed vs loudness)"},
     {"synth", cmd_synth, "animate a recording with a controller (offline or online) as BVH"},
     {"token", cmd_token, "mint an access token for avatard (auth enabled)"},
     {"loadtest", cmd_loadtest, "replay recorded voices against a running avatard, check and time it"},

@@ -33,5 +33,6 @@ int cmd_render(int argc, char **argv);
 int cmd_model(int argc, char **argv);
 int cmd_loadtest(int argc, char **argv);
 int cmd_keywords(int argc, char **argv);
+int cmd_eval(int argc, char **argv);
 
 #endif

@@ -4,6 +4,7 @@
  *   avatar synth -o OUT.bvh --controller CTRL --model MODEL [--offline|--online] AUDIO
  */
 #include "cli.h"
+#include "av_coupling.h"
 #include "av_audio_file.h"
 #include "av_fileio.h"
 #include "av_synth.h"
@@ -32,12 +33,17 @@ static void usage(FILE *out)
         "  --library DIR           the library directory, if not where the controller says\n"
         "  --offline | --online    synthesis mode (default offline)\n"
         "  --look-ahead S          online: decision look-ahead (default 0.15 s)\n"
-        "  --json                  print the chosen segments with their times\n"
+        "  --json                  print the chosen segments with their times, the\n"
+        "                          coupling of hand speed to the speech's loudness\n"
+        "                          (as `avatar eval coupling`) and the variety: share\n"
+        "                          of distinct segments overall and in the worst\n"
+        "                          minute, and the longest loop (a cycle of 1..6\n"
+        "                          segments repeated loop_repeats times in a row)\n"
         "  -h, --help              this text\n");
 }
 
 static void print_json(const av_library *lib, const av_play *plays, int n, double step,
-                       const char *mode)
+                       const char *mode, const av_coupling *cp)
 {
     json_t *arr = json_array();
     for (int i = 0; i < n; i++) {
@@ -48,7 +54,14 @@ static void print_json(const av_library *lib, const av_play *plays, int n, doubl
                               plays[i].last_frame, "start", plays[i].start_step * step, "end",
                               (plays[i].end_step + 1) * step));
     }
-    json_t *o = json_pack("{s:s, s:i, s:o}", "mode", mode, "plays", n, "segments", arr);
+    av_variety v;
+    av_synth_variety(plays, n, step, 60, &v);
+    json_t *o = json_pack("{s:s, s:i, s:o, s:{s:f, s:f, s:f, s:f, s:i}, s:{s:f, s:f, s:i, s:i}}",
+                          "mode", mode, "plays", n, "segments", arr, "coupling", "r", cp->r,
+                          "null_mean", cp->null_mean, "null_sd", cp->null_sd, "z", cp->z,
+                          "frames", cp->frames, "variety", "distinct_share",
+                          v.distinct_share, "worst_minute_share", v.worst_window_share,
+                          "loop_repeats", v.loop_repeats, "loop_period", v.loop_period);
     json_dumpf(o, stdout, JSON_INDENT(2));
     putchar('\n');
     json_decref(o);
@@ -114,20 +127,20 @@ int cmd_synth(int argc, char **argv)
     if (rc == 0)
         rc = online ? av_synth_online(&model, &ctl, &lib, pcm, n, rate, look, &plays, &np, &err)
                     : av_synth_offline(&model, &ctl, &lib, pcm, n, rate, &plays, &np, &err);
-    if (rc == 0 && out) {
-        av_bvh anim;
-        rc = av_synth_render(&lib, dir, plays, np, &anim, &err);
-        if (rc == 0) {
+    av_coupling cp = {0};
+    av_bvh anim;
+    if (rc == 0 && (rc = av_synth_render(&lib, dir, plays, np, &anim, &err)) == 0) {
+        if (json)
+            rc = av_coupling_of(&anim, "the animation", pcm, n, rate, &cp, &err);
+        if (rc == 0 && out)
             rc = av_bvh_save(&anim, out, &err);
-            if (rc == 0 && !json)
-                fprintf(stderr, "%s: %d segments, %d frames (%.1f s) for %.1f s of audio\n",
-                        out, np, anim.nframes, anim.nframes * anim.frame_time,
-                        (double)n / rate);
-            av_bvh_free(&anim);
-        }
+        if (rc == 0 && out && !json)
+            fprintf(stderr, "%s: %d segments, %d frames (%.1f s) for %.1f s of audio\n", out, np,
+                    anim.nframes, anim.nframes * anim.frame_time, (double)n / rate);
+        av_bvh_free(&anim);
     }
     if (rc == 0 && json)
-        print_json(&lib, plays, np, model.grid.dt, online ? "online" : "offline");
+        print_json(&lib, plays, np, model.grid.dt, online ? "online" : "offline", &cp);
     free(plays);
     free(pcm);
     free(dir);

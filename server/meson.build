@@ -5,6 +5,7 @@ avatar_cli_sources = files(
   'cmd_library.c',
   'cmd_controller.c',
   'cmd_synth.c',
+  'cmd_eval.c',
   'cmd_token.c',
   'cmd_prosody.c',
   'cmd_render.c',

@@ -310,7 +310,7 @@ int main(void)
     CHECK(wait_reloads("failed", 2), "a config that is not JSON is refused");
     CHECK(strstr(daemon_log(), "avatard.json"), "its error names the config file");
     mark = L.nmsgs;
-    talk(&S, 1.0);
+    talk(&S, 2.5); /* a segment can play on for a second or two */
     CHECK(events_in(&L, mark, L.nmsgs, alice).n >= 1 && !L.closed && !S.closed,
           "the old config runs on");
 

@@ -10,8 +10,10 @@
  *   - the hidden states carry structure: the CRF's held-out log-likelihood
  *     beats a one-state model's (a single Gaussian) by a clear margin;
  *   - the committed configs/default/model.avm is what the documented command
- *     builds: its evaluation equals a fresh training's (to 1e-9; byte
- *     equality is printed, not asserted, as it may differ across compilers).
+ *     builds (ZEGGS 001 and 003 and BEAT2): its evaluation equals a fresh
+ *     training's (to 1e-9; byte equality is printed, not asserted, as it may
+ *     differ across compilers), and on its held-out quarters the CRF beats
+ *     the remapped HMM at every window and the prosody-blind CRF by 0.1.
  * What the data does not settle, and is only printed: CRF vs remapped HMM
  * and CRF vs prosody-blind, per window (the Fig. 4 table). */
 #include "av_test.h"
@@ -77,18 +79,35 @@ static void check_sources(json_t *info, const char *bvh, const char *wav)
 
 /* The committed default model against a fresh build by its documented
  * command (run from the source root, so the recorded paths are the same). */
-static void check_default_model(const char *bin, const char *dir, const char *bvh,
-                                const char *wav, json_t *fresh_eval)
+/* The default model's pairs, as configs/default/PROVENANCE.md trains it (paths
+ * relative to the source root, as stored in the model). */
+#define DEFAULT_PAIRS                                                                 \
+    "--pair ../shared/data/cospeech/zeggs/001_Neutral_0_x_1_0.npy "                 \
+    "../shared/data/cospeech/zeggs/001_Neutral_0_x_1_0.wav "                        \
+    "--pair ../shared/data/cospeech/zeggs/003_Neutral_2_x_1_0.npy "                 \
+    "../shared/data/cospeech/zeggs/003_Neutral_2_x_1_0.wav "                        \
+    "--pair ../shared/data/cospeech/beat2_scott_0_1_1.bvh "                         \
+    "../shared/data/cospeech/beat2_scott_0_1_1.wav"
+
+static void check_default_model(const char *bin, const char *dir)
 {
     const char *root = getenv("AVATAR_SOURCE_ROOT");
-    char def[4200], c2[32768], o2[256];
+    char def[4200], o2[256];
     if (!root) {
         printf("AVATAR_SOURCE_ROOT unset: default model not checked\n");
         return;
     }
+    av_test_data("cospeech/zeggs/001_Neutral_0_x_1_0.npy");
     snprintf(def, sizeof def, "%s/configs/default/model.avm", root);
-    snprintf(cmd, sizeof cmd, "%s model eval --json %s --pair %s %s", bin, def, bvh, wav);
+    snprintf(cmd, sizeof cmd, "cd %s && %s model train --reproducible -o %s/fresh.avm "
+             DEFAULT_PAIRS " 2>&1", root, bin, dir);
+    int rc = av_test_run(cmd, out, sizeof out);
+    CHECK(rc == 0, "the PROVENANCE.md command: exit %d: %s", rc, out);
+    snprintf(cmd, sizeof cmd, "cd %s && %s model eval --json %s " DEFAULT_PAIRS, root, bin, def);
     json_t *ev = run_json("eval of configs/default/model.avm");
+    snprintf(cmd, sizeof cmd, "cd %s && %s model eval --json %s/fresh.avm " DEFAULT_PAIRS, root,
+             bin, dir);
+    json_t *fresh_eval = run_json("eval of a fresh default model");
     if (ev && fresh_eval) {
         const char *lists[] = {"crf", "hmm"};
         double worst = fabs(online(ev) - online(fresh_eval));
@@ -101,14 +120,23 @@ static void check_default_model(const char *bin, const char *dir, const char *bv
             }
         CHECK(worst < 1e-9, "configs/default/model.avm is what the command in "
               "configs/default/PROVENANCE.md builds (figures differ by %g): rebuild it", worst);
+        /* On the ZEGGS takes prosody tells about the kinematics: the CRF is
+         * ahead of the remapped HMM at every window and of the blind CRF. */
+        for (int w = 0; w < 5; w++) {
+            double c = json_real_value(json_array_get(json_object_get(ev, "crf"), w));
+            double h = json_real_value(json_array_get(json_object_get(ev, "hmm"), w));
+            CHECK(c > h, "default model, W = %d: CRF %.3f ahead of the remapped HMM %.3f", w + 1,
+                  c, h);
+        }
+        double blind = json_real_value(json_object_get(ev, "blind"));
+        CHECK(online(ev) > blind + 0.1, "default model: prosody helps: CRF %.3f vs blind %.3f",
+              online(ev), blind);
     }
     json_decref(ev);
-    snprintf(c2, sizeof c2, "cd %s && %s model train --reproducible -o %s/fresh.avm --pair "
-             "../shared/data/cospeech/beat2_scott_0_1_1.bvh "
-             "../shared/data/cospeech/beat2_scott_0_1_1.wav 2>/dev/null && cmp -s %s "
-             "%s/fresh.avm && echo same bytes || echo bytes differ or no ../shared/data "
-             "beside the source root", root, bin, dir, def, dir);
-    av_test_run(c2, o2, sizeof o2);
+    json_decref(fresh_eval);
+    snprintf(cmd, sizeof cmd, "cmp -s %s %s/fresh.avm && echo same bytes || echo bytes differ",
+             def, dir);
+    av_test_run(cmd, o2, sizeof o2);
     printf("default model rebuilt from the source root: %s", o2);
 }
 
@@ -153,7 +181,7 @@ int main(void)
               "than one Gaussian: %.3f vs %.3f per step", online(ev), online(k1));
     json_decref(k1);
 
-    check_default_model(bin, dir, bvh, wav, ev);
+    check_default_model(bin, dir);
     json_decref(ev);
     json_decref(ev2);
     return av_test_end();

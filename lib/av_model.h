@@ -29,7 +29,7 @@
 #include "av_hash.h"
 #include "av_timegrid.h"
 
-#define AV_MODEL_VERSION 1
+#define AV_MODEL_VERSION 2 /* 2: prosody relative to the speaker (av_timegrid.h) */
 #define AV_MODEL_MAX_STATES 512
 #define AV_MODEL_MAX_CLUSTERS 512
 #define AV_MODEL_MAX_WINDOW 32

@@ -27,8 +27,14 @@
 #define LEVEL_ATTACK_S 0.2      /* the running level's rise time constant */
 #define DB_FLOOR -100.0         /* dB of digital silence */
 #define DB_CEIL 100.0           /* dB of samples gone mad */
+#define HISTORY 64              /* syllables behind the speaker's running medians */
 
 enum { SILENT, RISING, FALLING };
+
+typedef struct running_median {
+    float v[HISTORY];            /* a ring */
+    int n, next;
+} running_median;
 
 typedef struct hop_rec {
     float db;
@@ -75,12 +81,48 @@ struct av_prosody {
     float kernel[MAX_HALF + 1];
     double attack;               /* per-hop rise factor of the level */
     detector det;
+    running_median f0_ref;       /* log F0 of the latest voiced syllables */
+    double f0_median_hz;         /* their median (0: none yet) */
+    running_median level_ref;    /* dB of the latest syllables */
     av_pitch_tracker *tracker;   /* AV_F0_PCM */
     OpusDecoder *dec;            /* AV_F0_OPUS: in the same allocation */
     size_t bytes;
 };
 
 /* ==== Syllables ==== */
+
+static int cmp_float(const void *a, const void *b)
+{
+    float x = *(const float *)a, y = *(const float *)b;
+    return (x > y) - (x < y);
+}
+
+/* Adds v and returns the median of the latest HISTORY values. */
+static double median_add(running_median *m, double v)
+{
+    m->v[m->next] = (float)v;
+    m->next = (m->next + 1) % HISTORY;
+    if (m->n < HISTORY)
+        m->n++;
+    float sorted[HISTORY];
+    memcpy(sorted, m->v, (size_t)m->n * sizeof *sorted);
+    qsort(sorted, (size_t)m->n, sizeof *sorted, cmp_float);
+    int h = m->n / 2;
+    return m->n % 2 ? sorted[h] : 0.5 * (sorted[h - 1] + sorted[h]);
+}
+
+/* The speaker's references after this syllable (av_syllable.h): the
+ * medians of the latest syllables' intensity and voiced F0 (0 before the
+ * first voiced one). Medians, not the detector's running level: that one is
+ * held above a floor for syllable finding, and a quiet microphone sits on
+ * the floor. */
+static void references(av_prosody *p, av_syllable *s)
+{
+    s->level_db = median_add(&p->level_ref, s->intensity_db);
+    if (s->f0_hz > 0)
+        p->f0_median_hz = exp(median_add(&p->f0_ref, log(s->f0_hz)));
+    s->f0_ref_hz = p->f0_median_hz;
+}
 
 static void emit(av_prosody *p, long long a, const totals *ta, long long b,
                  const totals *tb, float right)
@@ -100,6 +142,7 @@ static void emit(av_prosody *p, long long a, const totals *ta, long long b,
     s.intensity_db = (tb->db - ta->db) / n;
     s.f0_hz = nv >= 2 && nv >= o->min_voiced_fraction * n
                   ? exp((tb->logf0 - ta->logf0) / nv) : NAN;
+    references(p, &s);
     p->on_syllable(p->user, &s);
 }
 

@@ -28,6 +28,10 @@
  * running estimate of the speaker's peak intensity (it rises towards louder
  * hops with a 0.2 s time constant and falls by level_decay_db_s), so it
  * follows the recording's level without a look at the whole recording.
+ * Each syllable also carries the speaker's references at its end: the
+ * median intensity of the latest 64 syllables (level_db) and the median F0
+ * of the latest 64 voiced ones (f0_ref_hz), this one included, so the
+ * inference layer sees prosody relative to the speaker (av_timegrid.h).
  * Per syllable: F̄0 = exp(mean log F0) over its voiced hops, NAN when fewer
  * than min_voiced_fraction of its hops (or fewer than 2) are voiced (then F0
  * is marginalised by the inference layer, never taken as zero); Ī = mean of
@@ -44,7 +48,7 @@
  * Determinism: everything happens per hop, so feeding a recording whole or in
  * chunks of any size gives identical syllables. av_prosody_flush() ends the
  * stream (a final partial hop is dropped) and emits the last syllable.
- * State: one allocation, ~3.8 KiB plus the Opus decoder (18 KiB; 21.6 KiB in
+ * State: one allocation, ~4.1 KiB plus the Opus decoder (18 KiB; 21.6 KiB in
  * all) or the tracker's span buffer (~3 KiB at 16 kHz); nothing grows with
  * the stream.
  */

@@ -136,7 +136,7 @@ double av_succ_switch(const av_succ *s, int a, int k, int b)
     const av_lib_segment *x = &s->lib->segments[a], *y = &s->lib->segments[b];
     double jump = s->p.w_pose * av_succ_pose_jump(s, a, k, b);
     if (k < s->nend[a] - 1)
-        return jump + s->p.interrupt_penalty;
+        return a == b ? INFINITY : jump + s->p.interrupt_penalty; /* no stutter (header) */
     double cost = 0;
     cost += x->next >= 0 ? av_succ_dseg(s, x->next, b) : jump + s->p.missing_neighbour;
     cost += y->prev >= 0 ? av_succ_dseg(s, a, y->prev) : jump + s->p.missing_neighbour;

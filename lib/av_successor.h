@@ -49,7 +49,12 @@ int av_succ_init(av_succ *s, const av_library *lib, const av_succ_params *p, av_
 void av_succ_free(av_succ *s);
 
 double av_succ_dseg(const av_succ *s, int a, int b);
-/* S(a, end point k, b) for switching into b (the last end point uses D_s-p). */
+/* S(a, end point k, b) for switching into b (the last end point uses D_s-p).
+ * A segment is never interrupted into its own start (INFINITY): in the
+ * paper's S a slow segment can do that for the price of a small pose jump,
+ * and the policy then restarts it again and again, a stutter no person
+ * makes (lib/README.md, "Departures"). Replaying it from its end is left to
+ * D_s-p as in the paper. */
 double av_succ_switch(const av_succ *s, int a, int k, int b);
 /* Mean joint distance (m) between end point k of a and the first frame of b. */
 double av_succ_pose_jump(const av_succ *s, int a, int k, int b);

@@ -13,6 +13,13 @@ typedef struct av_syllable {
     double f0_hz;         /* exp(mean log F0) over voiced hops; NAN when unvoiced */
     double intensity_db;  /* mean intensity over the syllable, dB */
     double length;        /* end - start, seconds */
+    /* The speaker's references when the syllable ended (the front-end's
+     * running estimates; lib/README.md, "Prosody per speaker"): the inference
+     * layer sees intensity relative to level_db and pitch relative to
+     * f0_ref_hz, so a model learned from some voices and microphones works
+     * for another. 0 (a syllable made by hand): none, the absolute scale. */
+    double level_db;      /* the median intensity of the latest syllables */
+    double f0_ref_hz;     /* the median F0 of the latest voiced syllables */
 } av_syllable;
 
 #endif

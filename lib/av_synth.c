@@ -104,6 +104,8 @@ int av_synth_online_ex(const av_model *m, const av_controller *ctl, const av_lib
                        av_error *err)
 {
     av_gesture_options go = AV_GESTURE_OPTIONS_DEFAULT;
+    if (o->gesture)
+        go = *o->gesture;
     go.look_ahead_s = o->look_ahead_s;
     go.pitch_from_opus = 0;
     go.rate = rate;
@@ -183,6 +185,29 @@ int av_synth_online_ex(const av_model *m, const av_controller *ctl, const av_lib
 
 /* ==== Rendering ==== */
 
+/* The client's blend (client-web/js/figures.js): from the pose held at the
+ * transition (frame from − 1) into the new motion over blend_s, weight
+ * rising linearly; angles by their shortest difference. */
+static void blend_in(av_bvh *out, long from, long to, double blend_s)
+{
+    int n = (int)lround(blend_s / out->frame_time);
+    const double *held = out->motion + (size_t)(from - 1) * out->nchannels;
+    for (int k = 0; k < n && from + k < to; k++) {
+        double w = (double)(k + 1) / (n + 1);
+        double *row = out->motion + (size_t)(from + k) * out->nchannels;
+        for (int j = 0; j < out->njoints; j++) {
+            const av_bvh_joint *jt = &out->joints[j];
+            for (int ch = 0; ch < jt->nchannels; ch++) {
+                int col = jt->first_channel + ch;
+                double d = row[col] - held[col];
+                if (jt->channel[ch] >= AV_CH_XROT)
+                    d = remainder(d, 360.0);
+                row[col] = held[col] + w * d;
+            }
+        }
+    }
+}
+
 int av_synth_render(const av_library *lib, const char *dir, const av_play *plays, int nplays,
                     av_bvh *out, av_error *err)
 {
@@ -227,10 +252,13 @@ int av_synth_render(const av_library *lib, const char *dir, const av_play *plays
                               lib->clips[c].name, clips[c].nchannels, out->nchannels);
             break;
         }
+        long from = f;
         for (int k = plays[p].first_frame; k <= plays[p].last_frame; k++, f++)
             memcpy(out->motion + f * out->nchannels,
                    clips[c].motion + (size_t)k * clips[c].nchannels,
                    (size_t)out->nchannels * sizeof(double));
+        if (from > 0)
+            blend_in(out, from, f, AV_SYNTH_BLEND_S);
     }
     out->nframes = (int)f;
     for (int c = 0; clips && c < lib->nclips; c++)

@@ -44,6 +44,8 @@ typedef struct av_synth_label {
 
 typedef struct av_synth_online_opts {
     double look_ahead_s;
+    const av_gesture_options *gesture; /* NULL: the defaults (look_ahead_s, the
+                                        * PCM tracker and the rate always apply) */
     const double *style;   /* av_controller_tone_count weights, or NULL */
     const av_synth_label *labels; /* sorted by t */
     int nlabels;
@@ -60,7 +62,12 @@ void av_synth_variety(const av_play *plays, int nplays, double step, double wind
                       av_variety *out);
 
 /* Frames of the plays, in order, from the library's clips (DIR/clips/...):
- * a BVH on the first clip's skeleton. Every clip must share that skeleton. */
+ * a BVH on the first clip's skeleton. Every clip must share that skeleton.
+ * Across each transition the pose held at the switch is blended into the
+ * new play over AV_SYNTH_BLEND_S, as the web client shows it (angles
+ * interpolated by their shortest difference), so the file is what a viewer
+ * sees and its hand speed has no one-frame jumps the client never shows. */
+#define AV_SYNTH_BLEND_S 0.2 /* client-web/js/figures.js BLEND_S */
 int av_synth_render(const av_library *lib, const char *library_dir, const av_play *plays,
                     int nplays, av_bvh *out, av_error *err);
 

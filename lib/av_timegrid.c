@@ -18,18 +18,21 @@ double av_grid_silence_db(const av_syllable *syl, int nsyl, const av_grid_option
 {
     if (!isnan(opt->silence_db))
         return opt->silence_db;
-    double lo = INFINITY;
-    for (int i = 0; i < nsyl; i++)
-        if (isfinite(syl[i].intensity_db) && syl[i].intensity_db < lo)
-            lo = syl[i].intensity_db;
+    double lo = INFINITY, x[AV_NX];
+    for (int i = 0; i < nsyl; i++) {
+        av_grid_syllable_x(&syl[i], x);
+        if (isfinite(x[AV_X_I]) && x[AV_X_I] < lo)
+            lo = x[AV_X_I];
+    }
     return isfinite(lo) ? lo - opt->silence_margin_db : NAN;
 }
 
 void av_grid_syllable_x(const av_syllable *syl, double x[AV_NX])
 {
     double len = syl->length > 0 ? syl->length : syl->end - syl->start;
-    x[AV_X_F0] = syl->f0_hz > 0 ? log(syl->f0_hz) : NAN;
-    x[AV_X_I] = syl->intensity_db;
+    double ref = syl->f0_ref_hz > 0 ? syl->f0_ref_hz : 1.0;
+    x[AV_X_F0] = syl->f0_hz > 0 ? log(syl->f0_hz / ref) : NAN;
+    x[AV_X_I] = syl->intensity_db - syl->level_db;
     x[AV_X_L] = log(len > MIN_LENGTH_S ? len : MIN_LENGTH_S);
 }
 

@@ -6,10 +6,12 @@
  *
  *   Y_t  the 6 normalised kinematic parameters of the motion segment
  *        covering that instant (av_library, one clip);
- *   x_t  the prosody features of the syllable covering it (av_syllable):
- *          x[AV_X_F0] = log F0 (F0 in Hz), NAN when unvoiced — NAN means
- *                       "missing": the GMM marginalises it (METHOD.md §3)
- *          x[AV_X_I]  = mean intensity, dB (the front-end's scale)
+ *   x_t  the prosody features of the syllable covering it (av_syllable),
+ *        relative to the speaker (its running references, av_syllable.h):
+ *          x[AV_X_F0] = log(F0 / the speaker's running median F0), NAN when
+ *                       unvoiced — NAN means "missing": the GMM
+ *                       marginalises it (METHOD.md §3)
+ *          x[AV_X_I]  = mean intensity − the speaker's running level, dB
  *          x[AV_X_L]  = log syllable length, seconds
  *        Logs because F0 and lengths are positive and skewed; the GMM then
  *        sees roughly symmetric clusters.
@@ -18,7 +20,7 @@
  * NAN), intensity `silence_db`, and length the log of the gap's length,
  * capped at `max_gap_s` (a long pause looks like any long pause). With
  * silence_db = NAN ("auto"), training resolves it once, as the quietest
- * training syllable minus `silence_margin_db`, and the model stores the
+ * training syllable (relative to its level) minus `silence_margin_db`, and the model stores the
  * number so that live input is mapped the same way. Online, a gap that is
  * still open has the length elapsed so far.
  */

@@ -68,6 +68,9 @@ test('gesture_switch', executable('test_gesture_switch', 'unit' / 'test_gesture_
 test('gesture_due', executable('test_gesture_due', 'unit' / 'test_gesture_due.c',
     include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
   suite : 'unit', env : test_env, depends : [default_controller])
+test('gesture_listens', executable('test_gesture_listens', 'unit' / 'test_gesture_listens.c',
+    include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
+  suite : 'unit', env : test_env, depends : [default_controller])
 # A server part that is pure computation: the queue behind a room's flush lanes.
 test('event_lanes', executable('test_event_lanes',
     ['unit' / 'test_event_lanes.c', meson.project_source_root() / 'server' / 'event_lanes.c'],

@@ -114,8 +114,8 @@ static double qf_silence_db(const qf_take *takes, int n, const av_grid_options *
     return db;
 }
 
-static int qf_train(const qf_take *train, int ntrain, const av_library *lib, av_model *m,
-                    av_error *err)
+static int qf_train(const qf_take *train, int ntrain, const av_library *lib, uint64_t seed,
+                    av_model *m, av_error *err)
 {
     memset(m, 0, sizeof *m);
     m->grid = (av_grid_options)AV_GRID_OPTIONS_DEFAULT;
@@ -128,9 +128,10 @@ static int qf_train(const qf_take *train, int ntrain, const av_library *lib, av_
     for (int i = 0; i < ntrain; i++)
         seq[i] = (av_train_seq){g[i].n, g[i].x, g[i].y};
     av_train_options to = AV_TRAIN_OPTIONS_DEFAULT;
-    to.K = 4;
-    to.C = 3;
+    to.K = getenv("QF_K") ? atoi(getenv("QF_K")) : 4; /* for tuning by hand */
+    to.C = getenv("QF_C") ? atoi(getenv("QF_C")) : 3;
     to.W = 4;
+    to.hmm.seed = to.gmm.seed = seed;
     if (rc == 0)
         rc = av_train_model(m, seq, ntrain, &to, NULL, NULL, err);
     if (rc == 0)
@@ -250,7 +251,8 @@ typedef struct qf_fold {
     char libdir[4200], gendir[4200];
 } qf_fold;
 
-static int qf_build(qf_fold *f, const qf_take *train, int ntrain, const char *dir, av_error *err)
+static int qf_build(qf_fold *f, const qf_take *train, int ntrain, const char *dir, uint64_t seed,
+                    av_error *err)
 {
     memset(f, 0, sizeof *f);
     snprintf(f->libdir, sizeof f->libdir, "%s/lib", dir);
@@ -258,9 +260,13 @@ static int qf_build(qf_fold *f, const qf_take *train, int ntrain, const char *di
     if (qf_library(train, ntrain, dir, NULL, "train", &f->lib, err) != 0 ||
         av_library_save(&f->lib, f->libdir, err) != 0)
         return qf_fail(err, "library");
-    if (qf_train(train, ntrain, &f->lib, &f->m, err) != 0)
+    if (qf_train(train, ntrain, &f->lib, seed, &f->m, err) != 0)
         return qf_fail(err, "training");
     av_succ_params sp = AV_SUCC_DEFAULTS;
+    if (getenv("QF_W_POSE")) /* for tuning by hand; the bench and test set none */
+        sp.w_pose = atof(getenv("QF_W_POSE"));
+    if (getenv("QF_P_INT"))
+        sp.interrupt_penalty = atof(getenv("QF_P_INT"));
     av_states st = av_model_state_space(&f->m);
     if (av_controller_build(&f->ctl, &f->lib, f->libdir, "", &f->m.norm, &st, "", &sp, NULL,
                             NULL, NULL, err) != 0)
@@ -320,20 +326,24 @@ static int qf_online(const qf_fold *f, const av_model *m, const av_controller *c
 {
     av_play *p;
     int np;
-    if (av_synth_online(m, ctl, lib, test->pcm, test->n, QF_RATE, QF_LOOK_AHEAD, &p, &np, err) != 0)
+    av_gesture_options go = AV_GESTURE_OPTIONS_DEFAULT;
+    av_synth_online_opts o = {.look_ahead_s = QF_LOOK_AHEAD, .gesture = &go};
+    if (av_synth_online_ex(m, ctl, lib, test->pcm, test->n, QF_RATE, &o, &p, &np, NULL, NULL,
+                           err) != 0)
         return -1;
     int rc = qf_measure_plays(lib, libdir, p, np, f->m.grid.dt, test, real, row, err);
     free(p);
     return rc;
 }
 
-static int qf_run(const qf_take *train, int ntrain, const qf_take *test, qf_result *out)
+static int qf_run(const qf_take *train, int ntrain, const qf_take *test, uint64_t seed,
+                  qf_result *out)
 {
     memset(out, 0, sizeof *out);
     av_error err;
     const char *dir = av_test_tmpdir();
     qf_fold f;
-    if (qf_build(&f, train, ntrain, dir, &err) != 0) {
+    if (qf_build(&f, train, ntrain, dir, seed, &err) != 0) {
         qf_free(&f);
         return -1;
     }
@@ -390,6 +400,47 @@ static int qf_run(const qf_take *train, int ntrain, const qf_take *test, qf_resu
         qf_fail(&err, "measuring");
     qf_free(&f);
     return rc;
+}
+
+/* The mean of n runs (the worst loop: the longest of any run). */
+static void qf_mean(const qf_result *r, int n, qf_result *out)
+{
+    *out = r[0];
+    for (int i = 0; i < QF_NROWS; i++) {
+        qf_row *o = &out->row[i];
+#define QF_AVG(field)                                  \
+        do {                                           \
+            double s_ = 0;                             \
+            for (int k = 0; k < n; k++)                \
+                s_ += r[k].row[i].field;               \
+            o->field = s_ / n;                         \
+        } while (0)
+        QF_AVG(c.r);
+        QF_AVG(c.null_mean);
+        QF_AVG(c.null_sd);
+        QF_AVG(c.z);
+        QF_AVG(v.distinct_share);
+        QF_AVG(v.worst_window_share);
+        QF_AVG(hellinger);
+        QF_AVG(jump_cm);
+#undef QF_AVG
+        for (int k = 0; k < n; k++)
+            if (r[k].row[i].v.loop_repeats > o->v.loop_repeats) {
+                o->v.loop_repeats = r[k].row[i].v.loop_repeats;
+                o->v.loop_period = r[k].row[i].v.loop_period;
+            }
+    }
+    for (int w = 0; w < AV_EVAL_MAXW; w++) {
+        double c = 0, h = 0;
+        for (int k = 0; k < n; k++)
+            c += r[k].fig4.crf[w], h += r[k].fig4.hmm[w];
+        out->fig4.crf[w] = c / n;
+        out->fig4.hmm[w] = h / n;
+    }
+    double b = 0;
+    for (int k = 0; k < n; k++)
+        b += r[k].fig4.blind;
+    out->fig4.blind = b / n;
 }
 
 /* ==== Takes ==== */

@@ -54,11 +54,41 @@ static void print_fold(const char *name, const qf_result *r)
     printf("\n%55s blind CRF %.3f\n", "", r->fig4.blind);
 }
 
+/* Each fold is trained with the HMM/GMM seeds 1, 101, 201 (the 16 restarts of each do not overlap): which EM optimum
+ * training lands in moves a 2-minute fold's figures by about 0.1, more
+ * than most choices we measure with them; the table shows their mean. */
+#define NSEEDS 3
+
+static void run_fold(const char *name, const qf_take *train, int ntrain, const qf_take *test)
+{
+    qf_result r[NSEEDS], mean;
+    for (int s = 0; s < NSEEDS; s++)
+        if (qf_run(train, ntrain, test, 1 + 100 * (uint64_t)s, &r[s]) != 0)
+            return;
+    qf_mean(r, NSEEDS, &mean);
+    print_fold(name, &mean);
+    if (getenv("QF_PER_SEED"))
+        for (int s = 0; s < NSEEDS; s++)
+            printf("  seed %d: online r %.3f, offline r %.3f, generated r %.3f\n", 100 * s + 1,
+                   r[s].row[QF_ONLINE].c.r, r[s].row[QF_OFFLINE].c.r, r[s].row[QF_GENERATED].c.r);
+}
+
 int main(void)
 {
     static const char *const zeggs[2] = {"cospeech/zeggs/001_Neutral_0_x_1_0",
                                          "cospeech/zeggs/003_Neutral_2_x_1_0"};
-    qf_take z[2], beat;
+    static const char *const mirrors[2] = {"cospeech/zeggs/001_Neutral_0_mirror_x_1_0",
+                                           "cospeech/zeggs/003_Neutral_2_mirror_x_1_0"};
+    qf_take z[2], zm[2], beat;
+    for (int i = 0; i < 2; i++) {
+        char rel[128], m[4096], s[4096];
+        snprintf(rel, sizeof rel, "%s.npy", mirrors[i]);
+        strcpy(m, av_test_data(rel));
+        snprintf(rel, sizeof rel, "%s.wav", i == 0 ? mirrors[i] : zeggs[i]); /* 003's mirror has 003's speech */
+        strcpy(s, av_test_data(rel));
+        if (qf_load(&zm[i], m, s) != 0)
+            return 1;
+    }
     for (int i = 0; i < 2; i++) {
         char rel[128], m[4096], s[4096];
         snprintf(rel, sizeof rel, "%s.npy", zeggs[i]);
@@ -78,20 +108,22 @@ int main(void)
            "overall and in the worst minute; loop: a cycle of P segments repeated Nx in a row "
            "(NxP)\n", QF_LOOK_AHEAD);
     for (int f = 0; f < 2; f++) {
-        qf_result r;
-        char name[64];
-        snprintf(name, sizeof name, "ZEGGS fold %d: train %.3s, test %.3s", f + 1,
-                 zeggs[f] + 15, zeggs[1 - f] + 15);
-        if (qf_run(&z[f], 1, &z[1 - f], &r) == 0)
-            print_fold(name, &r);
+        char name[96];
+        snprintf(name, sizeof name, "ZEGGS fold %d: train %.3s, test %.3s (mean of %d seeds)",
+                 f + 1, zeggs[f] + 15, zeggs[1 - f] + 15, NSEEDS);
+        run_fold(name, &z[f], 1, &z[1 - f]);
+        qf_take both[2] = {z[f], zm[f]};
+        snprintf(name, sizeof name, "ZEGGS fold %d with the mirror of %.3s as augmentation",
+                 f + 1, zeggs[f] + 15);
+        run_fold(name, both, 2, &z[1 - f]);
     }
     int q = beat.motion.nframes * 3 / 4;
     qf_take btrain, btest;
     qf_cut(&beat, 0, q, &btrain);
     qf_cut(&beat, q, beat.motion.nframes, &btest);
-    qf_result r;
-    if (qf_run(&btrain, 1, &btest, &r) == 0)
-        print_fold("BEAT2: first three quarters -> last quarter", &r);
+    run_fold("BEAT2: first three quarters -> last quarter", &btrain, 1, &btest);
+    qf_take_free(&zm[0]);
+    qf_take_free(&zm[1]);
     qf_take_free(&z[0]);
     qf_take_free(&z[1]);
     qf_take_free(&beat);

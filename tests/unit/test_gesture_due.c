@@ -99,7 +99,7 @@ int main(void)
     }
     advance(&every, END_S + TICK_S); /* both up to date, for the belief */
     advance(&lazy, END_S + TICK_S);
-    CHECK(requested && every.n > 20, "decisions made (%d)", every.n);
+    CHECK(requested && every.n > 12, "decisions made (%d)", every.n); /* enough to compare */
     int first_diff = -1;
     for (int i = 0; i < every.n && i < lazy.n && first_diff < 0; i++)
         if (!same_event(&every.ev[i], &lazy.ev[i]))

@@ -8,9 +8,9 @@
 static void test_prosody(void)
 {
     av_syllable syl[3] = {
-        {0.10, 0.30, 0.2, 200, 70, 0.20},
-        {0.30, 0.50, 0.4, NAN, 65, 0.20},
-        {0.80, 0.90, 0.85, 150, 72, 0.10},
+        {0.10, 0.30, 0.2, 200, 70, 0.20, 0, 0},
+        {0.30, 0.50, 0.4, NAN, 65, 0.20, 0, 0},
+        {0.80, 0.90, 0.85, 150, 72, 0.10, 0, 0},
     };
     av_grid_options opt = AV_GRID_OPTIONS_DEFAULT;
     double sil = av_grid_silence_db(syl, 3, &opt);
@@ -72,7 +72,7 @@ static void test_kinematics(void)
     CHECK(av_grid_kinematics(&lib, 0, &opt, 16, y, NULL, &err) != 0, "too many steps fail");
     CHECK_ERR(err.msg, "do not fit in clip 'c'");
     /* Both streams: n is the shorter one. */
-    av_syllable syl[1] = {{0.2, 0.4, 0.3, 120, 60, 0.2}};
+    av_syllable syl[1] = {{0.2, 0.4, 0.3, 120, 60, 0.2, 0, 0}};
     av_grid grid;
     CHECK(av_grid_build(&grid, &lib, 0, syl, 1, 0.5, 50, &opt, &err) == 0, "%s", err.msg);
     CHECK(grid.n == 7, "audio of 0.5 s limits the grid to 7 steps: %d", grid.n);

@@ -75,12 +75,16 @@ static int check_inputs(const av_pair *pairs, int npairs, const av_corpus_option
         return av_error_set(err, "corpus: holdout %g is not in [0, 1]", opt->holdout);
     if (!(opt->grid.dt > 0 && opt->grid.dt <= 1))
         return av_error_set(err, "corpus: step %g s is not in (0, 1]", opt->grid.dt);
+    int speech = 0;
     for (int i = 0; i < npairs; i++) {
         const char *files[2] = {pairs[i].motion, pairs[i].audio};
+        speech += pairs[i].audio != NULL;
         for (int k = 0; k < 2; k++) {
             struct stat st;
+            if (!files[k] && k == 1)
+                continue; /* a motion-only take */
             if (!files[k])
-                return av_error_set(err, "pair %d: no %s file", i + 1, k ? "audio" : "motion");
+                return av_error_set(err, "pair %d: no motion file", i + 1);
             if (stat(files[k], &st) != 0)
                 return av_error_set(err, "%s: %s", files[k], strerror(errno));
             if (!S_ISREG(st.st_mode))
@@ -88,6 +92,9 @@ static int check_inputs(const av_pair *pairs, int npairs, const av_corpus_option
                                     "recording)", files[k]);
         }
     }
+    if (speech == 0)
+        return av_error_set(err, "corpus: motion-only takes need at least one (motion, audio) "
+                            "pair beside them");
     return 0;
 }
 
@@ -147,6 +154,8 @@ static int resolve_silence(av_corpus *c, av_syllable *const *syl, const av_corpu
     double lo = INFINITY;
     for (int i = 0; i < c->npairs; i++) {
         const av_corpus_pair *p = &c->pairs[i];
+        if (!syl[i])
+            continue; /* motion only */
         double end = p->ntrain * opt->grid.dt;
         for (int s = 0; s < p->nsyllables; s++)
             if (syl[i][s].end <= end) {
@@ -161,11 +170,32 @@ static int resolve_silence(av_corpus *c, av_syllable *const *syl, const av_corpu
     return 0;
 }
 
+/* A motion-only take on the grid: y alone (x stays NULL). */
+static int motion_grid(av_grid *g, const av_library *lib, int clip, const av_grid_options *opt,
+                       av_error *err)
+{
+    const av_clip *c = &lib->clips[clip];
+    memset(g, 0, sizeof *g);
+    g->dt = opt->dt;
+    g->n = av_grid_steps(c->nframes * c->frame_time, opt->dt);
+    g->y = malloc((size_t)(g->n ? g->n : 1) * AV_NPARAMS * sizeof *g->y);
+    g->segment = malloc((size_t)(g->n ? g->n : 1) * sizeof *g->segment);
+    if (!g->y || !g->segment)
+        return av_error_set(err, "out of memory");
+    return av_grid_kinematics(lib, clip, opt, g->n, g->y, g->segment, err);
+}
+
 static int build_grids(av_corpus *c, const av_pair *pairs, av_syllable *const *syl,
                        const av_corpus_options *opt, av_error *err)
 {
     for (int i = 0; i < c->npairs; i++) {
         av_corpus_pair *p = &c->pairs[i];
+        if (!pairs[i].audio) {
+            if (motion_grid(&p->grid, &c->lib, i, &c->grid, err) != 0)
+                return av_error_prefix(err, "%s", pairs[i].motion);
+            p->ntrain = p->grid.n; /* all of it trains the HMM; nothing to evaluate on */
+            continue;
+        }
         if (av_grid_build(&p->grid, &c->lib, i, syl[i], p->nsyllables, p->audio_seconds,
                           c->grid.silence_db, &c->grid, err) != 0)
             return av_error_prefix(err, "%s + %s", pairs[i].motion, pairs[i].audio);
@@ -192,6 +222,10 @@ int av_corpus_load(av_corpus *c, const av_pair *pairs, int npairs,
         av_corpus_pair *p = &c->pairs[i];
         const av_clip *clip = &c->lib.clips[i];
         p->motion_seconds = clip->nframes * clip->frame_time;
+        if (!pairs[i].audio) {
+            p->audio_seconds = NAN;
+            continue;
+        }
         rc = av_corpus_syllables(pairs[i].audio, &opt->prosody, &syl[i], &p->nsyllables,
                                  &p->audio_seconds, err);
         if (rc == 0)
@@ -230,7 +264,8 @@ void av_corpus_free(av_corpus *c)
 
 static av_train_seq part(const av_grid *g, int from, int to)
 {
-    av_train_seq s = {to - from, g->x + (size_t)from * AV_NX, g->y + (size_t)from * AV_NPARAMS};
+    av_train_seq s = {to - from, g->x ? g->x + (size_t)from * AV_NX : NULL,
+                      g->y + (size_t)from * AV_NPARAMS};
     return s;
 }
 
@@ -247,7 +282,7 @@ int av_corpus_heldout_seqs(const av_corpus *c, av_train_seq *seqs)
 {
     int k = 0;
     for (int i = 0; i < c->npairs; i++)
-        if (c->pairs[i].ntrain < c->pairs[i].grid.n)
+        if (c->pairs[i].grid.x && c->pairs[i].ntrain < c->pairs[i].grid.n)
             seqs[k++] = part(&c->pairs[i].grid, c->pairs[i].ntrain, c->pairs[i].grid.n);
     return k;
 }

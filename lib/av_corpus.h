@@ -18,6 +18,11 @@
  * held-out part included: it is a fixed affine rescaling of Y, not a fit
  * that could favour one model over another in the evaluation.
  *
+ * A motion-only take (audio NULL) adds motion the kinematic HMM, which needs
+ * no speech, learns from (METHOD.md §5): its grid has y and no x, all of it
+ * in the training part; the prosody clusters and the CRF never see it, and
+ * evaluation skips it. At least one pair must have speech.
+ *
  * A pair whose motion and audio durations disagree by more than
  * max(1 s, mismatch_fraction × the longer) is rejected: the two files are
  * probably not of the same take.
@@ -36,8 +41,8 @@
 #include "av_train.h"
 
 typedef struct av_pair {
-    char *motion;  /* a BVH file */
-    char *audio;   /* a recording av_audio_file reads */
+    char *motion;  /* a motion file (BVH or ZEGGS .npy) */
+    char *audio;   /* a recording av_audio_file reads; NULL: a motion-only take */
 } av_pair;
 
 typedef struct av_corpus_options {

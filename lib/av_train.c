@@ -80,6 +80,8 @@ static int fit_gmm(av_model *m, const av_train_seq *seqs, int nseq, long N,
         return av_error_set(err, "training: out of memory for %ld steps", N);
     size_t off = 0;
     for (int s = 0; s < nseq; s++) {
+        if (!seqs[s].x)
+            continue;
         memcpy(x + off, seqs[s].x, (size_t)seqs[s].n * AV_NX * sizeof *x);
         off += (size_t)seqs[s].n * AV_NX;
     }
@@ -174,9 +176,22 @@ int av_train_model(av_model *m, const av_train_seq *seqs, int nseq,
                             "(0..%d), evaluation windows %d (0..%d)", opt->K,
                             AV_MODEL_MAX_STATES, opt->C, AV_MODEL_MAX_CLUSTERS, opt->W,
                             AV_MODEL_MAX_WINDOW, opt->eval_windows, AV_EVAL_MAXW);
-    long N = 0;
+    long N = 0; /* steps with speech */
+    int nspeech = 0;
     for (int s = 0; s < nseq; s++)
-        N += seqs[s].n;
+        if (seqs[s].x) {
+            N += seqs[s].n;
+            nspeech++;
+        }
+    if (nspeech == 0)
+        return av_error_set(err, "training: no sequence with speech");
+    /* The HMM learns from every sequence; the rest from those with speech. */
+    av_train_seq *speech = malloc((size_t)nspeech * sizeof *speech);
+    if (!speech)
+        return av_error_set(err, "training: out of memory");
+    for (int s = 0, k = 0; s < nseq; s++)
+        if (seqs[s].x)
+            speech[k++] = seqs[s];
     m->K = opt->K;
     m->C = opt->C;
     m->W = opt->W;
@@ -186,16 +201,17 @@ int av_train_model(av_model *m, const av_train_seq *seqs, int nseq,
     int rc = -1;
     if (progress)
         progress(ud, "prosody clusters", stage++, stages);
-    if (fit_gmm(m, seqs, nseq, N, opt, err) != 0)
+    if (fit_gmm(m, speech, nspeech, N, opt, err) != 0)
         goto done;
     if (progress)
         progress(ud, "kinematic HMM", stage++, stages);
-    if (fit_hmm(m, seqs, nseq, opt, err) != 0 || work_init(&w, seqs, nseq, m->K, m->C, err))
+    if (fit_hmm(m, seqs, nseq, opt, err) != 0 ||
+        work_init(&w, speech, nspeech, m->K, m->C, err))
         goto done;
-    for (int s = 0; s < nseq; s++)
-        if (av_model_phi(m, seqs[s].x, seqs[s].n, w.phi[s], err) != 0 ||
-            av_hmm_posteriors(&m->hmm, seqs[s].y, seqs[s].n, w.gamma[s], w.xi[s], NULL, NULL,
-                              err) != 0) {
+    for (int s = 0; s < nspeech; s++)
+        if (av_model_phi(m, speech[s].x, speech[s].n, w.phi[s], err) != 0 ||
+            av_hmm_posteriors(&m->hmm, speech[s].y, speech[s].n, w.gamma[s], w.xi[s], NULL,
+                              NULL, err) != 0) {
             av_error_prefix(err, "training sequence %d", s);
             goto done;
         }
@@ -203,7 +219,7 @@ int av_train_model(av_model *m, const av_train_seq *seqs, int nseq,
         goto done;
     stage = stages - 1;
     if (opt->eval_windows > 0 &&
-        av_remap_fit(&m->remap, m->K, m->C, opt->eval_windows, w.cs, nseq, m->gmm.weight,
+        av_remap_fit(&m->remap, m->K, m->C, opt->eval_windows, w.cs, nspeech, m->gmm.weight,
                      opt->remap_pseudo, err) != 0)
         goto done;
     m->info.train_steps = (int)N;
@@ -217,6 +233,7 @@ int av_train_model(av_model *m, const av_train_seq *seqs, int nseq,
     rc = 0;
 done:
     work_free(&w);
+    free(speech);
     return rc;
 }
 

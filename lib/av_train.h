@@ -18,7 +18,7 @@
 
 typedef struct av_train_seq {
     int n;
-    const double *x;   /* n × AV_NX */
+    const double *x;   /* n × AV_NX; NULL: motion only, for the HMM alone */
     const double *y;   /* n × AV_NPARAMS */
 } av_train_seq;
 

@@ -66,6 +66,14 @@ static int extract_pairs(const char *cmd, int *argc, char **argv, pair_list *pai
                 argv[out++] = argv[i++];
             break;
         }
+        if (strcmp(argv[i], "--motion") == 0) { /* a motion-only take */
+            if (i + 1 >= *argc || argv[i + 1][0] == '-')
+                return cli_usage_error(cmd, "--motion takes a file: MOTION.bvh|.npy");
+            if (pairs_push(pairs, argv[i + 1], NULL) != 0)
+                return cli_usage_error(cmd, "out of memory");
+            i++;
+            continue;
+        }
         if (strcmp(argv[i], "--pair") != 0) {
             argv[out++] = argv[i];
             continue;
@@ -156,6 +164,10 @@ static void train_usage(FILE *out)
         "pair is left out of training; `avatar model eval` measures on it. W, B (the\n"
         "parameters' normalisation) are fitted on all the motion and kept in MODEL.\n"
         "\n"
+        "MOTION is a BVH or a ZEGGS .npy. --motion adds a take without speech: the\n"
+        "kinematic HMM learns from it too (and W, B cover it); the prosody clusters\n"
+        "and the CRF learn from the pairs alone.\n"
+        "\n"
         "A manifest is {\"pairs\": [{\"motion\": \"a.bvh\", \"audio\": \"a.wav\"}, ...]} with\n"
         "paths relative to its directory, and optionally \"holdout\", \"states\",\n"
         "\"clusters\", \"window\", \"step\", \"seed\" (the command line wins).\n"
@@ -163,6 +175,7 @@ static void train_usage(FILE *out)
         "Options:\n"
         "  -o, --output MODEL     model file to write (required)\n"
         "  --pair MOTION AUDIO    a training pair (repeatable)\n"
+        "  --motion MOTION        a motion-only take for the kinematic HMM (repeatable)\n"
         "  --manifest FILE.json   the pairs (and settings) from a manifest\n"
         "  --states K             hidden states of the kinematic HMM (default %d)\n"
         "  --clusters C           prosody clusters (default %d)\n"
@@ -295,11 +308,17 @@ static av_train_options train_options(const train_args *a)
     return o;
 }
 
+/* The pairs first (motion, audio, ...: what `model eval` reads back), then
+ * the motion-only takes. */
 static int add_sources(av_model *m, const pair_list *pairs, av_error *err)
 {
     for (int i = 0; i < pairs->n; i++)
-        if (av_model_add_source(m, "motion", pairs->v[i].motion, err) != 0 ||
-            av_model_add_source(m, "audio", pairs->v[i].audio, err) != 0)
+        if (pairs->v[i].audio &&
+            (av_model_add_source(m, "motion", pairs->v[i].motion, err) != 0 ||
+             av_model_add_source(m, "audio", pairs->v[i].audio, err) != 0))
+            return -1;
+    for (int i = 0; i < pairs->n; i++)
+        if (!pairs->v[i].audio && av_model_add_source(m, "motion only", pairs->v[i].motion, err))
             return -1;
     return 0;
 }

@@ -35,6 +35,7 @@ unit_tests = {
   'timegrid' : [],
   'model' : [],
   'inference_realdata' : [],
+  'quality_realdata' : [],
   'proto' : [avproto_dep, opus_dep],
   'pitch' : [],
   'prosody' : [opus_dep],

@@ -53,7 +53,7 @@ typedef struct qf_take {
 #define QF_RATE 16000
 #define QF_LOOK_AHEAD 0.15 /* the daemon's default */
 
-static int qf_fail(av_error *err, const char *what)
+static inline int qf_fail(av_error *err, const char *what)
 {
     fprintf(stderr, "quality fold: %s: %s\n", what, err->msg);
     return -1;
@@ -61,7 +61,7 @@ static int qf_fail(av_error *err, const char *what)
 
 /* ==== Training ==== */
 
-static int qf_library(const qf_take *takes, int n, const char *dir, const av_norm *norm,
+static inline int qf_library(const qf_take *takes, int n, const char *dir, const av_norm *norm,
                       const char *tag, av_library *lib, av_error *err)
 {
     char paths[8][4200];
@@ -81,7 +81,7 @@ static int qf_library(const qf_take *takes, int n, const char *dir, const av_nor
 }
 
 /* The grids of takes[i] against clip i of lib, silence at silence_db. */
-static int qf_grids(const qf_take *takes, int n, const av_library *lib, double silence_db,
+static inline int qf_grids(const qf_take *takes, int n, const av_library *lib, double silence_db,
                     const av_grid_options *go, av_grid *g, av_error *err)
 {
     for (int i = 0; i < n; i++) {
@@ -98,7 +98,7 @@ static int qf_grids(const qf_take *takes, int n, const av_library *lib, double s
     return 0;
 }
 
-static double qf_silence_db(const qf_take *takes, int n, const av_grid_options *go)
+static inline double qf_silence_db(const qf_take *takes, int n, const av_grid_options *go)
 {
     double db = INFINITY;
     for (int i = 0; i < n; i++) {
@@ -114,7 +114,7 @@ static double qf_silence_db(const qf_take *takes, int n, const av_grid_options *
     return db;
 }
 
-static int qf_train(const qf_take *train, int ntrain, const av_library *lib, uint64_t seed,
+static inline int qf_train(const qf_take *train, int ntrain, const av_library *lib, uint64_t seed,
                     av_model *m, av_error *err)
 {
     memset(m, 0, sizeof *m);
@@ -145,7 +145,7 @@ static int qf_train(const qf_take *train, int ntrain, const av_library *lib, uin
 
 /* Random selection with the same smoothness cost: at each end point the next
  * choice is drawn with probability ∝ exp(−S) (continuing: S = 0). */
-static int qf_random_plays(const av_controller *ctl, const av_succ *succ, const av_library *lib,
+static inline int qf_random_plays(const av_controller *ctl, const av_succ *succ, const av_library *lib,
                            double seconds, double step, av_play **out)
 {
     unsigned long r = 12345;
@@ -184,7 +184,7 @@ static int qf_random_plays(const av_controller *ctl, const av_succ *succ, const 
 }
 
 /* Hand speed of the real test motion, for the Hellinger distances. */
-static int qf_stats(const av_bvh *b, av_motion_stats *st, double *max_jump_m, av_error *err)
+static inline int qf_stats(const av_bvh *b, av_motion_stats *st, double *max_jump_m, av_error *err)
 {
     av_traj t;
     if (av_traj_compute(b, NULL, "motion", &t, err) != 0)
@@ -196,7 +196,7 @@ static int qf_stats(const av_bvh *b, av_motion_stats *st, double *max_jump_m, av
 }
 
 /* The largest hand jump where one play hands over to the next. */
-static double qf_transition_jump(const av_bvh *anim, const av_play *plays, int np)
+static inline double qf_transition_jump(const av_bvh *anim, const av_play *plays, int np)
 {
     av_traj t;
     av_error err;
@@ -220,7 +220,7 @@ static double qf_transition_jump(const av_bvh *anim, const av_play *plays, int n
     return 100 * worst;
 }
 
-static int qf_measure_plays(const av_library *lib, const char *libdir, const av_play *plays,
+static inline int qf_measure_plays(const av_library *lib, const char *libdir, const av_play *plays,
                             int np, double step, const qf_take *test,
                             const av_motion_stats *real, qf_row *row, av_error *err)
 {
@@ -251,7 +251,7 @@ typedef struct qf_fold {
     char libdir[4200], gendir[4200];
 } qf_fold;
 
-static int qf_build(qf_fold *f, const qf_take *train, int ntrain, const char *dir, uint64_t seed,
+static inline int qf_build(qf_fold *f, const qf_take *train, int ntrain, const char *dir, uint64_t seed,
                     av_error *err)
 {
     memset(f, 0, sizeof *f);
@@ -292,7 +292,7 @@ static int qf_build(qf_fold *f, const qf_take *train, int ntrain, const char *di
     return 0;
 }
 
-static void qf_free(qf_fold *f)
+static inline void qf_free(qf_fold *f)
 {
     av_controller_free(&f->ctl);
     av_controller_free(&f->ctl_paper);
@@ -303,7 +303,7 @@ static void qf_free(qf_fold *f)
 }
 
 /* Fig. 4 on the test take: its motion on the training norm, its speech. */
-static int qf_fig4(qf_fold *f, const qf_take *test, const char *dir, av_eval_result *res,
+static inline int qf_fig4(qf_fold *f, const qf_take *test, const char *dir, av_eval_result *res,
                    av_error *err)
 {
     av_library tl;
@@ -320,7 +320,7 @@ static int qf_fig4(qf_fold *f, const qf_take *test, const char *dir, av_eval_res
     return rc;
 }
 
-static int qf_online(const qf_fold *f, const av_model *m, const av_controller *ctl,
+static inline int qf_online(const qf_fold *f, const av_model *m, const av_controller *ctl,
                      const av_library *lib, const char *libdir, const qf_take *test,
                      const av_motion_stats *real, qf_row *row, av_error *err)
 {
@@ -336,7 +336,7 @@ static int qf_online(const qf_fold *f, const av_model *m, const av_controller *c
     return rc;
 }
 
-static int qf_run(const qf_take *train, int ntrain, const qf_take *test, uint64_t seed,
+static inline int qf_run(const qf_take *train, int ntrain, const qf_take *test, uint64_t seed,
                   qf_result *out)
 {
     memset(out, 0, sizeof *out);
@@ -403,7 +403,7 @@ static int qf_run(const qf_take *train, int ntrain, const qf_take *test, uint64_
 }
 
 /* The mean of n runs (the worst loop: the longest of any run). */
-static void qf_mean(const qf_result *r, int n, qf_result *out)
+static inline void qf_mean(const qf_result *r, int n, qf_result *out)
 {
     *out = r[0];
     for (int i = 0; i < QF_NROWS; i++) {
@@ -445,7 +445,7 @@ static void qf_mean(const qf_result *r, int n, qf_result *out)
 
 /* ==== Takes ==== */
 
-static int qf_load(qf_take *t, const char *motion, const char *speech)
+static inline int qf_load(qf_take *t, const char *motion, const char *speech)
 {
     av_error err;
     int rate;
@@ -457,7 +457,7 @@ static int qf_load(qf_take *t, const char *motion, const char *speech)
 }
 
 /* Frames [from, to) of a take and the speech under them. */
-static void qf_cut(const qf_take *src, int from, int to, qf_take *out)
+static inline void qf_cut(const qf_take *src, int from, int to, qf_take *out)
 {
     memset(out, 0, sizeof *out);
     out->motion = src->motion;
@@ -471,7 +471,7 @@ static void qf_cut(const qf_take *src, int from, int to, qf_take *out)
     out->n = b > a ? b - a : 0;
 }
 
-static void qf_take_free(qf_take *t)
+static inline void qf_take_free(qf_take *t)
 {
     av_bvh_free(&t->motion);
     free(t->pcm);

@@ -87,7 +87,10 @@ static void check_sources(json_t *info, const char *bvh, const char *wav)
     "--pair ../shared/data/cospeech/zeggs/003_Neutral_2_x_1_0.npy "                 \
     "../shared/data/cospeech/zeggs/003_Neutral_2_x_1_0.wav "                        \
     "--pair ../shared/data/cospeech/beat2_scott_0_1_1.bvh "                         \
-    "../shared/data/cospeech/beat2_scott_0_1_1.wav"
+    "../shared/data/cospeech/beat2_scott_0_1_1.wav "                                \
+    "--motion ../shared/data/cospeech/zeggs/motion_only/002_Neutral_1_x_1_0.npy "   \
+    "--motion ../shared/data/cospeech/zeggs/motion_only/002_Neutral_1_mirror_x_1_0.npy " \
+    "--motion ../shared/data/cospeech/zeggs/motion_only/004_Neutral_3_mirror_x_1_0.npy"
 
 static void check_default_model(const char *bin, const char *dir)
 {

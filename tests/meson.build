@@ -137,6 +137,9 @@ if node.found()
   test('proto_js', node,
     args : ['--test', files('js' / 'test_proto.mjs')],
     suite : 'unit', timeout : 120)
+  test('coupling_js', node,
+    args : ['--test', files('js' / 'test_coupling.mjs')],
+    suite : 'unit', timeout : 60)
 endif
 
 # Browser: the web client (client-web/) in Debian's chromium, driven by

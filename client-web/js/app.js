@@ -10,6 +10,7 @@ import { gestureMessage, styleMessage } from '../avatar-proto.js';
 import { Connection } from './connection.js';
 import { loadLibrary } from './library.js';
 import { Stage } from './figures.js';
+import { Coupling } from './coupling.js';
 import { Talker, talkUnsupported } from './talk.js';
 import { Hearer } from './hear.js';
 
@@ -86,6 +87,7 @@ function addAvatar(info) {
     a.pending.push({ segment: info.segment, frame: info.frame, start: info.start_time });
   avatars.set(a.id, a);
   a.row = panelRow(a);
+  a.coupling = new Coupling();
   a.label = document.createElement('div');
   a.label.className = 'label';
   a.label.textContent = a.name;
@@ -182,8 +184,41 @@ function panelRow(a) {
   belief.className = 'belief';
   belief.title = 'belief over hidden states';
   row.append(belief);
+  const plot = document.createElement('canvas');
+  plot.className = 'coupling';
+  plot.width = 236;
+  plot.height = 48;
+  plot.title = 'hand speed (blue) against speech level (orange), the last 10 s';
+  const r = document.createElement('div');
+  r.className = 'coupling-r';
+  row.append(plot, r);
   ui.panel.append(row);
   return row;
+}
+
+// The last seconds of hand speed against speech level, each scaled to its
+// own range, and their correlation (coupling.js).
+function drawCoupling(a, now) {
+  const canvas = a.row.querySelector('canvas.coupling'), ctx = canvas.getContext('2d');
+  const g = a.coupling.grid(now / 1e6);
+  ctx.clearRect(0, 0, canvas.width, canvas.height);
+  const line = (v, color) => {
+    const xs = v.filter((x) => x !== null);
+    if (xs.length < 2) return;
+    const lo = Math.min(...xs), hi = Math.max(...xs), span = hi - lo || 1;
+    ctx.strokeStyle = color;
+    ctx.beginPath();
+    v.forEach((x, i) => {
+      if (x === null) return;
+      const px = (i / (v.length - 1)) * canvas.width, py = canvas.height - 2 - ((x - lo) / span) * (canvas.height - 4);
+      ctx.lineTo(px, py);
+    });
+    ctx.stroke();
+  };
+  line(g.level, '#f59e0b');
+  line(g.speed, '#3b82f6');
+  const r = a.coupling.r(now / 1e6);
+  a.row.querySelector('.coupling-r').textContent = r === null ? 'hands vs voice: —' : `hands vs voice: r ${r.toFixed(2)}`;
 }
 
 function setBar(el, frac, text) {
@@ -192,6 +227,7 @@ function setBar(el, frac, text) {
 }
 
 function showTelemetry(a, t) {
+  a.coupling.addLevel(conn.clock.now() / 1e6, t.intensity);
   setBar(a.row.querySelector('.pitch'), t.pitch / 400, t.pitch > 0 ? `${t.pitch.toFixed(0)} Hz` : '—');
   setBar(a.row.querySelector('.intensity'), (t.intensity - 20) / 70, `${t.intensity.toFixed(0)} dB`);
   const b = a.row.querySelector('.belief');
@@ -258,6 +294,9 @@ function frame() {
   const now = conn.clock.now();
   stage.render(now);
   for (const a of avatars.values()) {
+    const v = a.fig?.handSpeed(now);
+    if (v !== null && v !== undefined) a.coupling.addSpeed(now / 1e6, v);
+    if (now - (a.drawnAt ?? 0) > 100e3) { drawCoupling(a, now); a.drawnAt = now; }
     const p = a.fig && stage.screenPos(a.fig);
     a.label.hidden = !p;
     if (p) a.label.style.transform = `translate(${p.x}px, ${p.y}px) translate(-50%, -100%)`;
@@ -270,7 +309,9 @@ window.avatarClient = {
   joined: () => !!conn.welcome,
   role: () => conn.welcome?.role ?? null,
   avatars: () => [...avatars.values()].map((a) => ({ id: a.id, name: a.name, speaking: !!a.speaking,
-    figure: !!a.fig, transitions: a.fig?.transitions ?? 0, pose: a.fig?.poseSignature() ?? null })),
+    figure: !!a.fig, transitions: a.fig?.transitions ?? 0, pose: a.fig?.poseSignature() ?? null,
+    coupling: { speeds: a.coupling.speed.length, levels: a.coupling.level.length,
+      r: a.coupling.r(conn.clock.now() / 1e6) } })),
   stats: () => ({ ...stats, sent: talker?.sent ?? 0, ended: !!talker?.ended, played: hearer.played }),
 };
 

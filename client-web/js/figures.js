@@ -89,6 +89,16 @@ export class Stage {
   }
 }
 
+// The two hands by name, as lib/av_trajectory.c finds them (Hand_L,
+// LeftHand, L_Wrist, l_hand, ...), or null.
+function findHands(bones) {
+  const norm = (n) => n.toLowerCase().replace(/[^a-z0-9]/g, '');
+  const pick = (aliases) => [...bones.values()].find((b) => aliases.some((a) => norm(b.name).endsWith(a)));
+  const l = pick(['handl', 'lefthand', 'lwrist', 'lhand', 'leftwrist']);
+  const r = pick(['handr', 'righthand', 'rwrist', 'rhand', 'rightwrist']);
+  return l && r ? [l, r] : null;
+}
+
 const PALETTE = [0x3b6ea5, 0xa5523b, 0x4f8a3b, 0x8a3b8a, 0xa58a3b, 0x3b8a8a];
 
 class Figure {
@@ -183,7 +193,7 @@ class Figure {
         bone.quaternion.slerpQuaternions(qa, qb, a);
       }
       const p = clip.positions.get(name);
-      if (p && bone === this.root) {
+      if (p) { /* the root's travel, and joints whose bone slides (ZEGGS shoulders) */
         bone.position.set(p[f0 * 3] + (p[f1 * 3] - p[f0 * 3]) * a,
           p[f0 * 3 + 1] + (p[f1 * 3 + 1] - p[f0 * 3 + 1]) * a,
           p[f0 * 3 + 2] + (p[f1 * 3 + 2] - p[f0 * 3 + 2]) * a);
@@ -194,6 +204,27 @@ class Figure {
         bone.position.lerpVectors(prev[1], bone.position, w);
       }
     }
+  }
+
+  // The hands' mean speed (m/s) since the last call, the root's horizontal
+  // travel taken out (as av_coupling.h measures it); null on the first call
+  // or without two hands.
+  handSpeed(now) {
+    if (this.hands === undefined) this.hands = findHands(this.bones);
+    if (!this.hands) return null;
+    this.group.updateMatrixWorld(true);
+    const root = new THREE.Vector3(), cur = [];
+    this.root.getWorldPosition(root);
+    for (const h of this.hands) {
+      const p = new THREE.Vector3();
+      h.getWorldPosition(p);
+      cur.push(p.sub(new THREE.Vector3(root.x, 0, root.z)));
+    }
+    const prev = this.lastHands, dt = (now - (this.lastHandsAt ?? now)) / 1e6;
+    this.lastHands = cur;
+    this.lastHandsAt = now;
+    if (!prev || !(dt > 0)) return null;
+    return (cur[0].distanceTo(prev[0]) + cur[1].distanceTo(prev[1])) / 2 / dt;
   }
 
   // A number that changes whenever the pose does (for tests and the panel).

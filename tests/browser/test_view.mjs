@@ -51,6 +51,12 @@ test('the page joins, renders a talking avatar, and its pose follows the events'
     assert.ok(poses[11].transitions > poses[0].transitions, 'no new event played in 6 s');
     const stats = await page.evaluate(() => avatarClient.stats());
     assert.ok(stats.events > 0 && stats.telemetry > 0, JSON.stringify(stats));
+    // The side panel plots Ada's hand speed against her speech level, with r.
+    const c = poses[11].coupling;
+    assert.ok(c.speeds > 100 && c.levels > 10 && c.r !== null && Math.abs(c.r) <= 1,
+      `coupling panel: ${JSON.stringify(c)}`);
+    const caption = await page.locator('.avatar .coupling-r').first().textContent();
+    assert.match(caption, /hands vs voice: r -?\d\.\d\d/);
     const m = await metrics(daemon.port);
     assert.ok(m.avatar_decisions_total > 0);
     assert.deepEqual(errors, [], 'console errors');

@@ -24,3 +24,13 @@ default_controller = custom_target('default_controller',
   command : [avatar_exe, 'controller', 'build', '-o', '@OUTPUT@', '--model', '@INPUT0@',
              '--library', default_library_dir, '--gestures', 'all', '--tones', '@INPUT1@'],
   build_by_default : true)
+
+# The reference config (avatard.json.in: every key, documented in README.md)
+# with its paths filled in for this checkout: build/configs/avatard.json runs
+# from any build directory (tests/integration/test_daemon_http.c starts it).
+configure_file(input : 'avatard.json.in', output : 'avatard.json',
+  configuration : {
+    'WEB_ROOT' : meson.project_source_root() / 'client-web',
+    'DEFAULT_CONTROLLER' : default_controller.full_path(),
+    'DEFAULT_MODEL' : default_model,
+  })

@@ -3,10 +3,13 @@
 // line it prints), Debian's chromium driven by playwright-core, /metrics.
 //
 // Missing prerequisites skip (exit 77, which meson reports as skipped) unless
-// CI=true, where they fail: the real data (../shared/data), the npm packages
-// (`npm ci` in tests/browser and client-web, done by setup.sh) and chromium.
+// CI=true, where they fail: the real speech (pocketsphinx-testdata, joined
+// into the build by tests/speech/make_speech.py), the npm packages (`npm ci`
+// in tests/browser and client-web, done by setup.sh) and chromium. Every
+// process a test starts here is killed when the test's process exits, however
+// it exits (a skip, a failed assertion), so none is left holding meson's pipe.
 import { spawn } from 'node:child_process';
-import { existsSync, mkdirSync, rmSync, writeFileSync } from 'node:fs';
+import { existsSync, mkdirSync, rmSync, statSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 
 const env = process.env;
@@ -24,10 +27,24 @@ export function skipOrFail(why) {
   process.exit(77);
 }
 
-export function requireData(rel) {
-  const p = join(env.AVATAR_SHARED_DATA || join(SOURCE, '..', 'shared', 'data'), rel);
-  if (!existsSync(p)) skipOrFail(`real data ${p} is missing`);
+// The real speech recording (16 kHz PCM16 WAV: Chromium's fake microphone plays it).
+export function speechWav() {
+  const p = env.AVATAR_SPEECH_WAV;
+  if (!p || !existsSync(p) || statSync(p).size === 0)
+    skipOrFail('no real speech: pocketsphinx-testdata is missing (apt-get install pocketsphinx-testdata)');
   return p;
+}
+
+// Children started through spawnOwned(): killed (SIGKILL) on exit.
+const children = new Set();
+process.on('exit', () => {
+  for (const c of children) if (c.exitCode === null && c.signalCode === null) c.kill('SIGKILL');
+});
+function spawnOwned(bin, args, opts) {
+  const child = spawn(bin, args, opts);
+  children.add(child);
+  child.on('exit', () => children.delete(child));
+  return child;
 }
 
 export async function playwright() {
@@ -85,7 +102,8 @@ export async function startDaemon() {
     port: 0, web_root: join(SOURCE, 'client-web'),
     rooms: { lobby: { controller: env.AVATAR_FIXTURE_CONTROLLER, model: env.AVATAR_FIXTURE_MODEL } },
   }));
-  const child = spawn(join(env.AVATAR_BIN, 'avatard'), ['--config', config, '--port', '0'],
+  await playwright(); // skip before starting anything when the browser side is missing
+  const child = spawnOwned(join(env.AVATAR_BIN, 'avatard'), ['--config', config, '--port', '0'],
     { stdio: ['ignore', 'pipe', 'inherit'] });
   const m = await waitOutput(child, /serving (http:\/\/127\.0\.0\.1:(\d+)\/)/, 20000, 'avatard');
   return {
@@ -101,7 +119,7 @@ export async function startDaemon() {
 // The headless speaker (speaker.c): a real voice for an avatar.
 export async function startSpeaker(port, name, wav, seconds) {
   const bin = join(env.AVATAR_BUILD_ROOT, 'tests', 'browser_speaker');
-  const child = spawn(bin, [String(port), 'lobby', name, wav, String(seconds)],
+  const child = spawnOwned(bin, [String(port), 'lobby', name, wav, String(seconds)],
     { stdio: ['ignore', 'pipe', 'inherit'] });
   await waitOutput(child, /speaker: joined/, 15000, 'speaker');
   return { stop: () => { if (child.exitCode === null) child.kill('SIGTERM'); } };

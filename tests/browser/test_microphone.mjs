@@ -8,9 +8,9 @@
 // daemon send an event flagged REQUESTED (seen on the page's own socket).
 import test from 'node:test';
 import assert from 'node:assert/strict';
-import { launch, metrics, requireData, startDaemon, until, watchErrors } from './harness.mjs';
+import { launch, metrics, speechWav, startDaemon, until, watchErrors } from './harness.mjs';
 
-const wav = requireData('speech/ami/trn00.wav');
+const wav = speechWav();
 
 test('Talk sends the microphone as Opus, and the daemon decides from it', async () => {
   const daemon = await startDaemon();

@@ -1,15 +1,15 @@
 // test_view: the page at / in real Chromium against the real daemon: it
 // loads with no console errors, joins the lobby, and when a headless speaker
-// talks (real AMI speech), renders that avatar as a figure (the stage's
+// talks (real speech, LibriVox), renders that avatar as a figure (the stage's
 // pixels change where it stands; a screenshot is kept under the build
 // folder) whose pose changes over time as the daemon's events arrive.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import { join } from 'node:path';
-import { TMP, launch, metrics, requireData, stagePixels, startDaemon, startSpeaker, until,
+import { TMP, launch, metrics, speechWav, stagePixels, startDaemon, startSpeaker, until,
   variance, watchErrors } from './harness.mjs';
 
-const wav = requireData('speech/ami/trn00.wav');
+const wav = speechWav();
 
 test('the page joins, renders a talking avatar, and its pose follows the events', async () => {
   const daemon = await startDaemon();

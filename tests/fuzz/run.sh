@@ -90,7 +90,7 @@ item []:
 TG
 corpus[rttm]=$(seed rttm "$data"/speech/ami/*.rttm); maxlen[rttm]=8192
 corpus[prosody_opus]=$(seed prosody_opus); maxlen[prosody_opus]=4096
-corpus[config]=$(seed config "$src/configs/avatard.json"); maxlen[config]=8192
+corpus[config]=$(seed config "$src/configs/avatard.json.in"); maxlen[config]=8192
 status=0
 printf '%-14s %14s %10s  %s\n' harness executions exec/s result
 if [ -n "${FUZZ_RUNS:-}" ]; then limit=(-runs="$FUZZ_RUNS"); else limit=(-max_total_time="$secs"); fi

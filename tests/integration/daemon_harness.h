@@ -3,7 +3,9 @@
  *
  * The daemon is started with --port 0 (any free port) and the port is read
  * from the line it prints ("serving http://127.0.0.1:PORT/"). Every wait is
- * bounded, so a hung daemon fails the test instead of hanging it.
+ * bounded, so a hung daemon fails the test instead of hanging it, and every
+ * process a test starts dies with the test (harness_die_with_parent), so a
+ * test that skips, fails or crashes midway leaves none behind.
  */
 #ifndef DAEMON_HARNESS_H
 #define DAEMON_HARNESS_H
@@ -18,6 +20,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -59,6 +62,15 @@ static inline int read_until(int fd, char *buf, size_t cap, const char *needle, 
     return 0;
 }
 
+/* In a forked child before exec: SIGKILL when the test process ends, however
+ * it ends (a skip's exit, a failed CHECK's return, a crash, meson's timeout). */
+static inline void harness_die_with_parent(pid_t parent)
+{
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (getppid() != parent) /* the test ended before prctl */
+        _exit(1);
+}
+
 /* A file meson builds for the tests ($AVATAR_FIXTURE_CONTROLLER, ...), or exits failing. */
 static inline const char *daemon_fixture(const char *var)
 {
@@ -79,8 +91,10 @@ static inline int daemon_start(daemon_proc *d, const char *const *extra)
     int out[2], errp[2];
     if (pipe(out) || pipe(errp))
         return -1;
+    pid_t parent = getpid();
     d->pid = fork();
     if (d->pid == 0) {
+        harness_die_with_parent(parent);
         dup2(out[1], 1);
         dup2(errp[1], 2);
         close(out[0]);

@@ -5,10 +5,13 @@
  * a rename. */
 #include "av_test.h"
 #include "cli_run.h"
+#include "speech_fixture.h"
 #include "av_controller.h"
 #include "av_model.h"
 
+#include <dirent.h>
 #include <signal.h>
+#include <sndfile.h>
 #include <time.h>
 
 static double now_s(void)
@@ -35,8 +38,63 @@ static void run_and_kill(const char *cmd, double after)
     waitpid(pid, &st, 0);
 }
 
+/* A take to train on without the real data: the generated library's clips
+ * (the .bvh files in srcdir, one skeleton) joined end to end until they last `seconds`
+ * (the speech's length). Returns 0, or -1 with the reason on stderr. */
+static int write_take(const char *srcdir, double seconds, const char *out)
+{
+    struct dirent **names;
+    int n = scandir(srcdir, &names, NULL, alphasort);
+    FILE *o = fopen(out, "w");
+    char path[4400], line[1 << 14];
+    int frames = 0, want = 0, header = 0;
+    double ft = 0;
+    for (int i = 0; i < n; i++) {
+        size_t len = strlen(names[i]->d_name);
+        if (o && len > 4 && strcmp(names[i]->d_name + len - 4, ".bvh") == 0 && (!want || frames < want)) {
+            snprintf(path, sizeof path, "%s/%s", srcdir, names[i]->d_name);
+            FILE *f = fopen(path, "r");
+            int in_motion = 0;
+            while (f && fgets(line, sizeof line, f) && (!want || frames < want)) {
+                if (sscanf(line, "Frame Time: %lf", &ft) == 1) {
+                    in_motion = 1;
+                    want = (int)(seconds / ft + 0.5);
+                    if (!header++)
+                        fprintf(o, "Frames: %d\nFrame Time: %s", want, line + 12);
+                } else if (in_motion) {
+                    fputs(line, o);
+                    frames++;
+                } else if (!header && strncmp(line, "Frames:", 7) != 0) {
+                    fputs(line, o);
+                }
+            }
+            if (f)
+                fclose(f);
+        }
+        free(names[i]);
+    }
+    if (n >= 0)
+        free(names);
+    if (!o || fclose(o) != 0 || frames < want || !want) {
+        fprintf(stderr, "%s: %d of %d frames from %s\n", out, frames, want, srcdir);
+        return -1;
+    }
+    return 0;
+}
+
+static double wav_seconds(const char *path)
+{
+    SF_INFO info = {0};
+    SNDFILE *f = sf_open(path, SFM_READ, &info);
+    if (!f)
+        return 0;
+    sf_close(f);
+    return (double)info.frames / info.samplerate;
+}
+
 int main(void)
 {
+    const char *wav = speech_wav();
     const char *dir = av_test_tmpdir();
     const char *model = getenv("AVATAR_FIXTURE_MODEL");
     char lib[4200], ctl[4200], cmd[16384], out[8192];
@@ -75,11 +133,15 @@ int main(void)
     CHECK(intact == tries, "after %d builds killed at 10-90%% of their %.2f s, the controller "
           "loads every time (%d)", tries, full, intact);
 
-    /* The same for a model, killed while it trains (no previous file). */
-    const char *bvh = av_test_data("cospeech/beat2_scott_0_1_1.bvh");
-    char bvhc[4200];
-    snprintf(bvhc, sizeof bvhc, "%s", bvh);
-    const char *wav = av_test_data("cospeech/beat2_scott_0_1_1.wav");
+    /* The same for a model, killed while it trains (no previous file), on the
+     * generated motion paired with the real speech. */
+    char bvhc[4200], src[4300];
+    snprintf(bvhc, sizeof bvhc, "%s/take.bvh", dir);
+    snprintf(src, sizeof src, "%s/src", lib);
+    if (write_take(src, wav_seconds(wav), bvhc) != 0) {
+        CHECK(0, "a take from the generated clips");
+        return av_test_end();
+    }
     char m2[4200];
     snprintf(m2, sizeof m2, "%s/m.avm", dir);
     snprintf(cmd, sizeof cmd, "exec %s model train -o %s --restarts 40 --pair %s %s 2>/dev/null",

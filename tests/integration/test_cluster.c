@@ -1,6 +1,6 @@
 /* test_cluster: two real daemons (nodes a and b) sharing a room over a real
  * redis-server this test starts on a loopback port. A speaker on node a
- * talks AMI speech at real-time pace; a listener on node b receives the same
+ * talks real speech (LibriVox) at real-time pace; a listener on node b receives the same
  * gesture events (same avatar id, segments, frames and start times) as a
  * listener on node a, and the extra time the b path takes is measured and
  * printed (p50/p99); a late joiner on b gets a's avatar in `welcome`; Redis
@@ -8,6 +8,7 @@
  * resumes; node a killed: its avatar leaves on b within the presence timeout.
  * Skips (77) without redis-server, and fails so under CI=true. */
 #include "av_test.h"
+#include "speech_fixture.h"
 #include "daemon_harness.h"
 #include "ws_client.h"
 #include "gesture_events.h"
@@ -61,8 +62,10 @@ static int start_redis(void)
 {
     char port[16];
     snprintf(port, sizeof port, "%d", redis_port);
+    pid_t parent = getpid();
     redis_pid = fork();
     if (redis_pid == 0) {
+        harness_die_with_parent(parent);
         int null = open("/dev/null", O_WRONLY);
         dup2(null, 1);
         dup2(null, 2);
@@ -201,7 +204,7 @@ static void load_speech(void)
     int rate;
     av_error err;
     av_opus_options o = AV_OPUS_OPTIONS_DEFAULT;
-    if (av_audio_read_all(av_test_data("speech/ami/trn00.wav"), 16000, &pcm, &n, &rate, &err) != 0 ||
+    if (av_audio_read_all(speech_wav(), 16000, &pcm, &n, &rate, &err) != 0 ||
         av_opus_encode(pcm, n, &o, &speech, &err) != 0) {
         fprintf(stderr, "%s\n", err.msg);
         exit(1);

@@ -57,11 +57,12 @@ int main(void)
         CHECK(daemon_stop(&def, NULL) == 0, "the embedded default stops cleanly");
     }
 
-    /* The reference config, as documented, loads and runs. */
+    /* The reference config, as documented, with the build's paths filled in
+     * (configs/avatard.json.in -> BUILD/configs/avatard.json), loads and runs. */
     char refcfg[4200];
-    snprintf(refcfg, sizeof refcfg, "%s/configs/avatard.json", getenv("AVATAR_SOURCE_ROOT"));
+    snprintf(refcfg, sizeof refcfg, "%s/configs/avatard.json", getenv("AVATAR_BUILD_ROOT"));
     const char *ref[] = {"--config", refcfg, NULL};
-    CHECK(daemon_start(&def, ref) == 0, "configs/avatard.json starts the daemon");
+    CHECK(daemon_start(&def, ref) == 0, "the reference config starts the daemon");
     if (def.port > 0)
         CHECK(daemon_stop(&def, NULL) == 0, "and it stops cleanly");
 

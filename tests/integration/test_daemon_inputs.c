@@ -7,6 +7,7 @@
  * "active" and one "tired", gives the active one faster hands (mean of the
  * chosen segments' velocity parameter, weighted by how long each played). */
 #include "av_test.h"
+#include "speech_fixture.h"
 #include "daemon_harness.h"
 #include "gesture_events.h"
 #include "ws_client.h"
@@ -82,7 +83,7 @@ static void load_speech(void)
     size_t n;
     int rate;
     av_error err;
-    if (av_audio_read_all(av_test_data("speech/ami/trn00.wav"), 16000, &pcm, &n, &rate, &err) != 0) {
+    if (av_audio_read_all(speech_wav(), 16000, &pcm, &n, &rate, &err) != 0) {
         fprintf(stderr, "%s\n", err.msg);
         exit(1);
     }
@@ -261,7 +262,7 @@ static void test_style_speed(wsc_client *lis)
     wsc_wait(&world, 0.5, NULL, NULL);
     int nf, ns;
     double vf = mean_speed(lis, mark, id_fast, &nf), vs = mean_speed(lis, mark, id_slow, &ns);
-    printf("style on %.1f s of AMI speech: active %.3f m/s over %d events, tired %.3f m/s over "
+    printf("style on %.1f s of real speech: active %.3f m/s over %d events, tired %.3f m/s over "
            "%d events (ratio %.2f)\n", speech.npackets * 0.02, vf, nf, vs, ns,
            vs > 0 ? vf / vs : 0);
     CHECK(nf >= 3 && ns >= 3, "both avatars move (%d, %d events)", nf, ns);

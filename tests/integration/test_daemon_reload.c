@@ -10,6 +10,7 @@
  * an error naming the file, /metrics counts it, events continue from the
  * running controller. Last, a room added to the config opens. */
 #include "av_test.h"
+#include "speech_fixture.h"
 #include "cli_run.h"
 #include "daemon_harness.h"
 #include "ws_client.h"
@@ -114,13 +115,13 @@ static int lib_segments(json_t *w)
     return (int)json_integer_value(json_object_get(json_object_get(w, "library"), "segments"));
 }
 
-/* Real speech (AMI), Opus-encoded like a voice client. */
+/* Real speech (LibriVox, speech_fixture.h), Opus-encoded like a voice client. */
 static av_opus_stream speech;
 static int next_packet;
 
 static void load_speech(void)
 {
-    const char *wav = av_test_data("speech/ami/trn00.wav");
+    const char *wav = speech_wav();
     float *pcm;
     size_t n;
     int rate;

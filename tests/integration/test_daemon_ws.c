@@ -1,11 +1,12 @@
 /* test_daemon_ws: the real daemon on a loopback port with real WebSocket
  * clients and real speech: a listener and a speaker join; the speaker sends
- * Opus-encoded AMI speech at real-time pace; the listener receives gesture
+ * Opus-encoded real speech (LibriVox) at real-time pace; the listener receives gesture
  * events whose segments exist and whose start times follow each other with
  * no gap or overlap, and the relayed voice; a late joiner's welcome carries
  * the speaker's state; bad input gets its error without harming others; a
  * slow listener is coalesced then cut; SIGTERM closes everyone with 4024. */
 #include "av_test.h"
+#include "speech_fixture.h"
 #include "daemon_harness.h"
 #include "ws_client.h"
 #include "gesture_events.h"
@@ -77,13 +78,13 @@ static av_opus_stream speech;
 
 static void load_speech(void)
 {
-    const char *wav = av_test_data("speech/ami/trn00.wav");
+    const char *wav = speech_wav();
     float *pcm;
     size_t n;
     int rate;
     av_error err;
     if (av_audio_read_all(wav, 16000, &pcm, &n, &rate, &err) != 0) {
-        /* any AMI excerpt will do */
+        /* any recording of speech will do */
         fprintf(stderr, "%s\n", err.msg);
         exit(1);
     }

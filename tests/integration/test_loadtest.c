@@ -1,10 +1,12 @@
 /* test_loadtest: `avatar loadtest` against a real daemon: three speakers of
- * an AMI conversation (its RTTM turns) and two listeners for a few seconds;
+ * a recorded conversation (speech_fixture.h: real speech in two speakers'
+ * RTTM turns) and two listeners for a few seconds;
  * the --json summary is complete and consistent (frames sent, events
  * received, no errors or disconnects, latency quantiles finite and
  * ordered, no violation, every relayed packet heard) and agrees with what the daemon counted in
  * /metrics. Bad inputs fail with a clear message and no run. */
 #include "av_test.h"
+#include "speech_fixture.h"
 #include "cli_run.h"
 #include "daemon_harness.h"
 
@@ -36,7 +38,7 @@ static void short_run(int port, const char *wav, const char *rttm)
           "churning listeners joined (%g) and left (%g)", num(o, "churn_connects"),
           num(o, "churn_disconnects"));
     double sent = num(o, "audio_frames_sent"), events = num(o, "events_received");
-    /* trn00's speakers talk about 1.9 s of its first 6 s (RTTM); at most 6 s x 3 x 50/s */
+    /* A talks 5.6 s of the first 6 s, B none (RTTM); at most 6 s x 3 x 50/s */
     CHECK(sent >= 50 && sent <= 3 * 300 + 3, "audio frames sent %g", sent);
     CHECK(events > 0, "events received %g", events);
     CHECK(num(o, "errors") == 0, "errors %g: %s", num(o, "errors"),
@@ -99,7 +101,7 @@ static void bad_inputs(int port, const char *wav, const char *dir)
 {
     char cmd[16384], out[4096], rttm[4200];
     snprintf(rttm, sizeof rttm, "%s/bad.rttm", dir);
-    av_test_write(rttm, "SPEAKER trn00 1 0.5 1.0 <NA> <NA> A <NA> <NA>\nSPEAKER trn00 1 x 1 <NA>\n");
+    av_test_write(rttm, "SPEAKER librivox 1 0.5 1.0 <NA> <NA> A <NA> <NA>\nSPEAKER librivox 1 x 1 <NA>\n");
     snprintf(cmd, sizeof cmd, "%s loadtest --url ws://127.0.0.1:%d/ --speakers 1 --listeners 0 "
              "--duration 1 --conversation %s --rttm %s 2>&1", cli_bin(), port, wav, rttm);
     int rc = av_test_run(cmd, out, sizeof out);
@@ -120,8 +122,8 @@ static void bad_inputs(int port, const char *wav, const char *dir)
 int main(void)
 {
     char wav[4200], rttm[4200];
-    snprintf(wav, sizeof wav, "%s", av_test_data("speech/ami/trn00.wav"));
-    snprintf(rttm, sizeof rttm, "%s", av_test_data("speech/ami/debug.train.rttm"));
+    snprintf(wav, sizeof wav, "%s", speech_wav());
+    snprintf(rttm, sizeof rttm, "%s", speech_rttm());
     const char *dir = av_test_tmpdir();
     char cfg[4200], text[8192];
     snprintf(cfg, sizeof cfg, "%s/daemon.json", dir);

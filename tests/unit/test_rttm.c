@@ -2,6 +2,7 @@
  * comments, other row types, unsorted rows), on the real AMI turn files,
  * and on malformed rows, whose errors name the file and the line. */
 #include "av_test.h"
+#include "speech_fixture.h"
 #include "av_rttm.h"
 
 #include <math.h>
@@ -94,47 +95,26 @@ static void file_ids(void)
     CHECK(strcmp(id, "plain") == 0, "%s", id);
 }
 
-/* Every recording of the AMI excerpt: turns inside the 30 s, sorted, and
- * the speakers of trn00 as the file lists them. */
-static void real_files(void)
+/* The RTTM of the real-speech fixture (speech_fixture.h): written from the
+ * recording's own sentence times, read back as the load tool reads it. */
+static void real_file(void)
 {
-    char rttm[4200];
-    snprintf(rttm, sizeof rttm, "%s", av_test_data("speech/ami/debug.train.rttm"));
-    const char *ids[] = {"trn00", "trn01", "trn02", "trn03", "trn04", "trn05", "trn06",
-                         "trn07", "trn08", "trn09"};
-    int total = 0;
-    for (int i = 0; i < 10; i++) {
-        av_rttm r;
-        av_error err;
-        int rc = av_rttm_read(rttm, ids[i], &r, &err);
-        CHECK(rc == 0, "%s: %s", ids[i], err.msg);
-        if (rc)
-            continue;
-        total += r.nturns;
-        for (int t = 0; t < r.nturns; t++) {
-            CHECK(r.turns[t].start >= 0 && r.turns[t].end <= 30.5 && r.turns[t].end > r.turns[t].start,
-                  "%s turn %d: %g..%g", ids[i], t, r.turns[t].start, r.turns[t].end);
-            CHECK(t == 0 || r.turns[t].start >= r.turns[t - 1].start, "%s sorted", ids[i]);
-        }
-        if (strcmp(ids[i], "trn00") == 0)
-            CHECK(r.nspeakers == 3 && r.nturns == 14, "trn00: %d speakers, %d turns", r.nspeakers,
-                  r.nturns);
-        av_rttm_free(&r);
-    }
-    /* every SPEAKER row of the file belongs to one of its recordings */
-    FILE *f = fopen(rttm, "r");
-    int rows = 0;
-    char line[512];
-    while (f && fgets(line, sizeof line, f))
-        rows += strncmp(line, "SPEAKER ", 8) == 0;
-    if (f)
-        fclose(f);
-    CHECK(total == rows, "%d turns read, %d rows", total, rows);
     av_rttm r;
     av_error err;
-    const char *dev = av_test_data("speech/ami/debug.development.rttm");
-    CHECK(av_rttm_read(dev, "dev00", &r, &err) == 0 && r.nspeakers >= 2, "dev00: %s", err.msg);
+    int rc = av_rttm_read(speech_rttm(), "librivox", &r, &err);
+    CHECK(rc == 0, "%s", err.msg);
+    if (rc)
+        return;
+    CHECK(r.nspeakers == 2 && r.nturns == SPEECH_TURNS, "%d speakers, %d turns", r.nspeakers,
+          r.nturns);
+    for (int t = 0; t < r.nturns; t++) {
+        CHECK(r.turns[t].start >= 0 && r.turns[t].end <= 30 && r.turns[t].end > r.turns[t].start,
+              "turn %d: %g..%g", t, r.turns[t].start, r.turns[t].end);
+        CHECK(t == 0 || r.turns[t].start >= r.turns[t - 1].end, "turn %d follows the last", t);
+    }
     av_rttm_free(&r);
+    CHECK(av_rttm_read(speech_rttm(), "trn00", &r, &err) != 0 && strstr(err.msg, "trn00"),
+          "a file id with no rows is refused, naming it: %s", err.msg);
 }
 
 int main(void)
@@ -143,6 +123,6 @@ int main(void)
     written_file();
     malformed();
     file_ids();
-    real_files();
+    real_file();
     return av_test_end();
 }

@@ -7,9 +7,9 @@
  *  - C_sem never lets a non-member satisfy a label (random label sets,
  *    requests and keywords);
  *  - the controller file keeps gestures and tones across a save/load, and a
- *    version-1 file is refused;
- *  - with real data (Bandai-Namco styles, the BEAT2 take's speech): a tone
- *    fitted as "active" makes synthesized motion faster than "tired". */
+ *    version-1 file is refused.
+ * Tones fitted from the real Bandai-Namco styles are checked by
+ * test_motion_realdata (the licensed mocap). */
 #include "av_test.h"
 #include "av_audio_file.h"
 #include "av_binfile.h"
@@ -277,87 +277,6 @@ static void test_toy_tone(fixture *f)
     av_controller_free(&b);
 }
 
-/* ==== Tones on real data ==== */
-
-/* Duration-weighted mean hand speed of the played segments (m/s). */
-static double played_speed(const av_library *lib, const av_play *p, int n)
-{
-    double v = 0, w = 0;
-    for (int i = 0; i < n; i++) {
-        const av_lib_segment *s = &lib->segments[p[i].segment];
-        double frames = p[i].last_frame - p[i].first_frame + 1;
-        v += frames * exp(s->raw[AV_P_V]);
-        w += frames;
-    }
-    return w > 0 ? v / w : 0;
-}
-
-static void test_tones_real(fixture *f)
-{
-    const char *found = av_test_data("library/bandai-namco");
-    char *styles = found ? strdup(found) : NULL; /* av_test_data reuses its buffer */
-    const char *wav = styles ? av_test_data("cospeech/beat2_scott_0_1_1.wav") : NULL;
-    if (!styles || !wav) {
-        free(styles);
-        return;
-    }
-    av_error err;
-    av_toneset ts;
-    const char *dirs[] = {styles};
-    int fit = av_style_fit(dirs, 1, "active,tired", &f->model.norm, NULL, NULL, &ts, &err);
-    free(styles);
-    if (fit != 0) {
-        CHECK(0, "fit: %s", err.msg);
-        return;
-    }
-    CHECK(ts.n == 2 && ts.tones[0].files >= 20 && ts.tones[0].neutral_files >= 20,
-          "active from %d files against %d normal", ts.tones[0].files, ts.tones[0].neutral_files);
-    av_controller ctl;
-    av_states ms = av_model_state_space(&f->model);
-    int rc = av_controller_build(&ctl, &f->lib, "", "", &f->model.norm, &ms, "", NULL, NULL, NULL,
-                                 NULL, &err);
-    if (rc == 0)
-        rc = av_controller_add_tones(&ctl, &f->lib, &ms, &f->model.norm, &ts, NULL, NULL, &err);
-    av_toneset_free(&ts);
-    if (rc != 0) {
-        CHECK(0, "controller with tones: %s", err.msg);
-        return;
-    }
-    float *pcm;
-    size_t n;
-    int rate;
-    if (av_audio_read_all(wav, 16000, &pcm, &n, &rate, &err) != 0) {
-        CHECK(0, "audio: %s", err.msg);
-        av_controller_free(&ctl);
-        return;
-    }
-    if (n > (size_t)rate * 30)
-        n = (size_t)rate * 30; /* 30 s are plenty and keep the test short */
-    double speed[3];
-    const double tones[3][2] = {{0, 0}, {1, 0}, {0, 1}};
-    for (int t = 0; t < 3; t++) {
-        av_synth_online_opts o = {.look_ahead_s = 0.15, .style = tones[t]};
-        av_play *p;
-        int np;
-        speed[t] = -1;
-        if (av_synth_online_ex(&f->model, &ctl, &f->lib, pcm, n, rate, &o, &p, &np, NULL, NULL,
-                               &err) != 0) {
-            CHECK(0, "synth: %s", err.msg);
-            continue;
-        }
-        speed[t] = played_speed(&f->lib, p, np);
-        free(p);
-    }
-    printf("mean played hand speed: neutral %.3f, active %.3f, tired %.3f m/s\n", speed[0],
-           speed[1], speed[2]);
-    CHECK(speed[1] > speed[2], "active (%.3f m/s) moves faster than tired (%.3f m/s)", speed[1],
-          speed[2]);
-    CHECK(speed[1] > speed[0], "active (%.3f m/s) moves faster than neutral (%.3f m/s)",
-          speed[1], speed[0]);
-    free(pcm);
-    av_controller_free(&ctl);
-}
-
 int main(void)
 {
     const char *ctl_path = getenv("AVATAR_FIXTURE_CONTROLLER");
@@ -383,7 +302,6 @@ int main(void)
     test_labels(&f);
     test_file(&f);
     test_toy_tone(&f);
-    test_tones_real(&f);
     av_library_free(&f.lib);
     av_model_free(&f.model);
     av_controller_free(&f.ctl);

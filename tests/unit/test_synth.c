@@ -1,12 +1,15 @@
-/* test_synth: synthesis end to end on real data: a model trained on the BEAT2
- * take, a controller for its library, and AMI speech animated offline and
- * online. Online synthesis of the same audio twice is identical; both cover
- * the recording with contiguous plays of real segments; the rendered BVH
- * lasts as long as the audio. */
+/* test_synth: synthesis end to end: the embedded default (the default model,
+ * the generated humanoid library and its controller, built with the project)
+ * animating real speech (speech_fixture.h, LibriVox) offline and online.
+ * Online synthesis of the same audio twice is identical; both cover the
+ * recording with contiguous plays of real segments; the rendered BVH lasts as
+ * long as the audio. */
 #include "av_test.h"
+#include "speech_fixture.h"
+#include "av_controller.h"
+#include "av_model.h"
 #include "av_audio_file.h"
 #include "av_synth.h"
-#include "av_train.h"
 
 #include <math.h>
 
@@ -41,54 +44,30 @@ static void check_cover(const char *what, const av_library *lib, const av_play *
 
 int main(void)
 {
-    const char *bvh = strdup(av_test_data("cospeech/beat2_scott_0_1_1.bvh"));
-    const char *wav = strdup(av_test_data("cospeech/beat2_scott_0_1_1.wav"));
-    const char *ami = strdup(av_test_data("speech/ami/trn00.wav"));
-    const char *dir = strdup(av_test_tmpdir());
-    char libdir[4200];
-    snprintf(libdir, sizeof libdir, "%s/lib", dir);
-    av_library_options lo = {0};
-    lo.seg = (av_seg_options)AV_SEG_OPTIONS_DEFAULT;
-    lo.smooth_sigma_s = AV_KIN_SMOOTH_SIGMA;
+    const char *ctl_path = getenv("AVATAR_FIXTURE_CONTROLLER");
+    const char *model_path = getenv("AVATAR_FIXTURE_MODEL");
+    if (!ctl_path || !model_path) {
+        fprintf(stderr, "FAIL: run through meson (the fixture paths are unset)\n");
+        return 1;
+    }
+    const char *wav = speech_wav();
+    av_model m;
+    av_controller ctl;
     av_library lib;
-    float *pcm;
-    size_t n;
-    int rate;
-    av_syllable *syl;
-    int nsyl;
-    if (av_library_build(&bvh, 1, &lo, NULL, NULL, &lib, &err) != 0 ||
-        av_library_save(&lib, libdir, &err) != 0 ||
-        av_audio_read_all(wav, 16000, &pcm, &n, &rate, &err) != 0 ||
-        av_synth_syllables(pcm, n, rate, &syl, &nsyl, &err) != 0) {
+    if (av_model_load(&m, model_path, &err) != 0 || av_controller_load(&ctl, ctl_path, &err) != 0) {
         CHECK(0, "set-up: %s", err.msg);
         return av_test_end();
     }
-    av_model m = {0};
-    m.grid = (av_grid_options)AV_GRID_OPTIONS_DEFAULT;
-    m.grid.silence_db = av_grid_silence_db(syl, nsyl, &m.grid);
-    m.norm = lib.norm;
-    av_grid g;
-    av_train_options to = AV_TRAIN_OPTIONS_DEFAULT;
-    to.K = 4;
-    to.C = 4;
-    to.W = 3;
-    to.eval_windows = 0;
-    if (av_grid_build(&g, &lib, 0, syl, nsyl, (double)n / rate, m.grid.silence_db, &m.grid, &err) ||
-        av_train_model(&m, &(av_train_seq){g.n, g.x, g.y}, 1, &to, NULL, NULL, &err) ||
-        av_model_finish(&m, &err)) {
-        CHECK(0, "model: %s", err.msg);
+    char *libdir = av_controller_library_dir(&ctl, ctl_path);
+    if (av_library_load(&lib, libdir, &err) != 0) {
+        CHECK(0, "library %s: %s", libdir, err.msg);
         return av_test_end();
     }
-    av_states st = av_model_state_space(&m);
-    av_controller ctl;
-    if (av_controller_build(&ctl, &lib, libdir, "", &m.norm, &st, "", NULL, NULL, NULL, NULL,
-                            &err) != 0) {
-        CHECK(0, "controller: %s", err.msg);
-        return av_test_end();
-    }
-    free(pcm);
-    /* 12 s of meeting speech the model never saw. */
-    if (av_audio_read_all(ami, 16000, &pcm, &n, &rate, &err) != 0) {
+    float *pcm;
+    size_t n;
+    int rate;
+    /* 12 s of speech the model never saw. */
+    if (av_audio_read_all(wav, 16000, &pcm, &n, &rate, &err) != 0) {
         CHECK(0, "%s", err.msg);
         return av_test_end();
     }
@@ -113,7 +92,7 @@ int main(void)
     double secs = anim.nframes * anim.frame_time;
     CHECK(fabs(secs - (double)n / rate) < 2.5, "the animation lasts %.1f s for %.1f s of audio",
           secs, (double)n / rate);
-    printf("12 s of AMI speech: %d plays offline, %d online\n", noff, na);
+    printf("12 s of real speech: %d plays offline, %d online\n", noff, na);
     av_bvh_free(&anim);
     free(a);
     free(b);
@@ -121,12 +100,7 @@ int main(void)
     free(pcm);
     av_controller_free(&ctl);
     av_model_free(&m);
-    av_grid_free(&g);
-    free(syl);
     av_library_free(&lib);
-    free((void *)bvh);
-    free((void *)wav);
-    free((void *)ami);
-    free((void *)dir);
+    free(libdir);
     return av_test_end();
 }

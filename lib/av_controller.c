@@ -19,18 +19,20 @@
 #define SEC_GESTURES AV_FOURCC('G', 'E', 'S', 'T')
 #define E AV_MAX_ENDPOINTS
 
-int av_norm_equal(const av_norm *a, const av_norm *b)
-{
-    if (fabs(a->h_rest - b->h_rest) > 1e-9 * (1 + fabs(a->h_rest)))
-        return 0;
-    for (int p = 0; p < AV_NPARAMS; p++)
-        if (fabs(a->W[p] - b->W[p]) > 1e-9 * (1 + fabs(a->W[p])) ||
-            fabs(a->B[p] - b->B[p]) > 1e-9 * (1 + fabs(a->B[p])))
-            return 0;
-    return 1;
-}
-
 /* ==== Build ==== */
+
+/* The segments' parameters as the model sees them: the library's raw
+ * parameters under the model's W, B (any library works with any model; one
+ * built with --normalise-from MODEL gives the very values it stored). */
+static void model_params(const av_library *lib, const av_norm *model_norm, double *y)
+{
+    for (int a = 0; a < lib->nsegments; a++) {
+        if (model_norm)
+            av_norm_apply(model_norm, lib->segments[a].raw, y + (size_t)a * AV_NPARAMS);
+        else
+            memcpy(y + (size_t)a * AV_NPARAMS, lib->segments[a].param, sizeof lib->segments[a].param);
+    }
+}
 
 int av_controller_build(av_controller *ctl, const av_library *lib, const char *library_path,
                         const char *library_hash, const av_norm *model_norm,
@@ -39,10 +41,6 @@ int av_controller_build(av_controller *ctl, const av_library *lib, const char *l
                         av_mdp_progress_fn progress, void *ud, av_error *err)
 {
     memset(ctl, 0, sizeof *ctl);
-    if (model_norm && !av_norm_equal(&lib->norm, model_norm))
-        return av_error_set(err, "library '%s' was normalised with other W, B than the model's "
-                            "corpus; rebuild it with `avatar library build --normalise-from "
-                            "MODEL`", lib->name);
     if (st->dim != AV_NPARAMS)
         return av_error_set(err, "the model's states are %d-dimensional, the library's "
                             "parameters %d-dimensional", st->dim, AV_NPARAMS);
@@ -63,8 +61,7 @@ int av_controller_build(av_controller *ctl, const av_library *lib, const char *l
         av_controller_free(ctl);
         return av_error_set(err, "out of memory");
     }
-    for (int a = 0; a < ctl->N; a++)
-        memcpy(y + a * AV_NPARAMS, lib->segments[a].param, sizeof lib->segments[a].param);
+    model_params(lib, model_norm, y);
     int rc = av_delta_compute(st, y, ctl->N, AV_DELTA_POINTS, ctl->delta, err);
     free(y);
     av_succ s;
@@ -129,8 +126,7 @@ int av_controller_add_tones(av_controller *ctl, const av_library *lib, const av_
         rc = av_succ_init(&s, lib, &ctl->succ, err);
     int solved = 0;
     if (rc == 0) {
-        for (int a = 0; a < N; a++)
-            memcpy(y + a * AV_NPARAMS, lib->segments[a].param, sizeof lib->segments[a].param);
+        model_params(lib, model_norm, y);
         tables[0] = ctl->policy;
         for (int m = 0; rc == 0 && m < M; m++) {
             av_states toned;

@@ -47,8 +47,8 @@ typedef struct av_controller {
     av_semantic sem;                 /* sem.ngestures = 0: none */
 } av_controller;
 
-/* Checks that lib was normalised like the model (norm), computes δ, solves
- * the MDP. The library and model hashes are recorded as given. */
+/* Normalises lib's raw segment parameters with the model's W, B (norm; NULL:
+ * the library's own), computes δ, solves the MDP. The library and model hashes are recorded as given. */
 int av_controller_build(av_controller *ctl, const av_library *lib, const char *library_path,
                         const char *library_hash, const av_norm *model_norm,
                         const av_states *st, const char *model_hash,
@@ -89,8 +89,5 @@ int av_controller_check_library(const av_controller *ctl, const char *library_di
  * path, taken relative to the controller file's directory unless absolute.
  * malloc'd, NULL when out of memory. */
 char *av_controller_library_dir(const av_controller *ctl, const char *ctl_path);
-
-/* 1 if two normalisations are the same to rounding. */
-int av_norm_equal(const av_norm *a, const av_norm *b);
 
 #endif

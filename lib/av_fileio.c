@@ -152,3 +152,40 @@ char *av_path_join(const char *a, const char *b)
         snprintf(s, n, "%s%s%s", a, (a[0] && a[strlen(a) - 1] == '/') ? "" : "/", b);
     return s;
 }
+
+/* ==== Relative paths ==== */
+
+/* Length of the longest common prefix of a and b that ends at a whole
+ * path component (both absolute and canonical). */
+static size_t common_dirs(const char *a, const char *b)
+{
+    size_t i = 0, last_sep = 0;
+    for (; a[i] && a[i] == b[i]; i++)
+        if (a[i] == '/')
+            last_sep = i;
+    return ((a[i] == '\0' || a[i] == '/') && (b[i] == '\0' || b[i] == '/')) ? i : last_sep;
+}
+
+char *av_path_relative(const char *path, const char *base_dir)
+{
+    char *p = realpath(path, NULL), *b = realpath(base_dir, NULL);
+    char *out = NULL;
+    if (p && b) {
+        size_t common = common_dirs(p, b);
+        int ups = 0;
+        for (const char *q = b + common; *q; q++)
+            ups += *q == '/';
+        const char *rest = p + common + (p[common] == '/');
+        size_t n = (size_t)ups * 3 + strlen(rest) + 2;
+        out = malloc(n);
+        if (out) {
+            char *o = out;
+            for (int k = 0; k < ups; k++)
+                o += sprintf(o, "..%s", k + 1 < ups || rest[0] ? "/" : "");
+            strcpy(o, ups || rest[0] ? rest : ".");
+        }
+    }
+    free(p);
+    free(b);
+    return out;
+}

@@ -26,4 +26,8 @@ char *av_path_stem(const char *path);
 /* Joins two path parts with a '/', malloc'd. */
 char *av_path_join(const char *a, const char *b);
 
+/* path relative to the directory base_dir ("../src/a.bvh"), both resolved
+ * through realpath(); malloc'd, NULL when either does not exist. */
+char *av_path_relative(const char *path, const char *base_dir);
+
 #endif

@@ -293,7 +293,16 @@ int av_library_build(const char *const *inputs, int ninputs, const av_library_op
 
 /* ==== Saving ==== */
 
-static void write_binary(const av_library *lib, av_bfw *w)
+/* A clip's source as the library records it: relative to the library's
+ * directory (so two builds of the same inputs are the same bytes wherever
+ * they are made, and a library moved with its sources still names them). */
+static char *recorded_source(const av_clip *c, const char *dir)
+{
+    char *rel = av_path_relative(c->source, dir);
+    return rel ? rel : strdup(c->source);
+}
+
+static void write_binary(const av_library *lib, const char *dir, av_bfw *w)
 {
     av_bfw_init(w, KIND_LIBRARY, AV_LIBRARY_VERSION);
     av_bfw_section(w, SEC_META);
@@ -315,7 +324,9 @@ static void write_binary(const av_library *lib, av_bfw *w)
         const av_clip *c = &lib->clips[i];
         av_bfw_str(w, c->name);
         av_bfw_str(w, c->file);
-        av_bfw_str(w, c->source);
+        char *source = recorded_source(c, dir);
+        av_bfw_str(w, source ? source : c->source);
+        free(source);
         av_bfw_i32(w, c->nframes);
         av_bfw_f64(w, c->frame_time);
         av_bfw_i32(w, c->njoints);
@@ -361,7 +372,11 @@ static json_t *manifest_json(const av_library *lib)
     json_object_set_new(root, "version", json_integer(AV_LIBRARY_VERSION));
     json_object_set_new(root, "name", json_string(lib->name));
     double fps = lib->nclips ? 1.0 / lib->clips[0].frame_time : 0;
-    json_object_set_new(root, "fps", json_real(fps));
+    /* BVH frame times are printed rounded (0.0333333): 30, not 30.000000030000002 */
+    if (fabs(fps - round(fps)) < 1e-5 * fps)
+        json_object_set_new(root, "fps", json_integer((json_int_t)round(fps)));
+    else
+        json_object_set_new(root, "fps", json_real(fps));
     json_t *clips = json_array();
     for (int i = 0; i < lib->nclips; i++) {
         const av_clip *c = &lib->clips[i];
@@ -424,7 +439,7 @@ int av_library_save(const av_library *lib, const char *dir, av_error *err)
         return -1;
 
     av_bfw w;
-    write_binary(lib, &w);
+    write_binary(lib, dir, &w);
     char *path = av_path_join(dir, AV_LIBRARY_FILE);
     rc = path ? av_bfw_commit(&w, path, err) : av_error_set(err, "out of memory");
     if (!path)
@@ -563,6 +578,31 @@ static int read_poses(av_bfcur *c, av_library *lib, const char *path, av_error *
                           : av_error_set(err, "%s: corrupted library: stray pose data", path);
 }
 
+/* Sources are recorded relative to the library's directory: made usable
+ * paths again (joined to the directory of file, library.avl). */
+static int resolve_sources(av_library *lib, const char *file, av_error *err)
+{
+    char *dir = strdup(file), *slash = dir ? strrchr(dir, '/') : NULL;
+    if (!dir)
+        return av_error_set(err, "%s: out of memory", file);
+    if (slash)
+        *slash = '\0';
+    for (int i = 0; i < lib->nclips; i++) {
+        av_clip *k = &lib->clips[i];
+        if (!k->source || k->source[0] == '/' || !slash)
+            continue;
+        char *abs = av_path_join(dir, k->source);
+        if (!abs) {
+            free(dir);
+            return av_error_set(err, "%s: out of memory", file);
+        }
+        free(k->source);
+        k->source = abs;
+    }
+    free(dir);
+    return 0;
+}
+
 int av_library_load(av_library *lib, const char *path, av_error *err)
 {
     memset(lib, 0, sizeof *lib);
@@ -592,6 +632,8 @@ int av_library_load(av_library *lib, const char *path, av_error *err)
             rc = read_poses(&c, lib, file, err);
         av_bfr_close(&r);
     }
+    if (rc == 0)
+        rc = resolve_sources(lib, file, err);
     free(file);
     if (rc != 0)
         av_library_free(lib);

@@ -24,6 +24,18 @@ int cli_parse_int(const char *cmd, const char *opt, const char *s, int *out);
 /* Prints "avatar CMD: msg" and "Try 'avatar CMD --help'." on stderr; returns CLI_USAGE. */
 int cli_usage_error(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
+/* A command group's sub-commands (library, model, controller): one table
+ * gives both the dispatch and the group's --help, so neither can miss one. */
+typedef struct cli_subcommand {
+    const char *name;
+    cli_command_fn run;
+    const char *summary;
+} cli_subcommand;
+
+/* Runs argv[1] of the group from the table; "-h"/"--help" lists the table
+ * (stdout, CLI_OK), no or an unknown sub-command lists it on stderr (CLI_USAGE). */
+int cli_dispatch(const char *group, const cli_subcommand *subs, int nsubs, int argc, char **argv);
+
 int cmd_library(int argc, char **argv);
 int cmd_controller(int argc, char **argv);
 int cmd_synth(int argc, char **argv);

@@ -31,8 +31,8 @@ static void build_usage(FILE *out)
         "Computes the expected parameter distance of every segment of LIB to every\n"
         "hidden state of MODEL (the delta vectors), runs value iteration of the MDP\n"
         "over (segment, end point, state) and culls dominated choices (METHOD.md\n"
-        "section 6). LIB must have been normalised with MODEL's W, B\n"
-        "(`avatar library build --normalise-from MODEL`).\n"
+        "section 6). Any library works: its raw parameters are normalised with\n"
+        "MODEL's W, B here.\n"
         "\n"
         "Options:\n"
         "  -o, --output CTRL            controller file to write (required)\n"
@@ -402,23 +402,16 @@ static int controller_info(int argc, char **argv)
     return CLI_OK;
 }
 
+/* ==== Dispatch ==== */
+
+static const cli_subcommand CONTROLLER_SUBS[] = {
+    {"build", controller_build, "build a controller for a library under a model"},
+    {"tones", controller_tones, "fit tones from styled motion into a tone file"},
+    {"info", controller_info, "describe a controller"},
+};
+
 int cmd_controller(int argc, char **argv)
 {
-    if (argc < 2 || strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0) {
-        fprintf(argc < 2 ? stderr : stdout,
-                "usage: avatar controller SUBCOMMAND ...\n\nSubcommands:\n"
-                "  build   build a controller for a library under a model\n"
-                "  tones   fit tones from styled motion into a tone file\n"
-                "  info    describe a controller\n\n"
-                "'avatar controller SUBCOMMAND --help' documents each.\n");
-        return argc < 2 ? CLI_USAGE : CLI_OK;
-    }
-    if (strcmp(argv[1], "build") == 0)
-        return controller_build(argc - 1, argv + 1);
-    if (strcmp(argv[1], "tones") == 0)
-        return controller_tones(argc - 1, argv + 1);
-    if (strcmp(argv[1], "info") == 0)
-        return controller_info(argc - 1, argv + 1);
-    fprintf(stderr, "avatar controller: unknown subcommand '%s'\n", argv[1]);
-    return CLI_USAGE;
+    return cli_dispatch("controller", CONTROLLER_SUBS,
+                        (int)(sizeof CONTROLLER_SUBS / sizeof *CONTROLLER_SUBS), argc, argv);
 }

@@ -51,8 +51,9 @@ static void build_usage(FILE *out)
         "  --max-hold S                longest hold before it is split (default 2.0)\n"
         "  --normalise-from MODEL|LIB  normalise with the W, B (and rest height) of a\n"
         "                              model's training corpus, or of another library,\n"
-        "                              instead of this library's own: needed to build a\n"
-        "                              controller for MODEL (METHOD.md section 2)\n"
+        "                              instead of this library's own (METHOD.md\n"
+        "                              section 2); not needed for a controller, which\n"
+        "                              normalises with its model's W, B itself\n"
         "  -h, --help                  this text\n");
 }
 
@@ -370,8 +371,8 @@ static void generate_usage(FILE *out)
         "  --seed N          random seed (default %d)\n"
         "  --minutes M       at least this much motion (default %g)\n"
         "  --normalise-from MODEL|LIB  normalise with that model's (or library's)\n"
-        "                    W, B instead of the library's own, to build a\n"
-        "                    controller for MODEL\n"
+        "                    W, B instead of the library's own (optional: a\n"
+        "                    controller normalises with its model's W, B)\n"
         "  -h, --help        this text\n",
         AV_GEN_DEFAULT_SEED, AV_GEN_DEFAULT_MINUTES);
 }
@@ -517,37 +518,15 @@ static int library_compare(int argc, char **argv)
 
 /* ==== Dispatch ==== */
 
-static void library_usage(FILE *out)
-{
-    fprintf(out,
-        "usage: avatar library SUBCOMMAND ...\n"
-        "\n"
-        "Subcommands:\n"
-        "  build   build a library from BVH clips\n"
-        "  info    describe a library\n"
-        "\n"
-        "'avatar library SUBCOMMAND --help' documents each.\n");
-}
+static const cli_subcommand LIBRARY_SUBS[] = {
+    {"build", library_build, "build a library from BVH clips"},
+    {"info", library_info, "describe a library"},
+    {"generate", library_generate, "author a library in code (humanoid, tentacles; no mocap)"},
+    {"compare", library_compare, "parameter coverage of one library by another"},
+};
 
 int cmd_library(int argc, char **argv)
 {
-    if (argc < 2) {
-        library_usage(stderr);
-        return CLI_USAGE;
-    }
-    if (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0) {
-        library_usage(stdout);
-        return CLI_OK;
-    }
-    if (strcmp(argv[1], "build") == 0)
-        return library_build(argc - 1, argv + 1);
-    if (strcmp(argv[1], "info") == 0)
-        return library_info(argc - 1, argv + 1);
-    if (strcmp(argv[1], "generate") == 0)
-        return library_generate(argc - 1, argv + 1);
-    if (strcmp(argv[1], "compare") == 0)
-        return library_compare(argc - 1, argv + 1);
-    fprintf(stderr, "avatar library: unknown subcommand '%s'\n", argv[1]);
-    library_usage(stderr);
-    return CLI_USAGE;
+    return cli_dispatch("library", LIBRARY_SUBS, (int)(sizeof LIBRARY_SUBS / sizeof *LIBRARY_SUBS),
+                        argc, argv);
 }

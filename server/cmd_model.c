@@ -700,36 +700,14 @@ static int model_info(int argc, char **argv)
 
 /* ==== Dispatch ==== */
 
-static void model_usage(FILE *out)
-{
-    fprintf(out,
-        "usage: avatar model SUBCOMMAND ...\n"
-        "\n"
-        "Subcommands:\n"
-        "  train   train the inference layer on (motion, speech) pairs\n"
-        "  eval    held-out log-likelihood: CRF vs remapped HMM, W = 1..5 (Fig. 4)\n"
-        "  info    describe a model file\n"
-        "\n"
-        "'avatar model SUBCOMMAND --help' documents each.\n");
-}
+static const cli_subcommand MODEL_SUBS[] = {
+    {"train", model_train, "train the inference layer on (motion, speech) pairs"},
+    {"eval", model_eval, "held-out log-likelihood: CRF vs remapped HMM, W = 1..5 (Fig. 4)"},
+    {"info", model_info, "describe a model file"},
+};
 
 int cmd_model(int argc, char **argv)
 {
-    if (argc < 2) {
-        model_usage(stderr);
-        return CLI_USAGE;
-    }
-    if (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0) {
-        model_usage(stdout);
-        return CLI_OK;
-    }
-    if (strcmp(argv[1], "train") == 0)
-        return model_train(argc - 1, argv + 1);
-    if (strcmp(argv[1], "eval") == 0)
-        return model_eval(argc - 1, argv + 1);
-    if (strcmp(argv[1], "info") == 0)
-        return model_info(argc - 1, argv + 1);
-    fprintf(stderr, "avatar model: unknown subcommand '%s'\n", argv[1]);
-    model_usage(stderr);
-    return CLI_USAGE;
+    return cli_dispatch("model", MODEL_SUBS, (int)(sizeof MODEL_SUBS / sizeof *MODEL_SUBS), argc,
+                        argv);
 }

@@ -109,11 +109,14 @@ int cmd_synth(int argc, char **argv)
         rc = av_controller_check_library(&ctl, dir, &err);
     if (rc == 0 && (rc = av_library_load(&lib, dir, &err)) == 0)
         have_lib = 1;
+    cli_progress("synth", 1, 4, "reading the recording"); /* on a terminal only */
     if (rc == 0)
         rc = av_audio_read_all(argv[optind], 16000, &pcm, &n, &rate, &err);
+    cli_progress("synth", 2, 4, online ? "online synthesis" : "offline synthesis");
     if (rc == 0)
         rc = online ? av_synth_online(&model, &ctl, &lib, pcm, n, rate, look, &plays, &np, &err)
                     : av_synth_offline(&model, &ctl, &lib, pcm, n, rate, &plays, &np, &err);
+    cli_progress("synth", 3, 4, "rendering");
     if (rc == 0 && out) {
         av_bvh anim;
         rc = av_synth_render(&lib, dir, plays, np, &anim, &err);
@@ -126,6 +129,7 @@ int cmd_synth(int argc, char **argv)
             av_bvh_free(&anim);
         }
     }
+    cli_progress("synth", 4, 4, "done");
     if (rc == 0 && json)
         print_json(&lib, plays, np, model.grid.dt, online ? "online" : "offline");
     free(plays);

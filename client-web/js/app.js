@@ -160,7 +160,7 @@ function onFrame(f) {
 function bar(cls, label) {
   const d = document.createElement('div');
   d.className = `bar ${cls}`;
-  d.innerHTML = `<span class="k">${label}</span><span class="track"><span class="fill"></span></span><span class="v"></span>`;
+  d.innerHTML = `<span class="k">${label}</span><span class="track"><span class="fill"></span></span><span class="v">—</span>`;
   return d;
 }
 
@@ -191,9 +191,13 @@ function setBar(el, frac, text) {
   el.querySelector('.v').textContent = text;
 }
 
+// Until an avatar has sent audio (telemetry VOICED or SPEAKING, bits 0-1) its
+// level is unknown, not 0 dB: both bars say "—".
 function showTelemetry(a, t) {
+  a.heard ||= (t.flags & 3) !== 0;
   setBar(a.row.querySelector('.pitch'), t.pitch / 400, t.pitch > 0 ? `${t.pitch.toFixed(0)} Hz` : '—');
-  setBar(a.row.querySelector('.intensity'), (t.intensity - 20) / 70, `${t.intensity.toFixed(0)} dB`);
+  setBar(a.row.querySelector('.intensity'), a.heard ? (t.intensity - 20) / 70 : 0,
+    a.heard ? `${t.intensity.toFixed(0)} dB` : '—');
   const b = a.row.querySelector('.belief');
   while (b.children.length < t.belief.length) b.append(document.createElement('span'));
   t.belief.forEach((p, i) => { b.children[i].style.height = `${(p * 100).toFixed(0)}%`; });
@@ -270,7 +274,8 @@ window.avatarClient = {
   joined: () => !!conn.welcome,
   role: () => conn.welcome?.role ?? null,
   avatars: () => [...avatars.values()].map((a) => ({ id: a.id, name: a.name, speaking: !!a.speaking,
-    figure: !!a.fig, transitions: a.fig?.transitions ?? 0, pose: a.fig?.poseSignature() ?? null })),
+    figure: !!a.fig, transitions: a.fig?.transitions ?? 0, pose: a.fig?.poseSignature() ?? null,
+    level: a.row.querySelector('.intensity .v').textContent })),
   stats: () => ({ ...stats, sent: talker?.sent ?? 0, ended: !!talker?.ended, played: hearer.played }),
 };
 

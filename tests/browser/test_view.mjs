@@ -2,7 +2,8 @@
 // loads with no console errors, joins the lobby, and when a headless speaker
 // talks (real speech, LibriVox), renders that avatar as a figure (the stage's
 // pixels change where it stands; a screenshot is kept under the build
-// folder) whose pose changes over time as the daemon's events arrive.
+// folder) whose pose changes over time as the daemon's events arrive; its
+// level shows in dB, a silent speaker's as "—".
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import { join } from 'node:path';
@@ -49,6 +50,19 @@ test('the page joins, renders a talking avatar, and its pose follows the events'
     const distinct = new Set(poses.map((p) => p.pose.toFixed(6))).size;
     assert.ok(distinct >= 6, `pose took only ${distinct} values in 12 samples`);
     assert.ok(poses[11].transitions > poses[0].transitions, 'no new event played in 6 s');
+    // The panel shows the level of a talking avatar in dB, and "—" (not
+    // "0 dB") for one that joined as a speaker and has sent no audio.
+    assert.match(poses[11].level, /^-?\d+ dB$/, `Ada's level: ${poses[11].level}`);
+    await page.evaluate((port) => {
+      const ws = new WebSocket(`ws://127.0.0.1:${port}/`, 'avatar.v1');
+      ws.onopen = () => ws.send(JSON.stringify({ type: 'hello', room: 'lobby', role: 'speaker', avatar: 'Quiet' }));
+      window.quietSocket = ws;
+    }, daemon.port);
+    await until(() => page.evaluate(() => avatarClient.avatars().some((a) => a.name === 'Quiet')),
+      10000, 'the silent speaker in the panel');
+    await page.waitForTimeout(1000);
+    const quiet = await page.evaluate(() => avatarClient.avatars().find((a) => a.name === 'Quiet'));
+    assert.equal(quiet.level, '—', 'a speaker that sent no audio shows no level');
     const stats = await page.evaluate(() => avatarClient.stats());
     assert.ok(stats.events > 0 && stats.telemetry > 0, JSON.stringify(stats));
     const m = await metrics(daemon.port);

@@ -81,13 +81,33 @@ int main(void)
     av_sha256_file(libfile, lh, &err);
     av_sha256_file(model, mh, &err);
 
-    /* A library normalised with other W, B than the model's is refused. */
+    /* Any library works with any model: the controller normalises the raw
+     * parameters with the model's W, B itself, exactly as a library built
+     * with that normalisation would hold them. */
     av_norm other = lib.norm;
     other.W[2] *= 1.5;
-    av_controller ctl;
+    other.B[4] += 0.25;
+    av_controller ctl, ref;
     CHECK(av_controller_build(&ctl, &lib, libdir, lh, &other, &st, mh, NULL, NULL, NULL, NULL,
-                              &err) == -1, "mismatched normalisation refused");
-    CHECK_ERR(err.msg, "normalised with other W, B");
+                              &err) == 0, "another model's normalisation: %s", err.msg);
+    av_library renorm = lib;
+    renorm.segments = malloc((size_t)lib.nsegments * sizeof *renorm.segments);
+    memcpy(renorm.segments, lib.segments, (size_t)lib.nsegments * sizeof *renorm.segments);
+    for (int a = 0; a < lib.nsegments; a++)
+        av_norm_apply(&other, lib.segments[a].raw, renorm.segments[a].param);
+    CHECK(av_controller_build(&ref, &renorm, libdir, lh, NULL, &st, mh, NULL, NULL, NULL, NULL,
+                              &err) == 0, "the library's own parameters: %s", err.msg);
+    CHECK(ctl.N == ref.N && memcmp(ctl.delta, ref.delta, sizeof *ctl.delta * (size_t)ctl.N * K) == 0,
+          "the delta vectors are those of the library normalised with the model's W, B");
+    av_controller plain;
+    CHECK(av_controller_build(&plain, &lib, libdir, lh, &lib.norm, &st, mh, NULL, NULL, NULL, NULL,
+                              &err) == 0, "%s", err.msg);
+    CHECK(memcmp(plain.delta, ctl.delta, sizeof *ctl.delta * (size_t)ctl.N * K) != 0,
+          "another W, B gives other delta vectors");
+    av_controller_free(&plain);
+    av_controller_free(&ref);
+    av_controller_free(&ctl);
+    free(renorm.segments);
 
     int rc = av_controller_build(&ctl, &lib, libdir, lh, &lib.norm, &st, mh, NULL, NULL, NULL,
                                  NULL, &err);

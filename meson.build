@@ -32,9 +32,26 @@ opus_dep    = dependency('opus')
 lws_dep     = dependency('libwebsockets')
 jansson_dep = dependency('jansson')
 sndfile_dep = dependency('sndfile')
+systemd_dep = dependency('libsystemd') # sd_notify readiness for the service; libsystemd-dev
 hiredis_dep = dependency('hiredis')  # cluster mode (server/cluster.h); Debian: libhiredis-dev
 # Keyword spotting (issue 10): PocketSphinx, optional (meson_options.txt 'keywords').
 pocketsphinx_dep = dependency('pocketsphinx', required : get_option('keywords'))
+
+# Installed layout (`meson install`, any --prefix, DESTDIR respected): bin/avatard
+# and bin/avatar; DATADIR/avatar/ the web client, the default library, controller,
+# model and tones; SYSCONFDIR/avatar/avatard.json the reference config with paths
+# relative to itself into DATADIR/avatar (so a DESTDIR tree runs as installed);
+# the systemd unit. The installed avatard finds that config from its own place.
+fs = import('fs')
+prefix = get_option('prefix')
+avatar_datadir = get_option('datadir') / 'avatar'
+avatar_confdir = get_option('sysconfdir') / 'avatar'
+relpath = ['-c', 'import os, sys; print(os.path.relpath(sys.argv[1], sys.argv[2]))']
+python_prog = find_program('python3')
+conf_to_data = run_command(python_prog, relpath, prefix / avatar_datadir, prefix / avatar_confdir,
+                           check : true).stdout().strip()
+bin_to_conf = run_command(python_prog, relpath, prefix / avatar_confdir / 'avatard.json',
+                          prefix / get_option('bindir'), check : true).stdout().strip()
 
 # Where the real data lives (never committed, see ../shared/data/README.md).
 shared_data = get_option('shared_data')
@@ -46,6 +63,8 @@ conf = configuration_data()
 conf.set_quoted('AV_VERSION', meson.project_version())
 conf.set_quoted('AV_SOURCE_ROOT', meson.project_source_root())
 conf.set_quoted('AV_BUILD_ROOT', meson.project_build_root())
+conf.set_quoted('AV_INSTALLED_CONFIG', prefix / avatar_confdir / 'avatard.json')
+conf.set_quoted('AV_INSTALLED_CONFIG_FROM_BIN', bin_to_conf)
 if pocketsphinx_dep.found()
   ps_modeldir = pocketsphinx_dep.get_variable(pkgconfig : 'modeldir',
                                               default_value : '/usr/share/pocketsphinx/model')
@@ -60,4 +79,5 @@ subdir('lib')
 subdir('proto')
 subdir('server')
 subdir('configs')
+subdir('client-web')
 subdir('tests')

@@ -16,7 +16,7 @@ cd "$(dirname "$0")"
 
 APT_PACKAGES=(gcc libc6-dev pkg-config meson ninja-build
               libuv1-dev libopus-dev libwebsockets-dev libjansson-dev libsndfile1-dev libssl-dev
-              libhiredis-dev
+              libhiredis-dev libsystemd-dev
               python3 nodejs openssl
               libpocketsphinx-dev pocketsphinx-en-us) # keyword spotting (meson option 'keywords')
 
@@ -61,8 +61,9 @@ start)
     exec ./build/server/avatard "${@:2}"
     ;;
 test)
-    # browser; the cluster test's own redis-server; keyword-spotting speech
-    install_deps chromium redis-server pocketsphinx-testdata espeak-ng
+    # browser; the cluster test's own redis-server; the tests' real speech (also
+    # for keyword spotting); systemd-analyze for the installed unit
+    install_deps chromium redis-server pocketsphinx-testdata espeak-ng systemd
     npm_deps client-web tests/browser
     build
     exec meson test -C build --print-errorlogs "${@:2}"

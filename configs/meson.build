@@ -23,7 +23,8 @@ default_controller = custom_target('default_controller',
   depends : default_library,
   command : [avatar_exe, 'controller', 'build', '-o', '@OUTPUT@', '--model', '@INPUT0@',
              '--library', default_library_dir, '--gestures', 'all', '--tones', '@INPUT1@'],
-  build_by_default : true)
+  build_by_default : true,
+  install : true, install_dir : avatar_datadir)
 
 # The reference config (avatard.json.in: every key, documented in README.md)
 # with its paths filled in for this checkout: build/configs/avatard.json runs
@@ -34,3 +35,30 @@ configure_file(input : 'avatard.json.in', output : 'avatard.json',
     'DEFAULT_CONTROLLER' : default_controller.full_path(),
     'DEFAULT_MODEL' : default_model,
   })
+
+# Installed: the embedded default in DATADIR/avatar (the controller finds the
+# library beside it: it records the path relative to itself), the reference
+# config in SYSCONFDIR/avatar with paths relative to itself, and the systemd
+# unit (avatard.service.in; `systemd-analyze verify` in tests/install).
+install_data('default/model.avm', 'default/tones.json', 'default/PROVENANCE.md',
+  install_dir : avatar_datadir)
+install_subdir(default_library_dir, install_dir : avatar_datadir, exclude_directories : ['src'])
+installed_config = configure_file(input : 'avatard.json.in', output : 'avatard.installed.json',
+  configuration : {
+    'WEB_ROOT' : conf_to_data / 'client-web',
+    'DEFAULT_CONTROLLER' : conf_to_data / 'default-controller.avc',
+    'DEFAULT_MODEL' : conf_to_data / 'model.avm',
+  })
+install_data(installed_config, rename : 'avatard.json',
+  install_dir : avatar_confdir)
+
+unitdir = get_option('systemdunitdir')
+if unitdir == ''
+  unitdir = get_option('prefix') / 'lib' / 'systemd' / 'system'
+endif
+configure_file(input : 'avatard.service.in', output : 'avatard.service',
+  configuration : {
+    'BINDIR' : prefix / get_option('bindir'),
+    'CONFIG' : prefix / avatar_confdir / 'avatard.json',
+  },
+  install : true, install_dir : unitdir)

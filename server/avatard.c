@@ -8,6 +8,7 @@
  */
 #include "av_config.h"
 #include "config.h"
+#include "installed.h"
 #include "log.h"
 #include "server.h"
 
@@ -18,6 +19,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <systemd/sd-daemon.h>
 
 static void usage(FILE *out)
 {
@@ -26,8 +28,9 @@ static void usage(FILE *out)
         "\n"
         "The avatar gesture daemon. With no options it runs the embedded default:\n"
         "127.0.0.1:8080, one room 'lobby' on the default controller (built by\n"
-        "./setup.sh start), no authentication. Every config key is documented in\n"
-        "configs/README.md.\n"
+        "./setup.sh start), no authentication; installed (meson install), it reads\n"
+        "the installed config, " AV_INSTALLED_CONFIG ".\n"
+        "Every config key is documented in configs/README.md.\n"
         "\n"
         "SIGHUP reloads: the config file (or the embedded default) is read again with\n"
         "the same options; rooms whose controller, model or library changed move to\n"
@@ -118,6 +121,9 @@ int main(int argc, char **argv)
         fprintf(stderr, "avatard: unexpected argument '%s'\n", argv[optind]);
         return 2;
     }
+    char *installed = src.config ? NULL : avd_installed_config();
+    if (installed)
+        src.config = installed;
     if (src.level) {
         avd_log_level l;
         if (avd_log_level_parse(src.level, &l) != 0) {
@@ -131,6 +137,7 @@ int main(int argc, char **argv)
     if (read_config(&cfg, &src, &err) != 0) {
         fprintf(stderr, "avatard: %s\n", err.msg);
         avd_config_free(&cfg);
+        free(installed);
         return 1;
     }
     avd_log_set_level(cfg.log_level);
@@ -138,6 +145,7 @@ int main(int argc, char **argv)
     if (avd_server_start(&srv, &cfg, &err) != 0) {
         fprintf(stderr, "avatard: %s\n", err.msg);
         avd_config_free(&cfg);
+        free(installed);
         return 1;
     }
     srv.read_config = read_config;
@@ -149,7 +157,9 @@ int main(int argc, char **argv)
     printf("avatard %s: serving %s://%s:%d/\n", AV_VERSION, cfg.tls_cert ? "https" : "http",
            cfg.listen, srv.port);
     fflush(stdout);
+    sd_notify(0, "READY=1"); /* Type=notify in avatard.service; a no-op elsewhere */
     int rc = avd_server_run(&srv);
     avd_config_free(&cfg);
+    free(installed);
     return rc;
 }

@@ -23,6 +23,7 @@ dl_dep = dependency('dl')
 
 avatar_exe = executable('avatar', avatar_cli_sources,
   include_directories : config_inc,
+  install : true,
   link_args : poll_modify_link_args,
   dependencies : [libavatar_dep, avproto_dep, libuv_dep, lws_dep, jansson_dep, m_dep, dl_dep])
 
@@ -34,6 +35,7 @@ avatard_sources = files(
   'fd_limit.c',
   'http.c',
   'inputs.c',
+  'installed.c',
   'keywords.c',
   'log.c',
   'metrics.c',
@@ -49,6 +51,7 @@ avatard_sources = files(
 
 avatard_exe = executable('avatard', avatard_sources,
   include_directories : config_inc,
+  install : true,
   link_args : poll_modify_link_args,
   dependencies : [libavatar_dep, avproto_dep, libuv_dep, lws_dep, opus_dep, sndfile_dep,
-                  jansson_dep, thread_dep, hiredis_dep, dl_dep])
+                  jansson_dep, thread_dep, hiredis_dep, dl_dep, systemd_dep])

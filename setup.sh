@@ -17,6 +17,7 @@ cd "$(dirname "$0")"
 APT_PACKAGES=(gcc libc6-dev pkg-config meson ninja-build
               libuv1-dev libopus-dev libwebsockets-dev libjansson-dev libsndfile1-dev libssl-dev
               libhiredis-dev libsystemd-dev
+              zlib1g-dev libsoxr-dev libcairo2-dev  # CRC-32, resampling, render drawing and PNG
               python3 nodejs openssl
               libpocketsphinx-dev pocketsphinx-en-us) # keyword spotting (meson option 'keywords')
 

@@ -4,34 +4,18 @@
 
 #include <stdlib.h>
 #include <string.h>
+#include <zlib.h>
 
 #define HEADER_BYTES 28
 #define SECTION_HEADER_BYTES 16
 static const char MAGIC[8] = {'A', 'V', 'A', 'T', 'A', 'R', 'B', 'F'};
 
-/* ==== CRC-32 (IEEE 802.3, reflected) ==== */
+/* ==== CRC-32 ==== */
 
-static uint32_t crc_table[256];
-
-static void crc_init(void)
-{
-    for (uint32_t i = 0; i < 256; i++) {
-        uint32_t c = i;
-        for (int k = 0; k < 8; k++)
-            c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-        crc_table[i] = c;
-    }
-}
-
+/* zlib's CRC-32 (IEEE 802.3, reflected): the sections' checksum. */
 uint32_t av_crc32(const void *data, size_t len)
 {
-    if (!crc_table[1])
-        crc_init();
-    const unsigned char *p = data;
-    uint32_t c = 0xFFFFFFFFu;
-    for (size_t i = 0; i < len; i++)
-        c = crc_table[(c ^ p[i]) & 0xFF] ^ (c >> 8);
-    return c ^ 0xFFFFFFFFu;
+    return (uint32_t)crc32_z(0L, data, len);
 }
 
 /* ==== Little-endian helpers ==== */

@@ -81,6 +81,7 @@ char *av_bfc_str(av_bfcur *c); /* malloc'd, NULL (and bad) on error */
 /* A count that the rest of the section must be able to hold at elem_size each. */
 uint32_t av_bfc_count(av_bfcur *c, size_t elem_size);
 
+/* CRC-32 (IEEE 802.3), zlib's crc32_z. */
 uint32_t av_crc32(const void *data, size_t len);
 
 #endif

@@ -1,49 +1,50 @@
-/* av_render: the stick-figure contact sheet (see av_render.h). */
+/* av_render: the stick-figure contact sheet (see av_render.h), drawn with
+ * cairo: anti-aliased round-capped bones, joint dots, the floor, labels; the
+ * PNG is cairo's too. */
 #include "av_render.h"
+#include "av_fileio.h"
 #include "av_fk.h"
 
+#include <cairo.h>
 #include <ctype.h>
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-/* ==== Pixels ==== */
 
 typedef struct rgb {
     uint8_t r, g, b;
 } rgb;
 
-static void blend(av_image *img, int x, int y, rgb c, double a)
+static void set_colour(cairo_t *cr, rgb c)
 {
-    if (x < 0 || y < 0 || x >= img->w || y >= img->h || a <= 0)
-        return;
-    a = a > 1 ? 1 : a;
-    uint8_t *p = img->rgb + ((size_t)y * img->w + x) * 3;
-    p[0] = (uint8_t)lround(p[0] + a * (c.r - p[0]));
-    p[1] = (uint8_t)lround(p[1] + a * (c.g - p[1]));
-    p[2] = (uint8_t)lround(p[2] + a * (c.b - p[2]));
+    cairo_set_source_rgb(cr, c.r / 255.0, c.g / 255.0, c.b / 255.0);
 }
 
-/* A segment of radius r (pixels), antialiased over its edge; a dot when the
- * two ends coincide. Clipped to the rectangle [x0, x1) x [y0, y1). */
-static void capsule(av_image *img, double ax, double ay, double bx, double by, double r, rgb c,
-                    int x0, int y0, int x1, int y1)
+/* A bone of radius r from a to b (round caps), or a dot when they coincide. */
+static void capsule(cairo_t *cr, double ax, double ay, double bx, double by, double r, rgb c)
 {
-    int lx = (int)floor(fmin(ax, bx) - r - 1), hx = (int)ceil(fmax(ax, bx) + r + 1);
-    int ly = (int)floor(fmin(ay, by) - r - 1), hy = (int)ceil(fmax(ay, by) + r + 1);
-    lx = lx < x0 ? x0 : lx;
-    ly = ly < y0 ? y0 : ly;
-    hx = hx > x1 ? x1 : hx;
-    hy = hy > y1 ? y1 : hy;
-    double dx = bx - ax, dy = by - ay, len2 = dx * dx + dy * dy;
-    for (int y = ly; y < hy; y++)
-        for (int x = lx; x < hx; x++) {
-            double px = x + 0.5 - ax, py = y + 0.5 - ay;
-            double t = len2 > 0 ? (px * dx + py * dy) / len2 : 0;
-            t = t < 0 ? 0 : t > 1 ? 1 : t;
-            double ex = px - t * dx, ey = py - t * dy;
-            blend(img, x, y, c, r + 0.5 - sqrt(ex * ex + ey * ey));
-        }
+    set_colour(cr, c);
+    if (ax == bx && ay == by) {
+        cairo_new_path(cr);
+        cairo_arc(cr, ax, ay, r, 0, 2 * M_PI);
+        cairo_fill(cr);
+        return;
+    }
+    cairo_set_line_width(cr, 2 * r);
+    cairo_set_line_cap(cr, CAIRO_LINE_CAP_ROUND);
+    cairo_move_to(cr, ax, ay);
+    cairo_line_to(cr, bx, by);
+    cairo_stroke(cr);
+}
+
+static void label(cairo_t *cr, double x, double y, double size, const char *text)
+{
+    cairo_select_font_face(cr, "sans-serif", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+    cairo_set_font_size(cr, size);
+    cairo_set_source_rgb(cr, 0.45, 0.45, 0.45);
+    cairo_move_to(cr, x, y);
+    cairo_show_text(cr, text);
 }
 
 /* ==== Colours ==== */
@@ -103,17 +104,19 @@ static int cmp_bone(const void *a, const void *b)
     return x < y ? -1 : x > y;
 }
 
-static void draw_view(av_image *img, const av_bvh *b, double (*pos)[3], const view *v,
-                      bone *bones)
+static void draw_view(cairo_t *cr, const av_bvh *b, double (*pos)[3], const view *v,
+                      bone *bones, const char *name)
 {
-    int x1 = v->x0 + v->size, y1 = v->y0 + v->size;
+    cairo_save(cr);
+    cairo_rectangle(cr, v->x0, v->y0, v->size, v->size);
+    cairo_clip(cr);
     double fx, fy, gx, gy;
     double left[3] = {v->centre - 1e3, v->floor_y, v->centre - 1e3};
     double right[3] = {v->centre + 1e3, v->floor_y, v->centre + 1e3};
     project(v, left, &fx, &fy);
     project(v, right, &gx, &gy);
     rgb floor_c = {190, 190, 190};
-    capsule(img, fx, fy, gx, gy, 0.7, floor_c, v->x0, v->y0, x1, y1);
+    capsule(cr, fx, fy, gx, gy, 0.7, floor_c);
     int n = 0;
     for (int j = 0; j < b->njoints; j++) {
         if (b->joints[j].parent < 0)
@@ -131,10 +134,13 @@ static void draw_view(av_image *img, const av_bvh *b, double (*pos)[3], const vi
         project(v, pos[p], &ax, &ay);
         project(v, pos[j], &bx, &by);
         rgb c = joint_colour(b->joints[j].name);
-        capsule(img, ax, ay, bx, by, r, c, v->x0, v->y0, x1, y1);
+        capsule(cr, ax, ay, bx, by, r, c);
         if (!b->joints[j].is_end_site)
-            capsule(img, bx, by, bx, by, r * 1.25, darker(c), v->x0, v->y0, x1, y1);
+            capsule(cr, bx, by, bx, by, r * 1.25, darker(c));
     }
+    double fs = fmax(8, v->size / 22.0);
+    label(cr, v->x0 + v->size - 3.2 * fs, v->y0 + v->size - 0.5 * fs, fs, name);
+    cairo_restore(cr);
 }
 
 /* One scale for every frame: the largest extent (height, width, depth) seen. */
@@ -154,6 +160,51 @@ static void fit(const av_bvh *b, const int *frames, int nframes, double (*pos)[3
     *extent = fmax(hi[1] - *floor_y, fmax(hi[0] - lo[0], hi[2] - lo[2]));
     for (int k = 0; k < 3; k++)
         centre[k] = 0.5 * (lo[k] + hi[k]);
+}
+
+/* The drawn surface (RGB24: 0x00RRGGBB words) into the image's bytes. */
+static void copy_pixels(cairo_surface_t *surf, av_image *img)
+{
+    cairo_surface_flush(surf);
+    const unsigned char *data = cairo_image_surface_get_data(surf);
+    int stride = cairo_image_surface_get_stride(surf);
+    for (int y = 0; y < img->h; y++) {
+        const uint32_t *row = (const uint32_t *)(data + (size_t)y * stride);
+        uint8_t *p = img->rgb + (size_t)y * img->w * 3;
+        for (int x = 0; x < img->w; x++, p += 3) {
+            p[0] = (uint8_t)(row[x] >> 16);
+            p[1] = (uint8_t)(row[x] >> 8);
+            p[2] = (uint8_t)row[x];
+        }
+    }
+}
+
+static void draw_sheet(cairo_t *cr, const av_bvh *b, const int *frames, int nframes, int cell,
+                       int cols, int gap, double (*pos)[3], double (*rot)[9], bone *bones)
+{
+    cairo_set_source_rgb(cr, 215 / 255.0, 215 / 255.0, 215 / 255.0); /* gaps */
+    cairo_paint(cr);
+    double centre[3], extent, floor_y;
+    fit(b, frames, nframes, pos, rot, centre, &extent, &floor_y);
+    double scale = extent > 0 ? 0.88 * cell / extent : 1;
+    for (int i = 0; i < nframes; i++) {
+        int cx = gap + (i % cols) * (2 * cell + gap), cy = gap + (i / cols) * (cell + gap);
+        double bg = AV_RENDER_BACKGROUND / 255.0;
+        cairo_set_source_rgb(cr, bg, bg, bg);
+        cairo_rectangle(cr, cx, cy, 2 * cell, cell);
+        cairo_fill(cr);
+        av_fk_frame(b, frames[i], pos, rot);
+        view front = {cx, cy, cell, 0, 2, 1, centre[0], floor_y, scale};
+        view side = {cx + cell, cy, cell, 2, 0, -1, centre[2], floor_y, scale};
+        draw_view(cr, b, pos, &front, bones, "front");
+        draw_view(cr, b, pos, &side, bones, "side");
+        rgb sep = {215, 215, 215};
+        capsule(cr, cx + cell, cy, cx + cell, cy + cell, 0.5, sep);
+        char text[32];
+        snprintf(text, sizeof text, "frame %d", frames[i]);
+        double fs = fmax(8, cell / 20.0);
+        label(cr, cx + 0.4 * fs, cy + 1.2 * fs, fs, text);
+    }
 }
 
 int av_render_sheet(const av_bvh *b, const int *frames, int nframes,
@@ -178,34 +229,77 @@ int av_render_sheet(const av_bvh *b, const int *frames, int nframes,
     double (*pos)[3] = malloc((size_t)b->njoints * sizeof *pos);
     double (*rot)[9] = malloc((size_t)b->njoints * sizeof *rot);
     bone *bones = malloc((size_t)b->njoints * sizeof *bones);
-    if (!img->rgb || !pos || !rot || !bones) {
-        free(pos);
-        free(rot);
-        free(bones);
-        av_image_free(img);
-        return av_error_set(err, "render: out of memory for %d x %d", img->w, img->h);
+    cairo_surface_t *surf = cairo_image_surface_create(CAIRO_FORMAT_RGB24, img->w, img->h);
+    int rc = img->rgb && pos && rot && bones &&
+             cairo_surface_status(surf) == CAIRO_STATUS_SUCCESS
+                 ? 0 : av_error_set(err, "render: out of memory for %d x %d", img->w, img->h);
+    if (rc == 0) {
+        cairo_t *cr = cairo_create(surf);
+        draw_sheet(cr, b, frames, nframes, cell, cols, gap, pos, rot, bones);
+        if (cairo_status(cr) != CAIRO_STATUS_SUCCESS)
+            rc = av_error_set(err, "render: cairo: %s", cairo_status_to_string(cairo_status(cr)));
+        cairo_destroy(cr);
+        if (rc == 0)
+            copy_pixels(surf, img);
     }
-    memset(img->rgb, 215, (size_t)img->w * img->h * 3); /* gaps */
-    double centre[3], extent, floor_y;
-    fit(b, frames, nframes, pos, rot, centre, &extent, &floor_y);
-    double scale = extent > 0 ? 0.88 * cell / extent : 1;
-    for (int i = 0; i < nframes; i++) {
-        int cx = gap + (i % cols) * (2 * cell + gap), cy = gap + (i / cols) * (cell + gap);
-        for (int y = cy; y < cy + cell; y++)
-            memset(img->rgb + ((size_t)y * img->w + cx) * 3, AV_RENDER_BACKGROUND,
-                   (size_t)2 * cell * 3);
-        av_fk_frame(b, frames[i], pos, rot);
-        view front = {cx, cy, cell, 0, 2, 1, centre[0], floor_y, scale};
-        view side = {cx + cell, cy, cell, 2, 0, -1, centre[2], floor_y, scale};
-        draw_view(img, b, pos, &front, bones);
-        draw_view(img, b, pos, &side, bones);
-        rgb sep = {215, 215, 215};
-        capsule(img, cx + cell, cy, cx + cell, cy + cell, 0.5, sep, 0, 0, img->w, img->h);
-    }
+    cairo_surface_destroy(surf);
     free(pos);
     free(rot);
     free(bones);
-    return 0;
+    if (rc != 0)
+        av_image_free(img);
+    return rc;
+}
+
+/* ==== PNG ==== */
+
+typedef struct png_buf {
+    unsigned char *data;
+    size_t len, cap;
+} png_buf;
+
+static cairo_status_t png_append(void *closure, const unsigned char *data, unsigned int n)
+{
+    png_buf *b = closure;
+    if (b->len + n > b->cap) {
+        size_t cap = (b->len + n) * 2;
+        unsigned char *d = realloc(b->data, cap);
+        if (!d)
+            return CAIRO_STATUS_NO_MEMORY;
+        b->data = d;
+        b->cap = cap;
+    }
+    memcpy(b->data + b->len, data, n);
+    b->len += n;
+    return CAIRO_STATUS_SUCCESS;
+}
+
+int av_image_write_png(const av_image *img, const char *path, av_error *err)
+{
+    if (img->w < 1 || img->h < 1)
+        return av_error_set(err, "%s: an empty image (%d x %d)", path, img->w, img->h);
+    cairo_surface_t *surf = cairo_image_surface_create(CAIRO_FORMAT_RGB24, img->w, img->h);
+    if (cairo_surface_status(surf) != CAIRO_STATUS_SUCCESS) {
+        cairo_surface_destroy(surf);
+        return av_error_set(err, "%s: out of memory for %d x %d", path, img->w, img->h);
+    }
+    unsigned char *data = cairo_image_surface_get_data(surf);
+    int stride = cairo_image_surface_get_stride(surf);
+    for (int y = 0; y < img->h; y++) {
+        uint32_t *row = (uint32_t *)(data + (size_t)y * stride);
+        const uint8_t *p = img->rgb + (size_t)y * img->w * 3;
+        for (int x = 0; x < img->w; x++, p += 3)
+            row[x] = (uint32_t)p[0] << 16 | (uint32_t)p[1] << 8 | p[2];
+    }
+    cairo_surface_mark_dirty(surf);
+    png_buf buf = {0};
+    cairo_status_t st = cairo_surface_write_to_png_stream(surf, png_append, &buf);
+    cairo_surface_destroy(surf);
+    int rc = st == CAIRO_STATUS_SUCCESS ? av_file_write_atomic(path, buf.data, buf.len, err)
+                                        : av_error_set(err, "%s: PNG: %s", path,
+                                                       cairo_status_to_string(st));
+    free(buf.data);
+    return rc;
 }
 
 void av_image_free(av_image *img)

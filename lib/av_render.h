@@ -7,8 +7,9 @@
  * tentacles in their own colours), each frame as a front view (the figure
  * facing the viewer, its left on the picture's right) beside a side view
  * (seen from its right, facing right), several frames as a contact sheet,
- * all at one scale with the floor (y = 0) drawn. Bones nearer the viewer are
- * drawn over farther ones.
+ * all at one scale with the floor (y = 0) drawn, labelled with the frame and
+ * the view. Bones nearer the viewer are drawn over farther ones. Drawing
+ * (anti-aliased) and the PNG are cairo's.
  */
 #ifndef AV_RENDER_H
 #define AV_RENDER_H
@@ -33,5 +34,8 @@ typedef struct av_render_options {
 int av_render_sheet(const av_bvh *bvh, const int *frames, int nframes,
                     const av_render_options *opt, av_image *img, av_error *err);
 void av_image_free(av_image *img);
+
+/* Writes the image as a PNG (cairo), atomically. */
+int av_image_write_png(const av_image *img, const char *path, av_error *err);
 
 #endif

@@ -2,11 +2,9 @@
  *
  * The prosody front-end works at one rate (16 kHz, METHOD.md §3), but input
  * files come at any rate (8, 22.05, 44.1, 48 kHz...). Pitch is what we measure,
- * so the converter must not alias: it is a band-limited interpolator, a
- * Kaiser-windowed sinc (16 zero crossings, beta 8.6, cut-off at 92 % of the
- * lower Nyquist frequency) evaluated from a finely sampled table, for any
- * ratio, not only rational ones with small terms. Stopband below -80 dB;
- * passband ripple below 0.01 dB up to 0.85 × the lower Nyquist frequency.
+ * so the converter must not alias: libsoxr's high-quality recipe (linear
+ * phase, any ratio). Measured (tests/unit/test_audio_file.c): stopband below
+ * -120 dB, error below -60 dB up to 0.85 × the lower Nyquist frequency.
  *
  * Streaming: push input in blocks of any size, take the output as it becomes
  * available; av_resampler_flush() emits the tail. The output of a whole stream

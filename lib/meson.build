@@ -45,14 +45,17 @@ lib_sources = files(
   'av_gen_humanoid.c',
   'av_gen_tentacles.c',
   'av_libcompare.c',
-  'av_png.c',
   'av_render.c',
   'av_corpus.c',
   'av_rttm.c',
 )
 
 libcrypto_dep = dependency('libcrypto')
-lib_deps = [m_dep, jansson_dep, thread_dep, libcrypto_dep, opus_dep, sndfile_dep]
+zlib_dep = dependency('zlib')       # CRC-32 of av_binfile sections; Debian: zlib1g-dev
+soxr_dep = dependency('soxr')       # av_resample.c; Debian: libsoxr-dev
+cairo_dep = dependency('cairo')     # av_render.c drawing and PNG; Debian: libcairo2-dev
+lib_deps = [m_dep, jansson_dep, thread_dep, libcrypto_dep, opus_dep, sndfile_dep, zlib_dep,
+            soxr_dep, cairo_dep]
 if pocketsphinx_dep.found()
   lib_sources += files('av_keywords.c')
   lib_deps += pocketsphinx_dep

@@ -2,11 +2,10 @@
  *
  *   avatar render -o OUT.png [--frame F | --frames A:B:STEP] [options] FILE.bvh
  *
- * What is drawn is described in lib/av_render.h; the PNG writer is
- * lib/av_png.h.
+ * What is drawn is described in lib/av_render.h (drawn with cairo, which
+ * also writes the PNG).
  */
 #include "cli.h"
-#include "av_png.h"
 #include "av_render.h"
 
 #include <getopt.h>
@@ -119,7 +118,7 @@ int cmd_render(int argc, char **argv)
     if (rc == CLI_OK) {
         av_image img;
         if (!frames || av_render_sheet(&bvh, frames, n, &opt, &img, &err) != 0 ||
-            av_png_write(out, img.rgb, img.w, img.h, &err) != 0) {
+            av_image_write_png(&img, out, &err) != 0) {
             fprintf(stderr, "avatar %s: %s: %s\n", cmd, argv[optind],
                     frames ? err.msg : "out of memory");
             rc = CLI_FAIL;

@@ -56,10 +56,13 @@ static void test_resampler_accuracy(void)
     e = resample_sine(22050, 16000, 150, 0);
     CHECK(e < -60, "22.05 -> 16 kHz, 150 Hz sine: error %.1f dB", e);
     /* 12 kHz at 48 kHz would alias to 4 kHz at 16 kHz: it must be gone. */
+    /* near the band edge: 0.85 x the 8 kHz Nyquist frequency */
+    e = resample_sine(44100, 16000, 6800, 0);
+    CHECK(e < -60, "44.1 -> 16 kHz, 6.8 kHz sine: error %.1f dB", e);
     e = resample_sine(48000, 16000, 12000, 1);
-    CHECK(e < -80, "48 -> 16 kHz, 12 kHz sine leaks at %.1f dB", e);
+    CHECK(e < -120, "48 -> 16 kHz, 12 kHz sine leaks at %.1f dB", e);
     e = resample_sine(44100, 16000, 9000, 1);
-    CHECK(e < -80, "44.1 -> 16 kHz, 9 kHz sine leaks at %.1f dB", e);
+    CHECK(e < -120, "44.1 -> 16 kHz, 9 kHz sine leaks at %.1f dB", e);
     printf("resampler: 44.1->16 kHz 1 kHz error %.1f dB, 12 kHz alias %.1f dB\n",
            resample_sine(44100, 16000, 1000, 0), resample_sine(48000, 16000, 12000, 1));
 }

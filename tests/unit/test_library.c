@@ -2,6 +2,7 @@
  * directory's files, and the binary file's round trip and damage detection
  * (truncation, corruption, wrong kind, wrong version). */
 #include "av_test.h"
+#include "av_binfile.h"
 #include "av_fileio.h"
 #include "av_library.h"
 
@@ -147,6 +148,10 @@ static void test_build_save_load(void)
     corrupt_and_expect(avl, bad, 12, -1, "version");
     corrupt_and_expect(avl, bad, 8, -1, "kind");
     corrupt_and_expect(avl, bad, 0, -1, "bad magic");
+    /* the sections' checksum is the standard CRC-32 (its check value), so files
+     * written before zlib computed it still load (configs/default/model.avm) */
+    CHECK(av_crc32("123456789", 9) == 0xCBF43926u, "CRC-32 check value: %08x",
+          av_crc32("123456789", 9));
     av_library_free(&lib);
 }
 

@@ -1,132 +1,74 @@
-/* test_render: the PNG writer and the stick-figure renderer. The PNG is
- * decoded here with code of the test's own (bitwise CRC-32, Adler-32, stored
- * deflate blocks): signature, every chunk's CRC, the header, the zlib
- * stream's checks, and the pixels back as written. A rendered frame of a
- * generated clip is not blank, shows the left (blue) and right (red) sides in
- * both views, and a different pose renders differently. */
+/* test_render: the PNG writer and the stick-figure renderer (both cairo's).
+ * A written PNG reads back (cairo's reader) to the pixels written. A rendered
+ * frame of a generated clip is not blank, shows the left (blue) and right
+ * (red) sides in both views, is anti-aliased (blended edge pixels), carries
+ * its labels, and a different pose renders differently. */
 #include "av_test.h"
 #include "av_gen.h"
-#include "av_png.h"
 #include "av_render.h"
+
+#include <cairo.h>
+
+/* Under LeakSanitizer (CI's unit run): fontconfig, which cairo's labels go
+ * through, keeps a few hundred bytes of its configuration for the process's
+ * life and drops the pointer; not ours to free. */
+const char *__lsan_default_suppressions(void);
+const char *__lsan_default_suppressions(void) { return "leak:libfontconfig.so\n"; }
 
 #include <stdint.h>
 
-/* ==== An independent PNG reader for stored-block files ==== */
+/* ==== PNG ==== */
 
-static uint32_t be32(const uint8_t *p)
+/* A PNG file read back by cairo (its own reader, libpng-compatible): RGB
+ * pixels, malloc'd, or NULL. */
+static uint8_t *read_png(const char *path, int *w, int *h)
 {
-    return (uint32_t)p[0] << 24 | (uint32_t)p[1] << 16 | (uint32_t)p[2] << 8 | p[3];
-}
-
-static uint32_t crc_bitwise(const uint8_t *p, size_t n)
-{
-    uint32_t c = 0xFFFFFFFFu;
-    for (size_t i = 0; i < n; i++) {
-        c ^= p[i];
-        for (int k = 0; k < 8; k++)
-            c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1)));
+    cairo_surface_t *s = cairo_image_surface_create_from_png(path);
+    if (cairo_surface_status(s) != CAIRO_STATUS_SUCCESS) {
+        cairo_surface_destroy(s);
+        return NULL;
     }
-    return c ^ 0xFFFFFFFFu;
-}
-
-static uint32_t adler_slow(const uint8_t *p, size_t n)
-{
-    uint32_t a = 1, b = 0;
-    for (size_t i = 0; i < n; i++) {
-        a = (a + p[i]) % 65521;
-        b = (b + a) % 65521;
-    }
-    return b << 16 | a;
-}
-
-/* Returns the RGB pixels (malloc'd) or NULL; *w, *h from IHDR. */
-static uint8_t *decode(const uint8_t *png, size_t len, int *w, int *h)
-{
-    static const uint8_t SIG[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
-    CHECK(len > 8 && memcmp(png, SIG, 8) == 0, "PNG signature");
-    size_t pos = 8, zlen = 0;
-    uint8_t *z = malloc(len);
-    int chunks = 0, bad_crc = 0, seen_end = 0;
-    *w = *h = 0;
-    while (pos + 12 <= len && !seen_end) {
-        uint32_t n = be32(png + pos);
-        const uint8_t *type = png + pos + 4, *data = png + pos + 8;
-        if (pos + 12 + n > len)
-            break;
-        bad_crc += crc_bitwise(type, n + 4) != be32(data + n);
-        if (memcmp(type, "IHDR", 4) == 0) {
-            *w = (int)be32(data);
-            *h = (int)be32(data + 4);
-            CHECK(n == 13 && data[8] == 8 && data[9] == 2 && data[12] == 0, "IHDR: 8-bit RGB");
-            CHECK(chunks == 0, "IHDR first");
-        } else if (memcmp(type, "IDAT", 4) == 0) {
-            memcpy(z + zlen, data, n);
-            zlen += n;
-        } else if (memcmp(type, "IEND", 4) == 0) {
-            seen_end = 1;
+    *w = cairo_image_surface_get_width(s);
+    *h = cairo_image_surface_get_height(s);
+    int stride = cairo_image_surface_get_stride(s);
+    const unsigned char *d = cairo_image_surface_get_data(s);
+    uint8_t *rgb = malloc((size_t)*w * *h * 3);
+    for (int y = 0; y < *h; y++)
+        for (int x = 0; x < *w; x++) {
+            uint32_t v = ((const uint32_t *)(d + (size_t)y * stride))[x];
+            uint8_t *p = rgb + ((size_t)y * *w + x) * 3;
+            p[0] = (uint8_t)(v >> 16);
+            p[1] = (uint8_t)(v >> 8);
+            p[2] = (uint8_t)v;
         }
-        chunks++;
-        pos += 12 + n;
-    }
-    CHECK(bad_crc == 0, "%d chunks with a bad CRC", bad_crc);
-    CHECK(seen_end && pos == len, "IEND ends the file");
-    CHECK(zlen > 6 && (z[0] * 256 + z[1]) % 31 == 0 && (z[0] & 0x0F) == 8, "zlib header");
-    size_t row = (size_t)*w * 3 + 1, need = row * (size_t)*h, got = 0, zp = 2;
-    uint8_t *raw = malloc(need + 1);
-    int final = 0, blocks = 0;
-    while (!final && zp + 5 <= zlen) {
-        final = z[zp] & 1;
-        CHECK(((z[zp] >> 1) & 3) == 0, "stored block");
-        unsigned m = z[zp + 1] | z[zp + 2] << 8, nm = z[zp + 3] | z[zp + 4] << 8;
-        CHECK((m ^ 0xFFFF) == nm, "LEN/NLEN complement");
-        zp += 5;
-        if (got + m > need || zp + m > zlen) {
-            CHECK(0, "block overruns");
-            break;
-        }
-        memcpy(raw + got, z + zp, m);
-        got += m;
-        zp += m;
-        blocks++;
-    }
-    CHECK(final && got == need, "stored blocks hold the %zu image bytes (%zu)", need, got);
-    CHECK(zp + 4 == zlen && be32(z + zp) == adler_slow(raw, got), "Adler-32 matches");
-    free(z);
-    uint8_t *rgb = malloc(need);
-    int filters_ok = 1;
-    for (int y = 0; y < *h; y++) {
-        filters_ok &= raw[y * row] == 0;
-        memcpy(rgb + (size_t)y * *w * 3, raw + y * row + 1, (size_t)*w * 3);
-    }
-    CHECK(filters_ok, "filter 0 on every row");
-    free(raw);
-    printf("png: %d x %d, %d chunks, %d stored blocks\n", *w, *h, chunks, blocks);
+    cairo_surface_destroy(s);
     return rgb;
 }
 
 static void test_png(void)
 {
-    int W = 301, H = 257; /* > 64 KiB of pixels: several stored blocks */
-    uint8_t *img = malloc((size_t)W * H * 3);
+    int W = 301, H = 257;
+    av_image img = {W, H, malloc((size_t)W * H * 3)};
     for (int y = 0; y < H; y++)
         for (int x = 0; x < W; x++) {
-            uint8_t *p = img + ((size_t)y * W + x) * 3;
+            uint8_t *p = img.rgb + ((size_t)y * W + x) * 3;
             p[0] = (uint8_t)x;
             p[1] = (uint8_t)y;
             p[2] = (uint8_t)(x * y);
         }
-    uint8_t *png;
-    size_t len;
     av_error err;
-    CHECK(av_png_encode(img, W, H, &png, &len, &err) == 0, "encode: %s", err.msg);
-    int w, h;
-    uint8_t *back = decode(png, len, &w, &h);
-    CHECK(w == W && h == H && memcmp(back, img, (size_t)W * H * 3) == 0, "pixels round trip");
-    CHECK(av_adler32("Wikipedia", 9) == 0x11E60398, "Adler-32 of 'Wikipedia'");
-    CHECK(av_png_encode(img, 0, 5, &png, &len, &err) == -1, "empty image refused");
+    char path[4200];
+    snprintf(path, sizeof path, "%s/ramp.png", av_test_tmpdir());
+    CHECK(av_image_write_png(&img, path, &err) == 0, "write: %s", err.msg);
+    int w = 0, h = 0;
+    uint8_t *back = read_png(path, &w, &h);
+    CHECK(back && w == W && h == H && memcmp(back, img.rgb, (size_t)W * H * 3) == 0,
+          "pixels round trip (%d x %d)", w, h);
+    av_image empty = {0, 5, img.rgb};
+    CHECK(av_image_write_png(&empty, path, &err) == -1, "empty image refused");
+    CHECK_ERR(err.msg, "empty image");
     free(back);
-    free(png);
-    free(img);
+    av_image_free(&img);
 }
 
 /* ==== Rendering ==== */
@@ -173,8 +115,23 @@ static void test_render(void)
     CHECK(front.any < (long)one.w * one.h / 4, "a figure, not a filled image");
     CHECK(av_render_sheet(b, &other, 1, &ro, &two, &err) == 0, "render: %s", err.msg);
     long diff = 0;
-    for (size_t i = 0; i < (size_t)one.w * one.h * 3; i++)
-        diff += one.rgb[i] != two.rgb[i];
+    for (size_t i = (size_t)one.w * 30 * 3; i < (size_t)one.w * one.h * 3; i++)
+        diff += one.rgb[i] != two.rgb[i]; /* below the "frame N" labels */
+    /* anti-aliased: the edges of red bones blend into the background */
+    long blended = 0;
+    for (size_t i = 0; i < (size_t)one.w * one.h; i++) {
+        const uint8_t *p = one.rgb + i * 3;
+        blended += p[0] > 215 && p[0] < AV_RENDER_BACKGROUND && p[2] < p[0] - 10;
+    }
+    CHECK(blended > 20, "anti-aliased edges (%ld blended red pixels)", blended);
+    /* the labels: grey ink in the label band of the front view */
+    long grey = 0;
+    for (int y = 4; y < 30; y++)
+        for (int x = 4; x < 100; x++) {
+            const uint8_t *p = one.rgb + ((size_t)y * one.w + x) * 3;
+            grey += p[0] == p[1] && p[1] == p[2] && p[0] < 180;
+        }
+    CHECK(grey > 10, "the frame label is written (%ld grey pixels)", grey);
     CHECK(diff > 200, "a raised arm and a rest pose differ (%ld bytes)", diff);
     int frames[6] = {0, 10, 20, 30, 40, 50};
     av_image sheet;
@@ -187,18 +144,12 @@ static void test_render(void)
     CHECK_ERR(err.msg, "is not in 0..");
     char path[4200];
     snprintf(path, sizeof path, "%s/wave.png", av_test_tmpdir());
-    CHECK(av_png_write(path, one.rgb, one.w, one.h, &err) == 0, "write: %s", err.msg);
-    FILE *f = fopen(path, "rb");
-    uint8_t *data = malloc((size_t)one.w * one.h * 4 + 1024);
-    size_t len = f ? fread(data, 1, (size_t)one.w * one.h * 4 + 1024, f) : 0;
-    if (f)
-        fclose(f);
-    int w, h;
-    uint8_t *px = decode(data, len, &w, &h);
-    CHECK(w == one.w && h == one.h && memcmp(px, one.rgb, (size_t)w * h * 3) == 0,
-          "the written render decodes to its pixels");
+    CHECK(av_image_write_png(&one, path, &err) == 0, "write: %s", err.msg);
+    int w = 0, h = 0;
+    uint8_t *px = read_png(path, &w, &h);
+    CHECK(px && w == one.w && h == one.h && memcmp(px, one.rgb, (size_t)w * h * 3) == 0,
+          "the written render reads back to its pixels");
     free(px);
-    free(data);
     av_image_free(&one);
     av_image_free(&two);
     av_image_free(&sheet);

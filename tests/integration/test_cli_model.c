@@ -6,7 +6,7 @@
  * info keys, the eval shape (5 finite numbers per model, the online CRF
  * equal to the CRF with its window, and above the prosody-blind one: the
  * speech was made to predict the motion), the manifest route, and the
- * messages and exit codes of bad inputs. */
+ * messages and exit codes of bad inputs, and progress shown on a terminal only. */
 #include "av_test.h"
 #include "cli_run.h"
 
@@ -190,6 +190,17 @@ int main(void)
              bin, model, bvh, wav);
     int rc = av_test_run(cmd, out, sizeof out);
     CHECK(rc == 0, "train: exit %d: %s", rc, out);
+    /* Progress: on a terminal (script(1) gives it one), none through a pipe. */
+    snprintf(cmd, sizeof cmd, "script -qec \"%s model train -o %s/tty.avm --states 2 "
+             "--clusters 2 --pair %s %s\" /dev/null 2>&1", bin, dir, bvh, wav);
+    av_test_run(cmd, out, sizeof out);
+    CHECK(strstr(out, "\r\033[Ktraining ") != NULL, "train on a terminal shows its progress: %s",
+          out);
+    snprintf(cmd, sizeof cmd, "%s model train -o %s/piped.avm --states 2 --clusters 2 "
+             "--pair %s %s 2>&1 | cat", bin, dir, bvh, wav);
+    av_test_run(cmd, out, sizeof out);
+    CHECK(strstr(out, "\033[K") == NULL && strchr(out, '\r') == NULL,
+          "train piped shows no progress: %s", out);
     snprintf(cmd, sizeof cmd, "%s model info --json %s", bin, model);
     json_t *info = run_json("info");
     int train_steps = info ? check_info(info, 2, 2) : 0;

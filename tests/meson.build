@@ -51,6 +51,7 @@ unit_tests = {
   'audio_file' : [sndfile_dep],
   'textgrid' : [],
   'prosody_realdata' : [],
+  'prosody_speech' : [opus_dep],
   'curve' : [],
   'gen_humanoid' : [jansson_dep],
   'gen_tentacles' : [jansson_dep],

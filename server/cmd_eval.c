@@ -38,8 +38,9 @@ static void usage(FILE *out)
 
 /* ==== coupling ==== */
 
-static int run_coupling(const char *cmd, int argc, char **argv)
+static int eval_coupling(int argc, char **argv)
 {
+    const char *cmd = "eval coupling";
     static const struct option opts[] = {
         {"json", no_argument, 0, 'j'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
     int json = 0, c;
@@ -85,13 +86,12 @@ static int run_coupling(const char *cmd, int argc, char **argv)
     return CLI_OK;
 }
 
+static const cli_subcommand EVAL_SUBS[] = {
+    {"coupling", eval_coupling, "hand speed against loudness: r, its circular-shift null, z"},
+};
+
 int cmd_eval(int argc, char **argv)
 {
-    if (argc < 2 || strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0) {
-        usage(argc < 2 ? stderr : stdout);
-        return argc < 2 ? CLI_USAGE : CLI_OK;
-    }
-    if (strcmp(argv[1], "coupling") == 0)
-        return run_coupling("eval coupling", argc - 1, argv + 1);
-    return cli_usage_error("eval", "unknown sub-command '%s' (coupling)", argv[1]);
+    return cli_dispatch("eval", EVAL_SUBS, (int)(sizeof EVAL_SUBS / sizeof *EVAL_SUBS), argc,
+                        argv);
 }

@@ -162,7 +162,7 @@ function onFrame(f) {
 function bar(cls, label) {
   const d = document.createElement('div');
   d.className = `bar ${cls}`;
-  d.innerHTML = `<span class="k">${label}</span><span class="track"><span class="fill"></span></span><span class="v"></span>`;
+  d.innerHTML = `<span class="k">${label}</span><span class="track"><span class="fill"></span></span><span class="v">—</span>`;
   return d;
 }
 
@@ -226,10 +226,14 @@ function setBar(el, frac, text) {
   el.querySelector('.v').textContent = text;
 }
 
+// Until an avatar has sent audio (telemetry VOICED or SPEAKING, bits 0-1) its
+// level is unknown, not 0 dB: both bars say "—".
 function showTelemetry(a, t) {
-  a.coupling.addLevel(conn.clock.now() / 1e6, t.intensity);
+  a.heard ||= (t.flags & 3) !== 0;
+  if (a.heard) a.coupling.addLevel(conn.clock.now() / 1e6, t.intensity);
   setBar(a.row.querySelector('.pitch'), t.pitch / 400, t.pitch > 0 ? `${t.pitch.toFixed(0)} Hz` : '—');
-  setBar(a.row.querySelector('.intensity'), (t.intensity - 20) / 70, `${t.intensity.toFixed(0)} dB`);
+  setBar(a.row.querySelector('.intensity'), a.heard ? (t.intensity - 20) / 70 : 0,
+    a.heard ? `${t.intensity.toFixed(0)} dB` : '—');
   const b = a.row.querySelector('.belief');
   while (b.children.length < t.belief.length) b.append(document.createElement('span'));
   t.belief.forEach((p, i) => { b.children[i].style.height = `${(p * 100).toFixed(0)}%`; });
@@ -310,6 +314,7 @@ window.avatarClient = {
   role: () => conn.welcome?.role ?? null,
   avatars: () => [...avatars.values()].map((a) => ({ id: a.id, name: a.name, speaking: !!a.speaking,
     figure: !!a.fig, transitions: a.fig?.transitions ?? 0, pose: a.fig?.poseSignature() ?? null,
+    level: a.row.querySelector('.intensity .v').textContent,
     coupling: { speeds: a.coupling.speed.length, levels: a.coupling.level.length,
       r: a.coupling.r(conn.clock.now() / 1e6) } })),
   stats: () => ({ ...stats, sent: talker?.sent ?? 0, ended: !!talker?.ended, played: hearer.played }),

@@ -6,9 +6,10 @@
  * info keys, the eval shape (5 finite numbers per model, the online CRF
  * equal to the CRF with its window, and above the prosody-blind one: the
  * speech was made to predict the motion), the manifest route, and the
- * messages and exit codes of bad inputs. */
+ * messages and exit codes of bad inputs, and progress shown on a terminal only. */
 #include "av_test.h"
 #include "cli_run.h"
+#include "zeggs_fixture.h"
 
 #include <jansson.h>
 #include <math.h>
@@ -39,6 +40,24 @@ static void write_bvh(const char *path, int seconds)
     }
     fclose(f);
 }
+
+/* The same performance as a ZEGGS .npy at 60 fps: the shoulders and elbows
+ * beat in the busy phrases and sway in the calm ones. */
+static void arm_angles(int f, int j, double *x, double *y, double *z)
+{
+    double t = f / 60.0;
+    double a = busy(t) ? (fmod(t, 0.7) < 0.5 ? 35 * sin(M_PI * fmod(t, 0.7) / 0.5) : 0)
+                       : 8 * sin(2 * M_PI * t / 2.0);
+    *x = *y = *z = 0;
+    if (j == 3 || j == 6) /* shoulders: arms down, raised by the beat */
+        *z = j == 3 ? 160 - a : -160 + a;
+    if (j == 4 || j == 7)
+        *x = 0.6 * a;
+}
+
+/* ZEGGS .npy as a first-class motion input: coupling, a library and a model
+ * from npy and BVH mixed, with a motion-only take, and a malformed file. */
+static void check_npy(const char *bin, const char *dir, const char *bvh, const char *wav);
 
 /* One burst: raised-cosine envelope over `len` s from t0, harmonic tone at
  * f0 Hz (or noise when f0 = 0), peak amplitude amp. */
@@ -91,7 +110,7 @@ static void write_wav(const char *path, int seconds)
 
 /* ==== Checks ==== */
 
-static char cmd[32768], out[1 << 17];
+static char cmd[1 << 17], out[1 << 17];
 
 static json_t *run_json(const char *what)
 {
@@ -190,6 +209,17 @@ int main(void)
              bin, model, bvh, wav);
     int rc = av_test_run(cmd, out, sizeof out);
     CHECK(rc == 0, "train: exit %d: %s", rc, out);
+    /* Progress: on a terminal (script(1) gives it one), none through a pipe. */
+    snprintf(cmd, sizeof cmd, "script -qec \"%s model train -o %s/tty.avm --states 2 "
+             "--clusters 2 --pair %s %s\" /dev/null 2>&1", bin, dir, bvh, wav);
+    av_test_run(cmd, out, sizeof out);
+    CHECK(strstr(out, "\r\033[Ktraining ") != NULL, "train on a terminal shows its progress: %s",
+          out);
+    snprintf(cmd, sizeof cmd, "%s model train -o %s/piped.avm --states 2 --clusters 2 "
+             "--pair %s %s 2>&1 | cat", bin, dir, bvh, wav);
+    av_test_run(cmd, out, sizeof out);
+    CHECK(strstr(out, "\033[K") == NULL && strchr(out, '\r') == NULL,
+          "train piped shows no progress: %s", out);
     snprintf(cmd, sizeof cmd, "%s model info --json %s", bin, model);
     json_t *info = run_json("info");
     int train_steps = info ? check_info(info, 2, 2) : 0;
@@ -246,5 +276,65 @@ int main(void)
     expect_fail(1, "none.avm", "info on a missing model");
     snprintf(cmd, sizeof cmd, "truncate -s 200 %s && %s model eval %s 2>&1", model, bin, model);
     expect_fail(1, "m.avm", "eval on a truncated model");
+    check_npy(bin, dir, bvh, wav);
     return av_test_end();
+}
+
+/* ==== ZEGGS .npy ==== */
+
+static double coupling_r(const char *bin, const char *motion, const char *wav)
+{
+    snprintf(cmd, sizeof cmd, "%s eval coupling --json %s %s", bin, motion, wav);
+    json_t *o = run_json("eval coupling");
+    double r = o ? json_real_value(json_object_get(o, "r")) : NAN;
+    CHECK(o && json_integer_value(json_object_get(o, "null_shifts")) >= 5,
+          "eval coupling reports its null");
+    json_decref(o);
+    return r;
+}
+
+static void check_npy(const char *bin, const char *dir, const char *bvh, const char *wav)
+{
+    char npy[4200], bad[4200];
+    snprintf(npy, sizeof npy, "%s/zeggs.npy", dir);
+    snprintf(bad, sizeof bad, "%s/bad.npy", dir);
+    zf_write(npy, SECONDS * 60, arm_angles);
+    /* The arms beat while the speech is loud: both files couple with it. */
+    double rn = coupling_r(bin, npy, wav), rb = coupling_r(bin, bvh, wav);
+    CHECK(rn > 0.5 && rb > 0.5, "the take follows its speech: r %.3f (npy), %.3f (bvh)", rn, rb);
+    /* A library of npy and BVH mixed: its npy clip is written as BVH. */
+    snprintf(cmd, sizeof cmd, "%s library build -o %s/mixed %s %s 2>&1 && test -s "
+             "%s/mixed/clips/zeggs.bvh && head -c 9 %s/mixed/clips/zeggs.bvh", bin, dir, npy, bvh,
+             dir, dir);
+    CHECK(av_test_run(cmd, out, sizeof out) == 0 && strstr(out, "HIERARCHY"),
+          "library build from npy + bvh: %s", out);
+    /* A model from npy and BVH pairs and a motion-only take. */
+    snprintf(cmd, sizeof cmd, "%s model train -o %s/npy.avm --states 2 --clusters 2 --pair %s %s "
+             "--pair %s %s --motion %s --json 2>/dev/null", bin, dir, npy, wav, bvh, wav, npy);
+    json_t *info = run_json("train on npy");
+    json_t *src = info ? json_object_get(info, "sources") : NULL;
+    CHECK(json_array_size(src) == 5, "two pairs and one motion-only take: %zu sources",
+          json_array_size(src));
+    const char *role = json_string_value(json_object_get(json_array_get(src, 4), "role"));
+    CHECK(role && strcmp(role, "motion only") == 0, "the motion-only take is recorded as such");
+    json_decref(info);
+    snprintf(cmd, sizeof cmd, "%s model eval --json %s/npy.avm --pair %s %s", bin, dir, npy, wav);
+    json_t *ev = run_json("eval on npy");
+    CHECK(ev && isfinite(json_real_value(json_object_get(ev, "online"))), "eval on npy");
+    json_decref(ev);
+    /* synth --json reports the coupling and the variety. */
+    snprintf(cmd, sizeof cmd, "%s controller build -o %s/npy.avc --model %s/npy.avm --library "
+             "%s/mixed --gestures none >/dev/null 2>&1 && %s synth --json --online --controller "
+             "%s/npy.avc --model %s/npy.avm %s", bin, dir, dir, dir, bin, dir, dir, wav);
+    json_t *sy = run_json("synth --json");
+    json_t *cp = sy ? json_object_get(sy, "coupling") : NULL, *va = sy ? json_object_get(sy, "variety") : NULL;
+    CHECK(cp && fabs(json_real_value(json_object_get(cp, "r"))) <= 1 &&
+              va && json_integer_value(json_object_get(va, "loop_repeats")) >= 1 &&
+              json_real_value(json_object_get(va, "distinct_share")) > 0,
+          "synth --json: coupling and variety");
+    json_decref(sy);
+    /* A truncated .npy is named, exit 1. */
+    snprintf(cmd, sizeof cmd, "head -c 5000 %s > %s && %s model train -o %s/x.avm --pair %s %s "
+             "2>&1", npy, bad, bin, dir, bad, wav);
+    expect_fail(1, "bad.npy: truncated", "a truncated .npy");
 }

@@ -16,83 +16,24 @@
 #include "av_motion_file.h"
 #include "av_trajectory.h"
 #include "av_zeggs.h"
+#include "zeggs_fixture.h"
 
 #include <math.h>
 #include <stdint.h>
 
 #define NF 90
 
-static const int PARENT[9] = {-1, 0, 1, 2, 3, 4, 2, 6, 7};
-static const double BONE[9][3] = {{0, 0, 0}, {0, .25, .02}, {0, .12, 0}, {-.15, .1, 0}, {0, .28, 0},
-                                  {0, .24, 0}, {.15, .1, 0}, {0, .28, 0}, {0, .24, 0}};
-
-static void mat_quat(const double R[9], double q[4])
+static void moving(int f, int j, double *x, double *y, double *z)
 {
-    double w = sqrt(fmax(0, 1 + R[0] + R[4] + R[8])) / 2;
-    q[0] = (R[7] - R[5]) / (4 * w);
-    q[1] = (R[2] - R[6]) / (4 * w);
-    q[2] = (R[3] - R[1]) / (4 * w);
-    q[3] = w;
+    double ang = 20 * sin(0.1 * f + j);
+    *x = ang / 2; /* well inside x in [-90, 90] */
+    *y = ang;
+    *z = ang / 3;
 }
 
-/* (NF, 9, 7) global positions and quaternions of a moving chain. */
-static double *make_take(void)
-{
-    double *a = calloc(NF * 9 * 7, sizeof *a);
-    for (int f = 0; f < NF; f++) {
-        double G[9][9], P[9][3];
-        for (int j = 0; j < 9; j++) {
-            double L[9], ang = 20 * sin(0.1 * f + j);
-            av_rot_zxy(ang / 2, ang, ang / 3, L); /* well inside x in [-90, 90] */
-            double bone[3] = {BONE[j][0], BONE[j][1], BONE[j][2]};
-            if (j == 3 || j == 6)
-                bone[0] += 0.03 * sin(0.2 * f); /* a sliding shoulder */
-            if (PARENT[j] < 0) {
-                memcpy(G[j], L, sizeof L);
-                P[j][0] = 0.01 * f;
-                P[j][1] = 1.0;
-                P[j][2] = 0.2;
-            } else {
-                int p = PARENT[j];
-                av_mat3_mul(G[p], L, G[j]);
-                double d[3];
-                av_mat3_apply(G[p], bone, d);
-                for (int k = 0; k < 3; k++)
-                    P[j][k] = P[p][k] + d[k];
-            }
-            double *row = a + ((size_t)f * 9 + j) * 7;
-            memcpy(row, P[j], sizeof P[j]);
-            mat_quat(G[j], row + 3);
-        }
-    }
-    return a;
-}
+static double *make_take(void) { return zf_take(NF, moving); }
 
-/* The bytes of a .npy file: header dict `dict` (padded as NumPy does), then
- * `n` float64 values, then `extra` stray bytes. */
-static unsigned char *npy_bytes(const char *magic, const char *dict, const double *v, size_t n,
-                                size_t extra, size_t *len)
-{
-    char h[256];
-    int hl = snprintf(h, sizeof h, "%s", dict);
-    while ((10 + hl + 1) % 64)
-        h[hl++] = ' ';
-    h[hl++] = '\n';
-    *len = 10 + (size_t)hl + 8 * n + extra;
-    unsigned char *b = calloc(*len, 1);
-    memcpy(b, magic, 6);
-    b[6] = 1;
-    b[8] = (unsigned char)(hl & 0xff);
-    b[9] = (unsigned char)(hl >> 8);
-    memcpy(b + 10, h, (size_t)hl);
-    for (size_t i = 0; i < n; i++) {
-        uint64_t u;
-        memcpy(&u, &v[i], 8);
-        for (int k = 0; k < 8; k++)
-            b[10 + (size_t)hl + 8 * i + (size_t)k] = (unsigned char)(u >> (8 * k));
-    }
-    return b;
-}
+#define npy_bytes zf_npy_bytes
 
 static const char *GOOD = "{'descr': '<f8', 'fortran_order': False, 'shape': (90, 9, 7), }";
 

@@ -456,6 +456,20 @@ static inline int qf_load(qf_take *t, const char *motion, const char *speech)
     return 0;
 }
 
+/* A take of the real data: REL.npy (or REL.bvh when bvh) and speech
+ * SPEECH_REL.wav (NULL: REL.wav), both under ../shared/data; skips (77)
+ * without them, exits 1 on a bad file. */
+static inline void qf_load_data(qf_take *t, const char *rel, const char *speech_rel, int bvh)
+{
+    char name[160], m[4096], s[4096];
+    snprintf(name, sizeof name, "%s.%s", rel, bvh ? "bvh" : "npy");
+    strcpy(m, av_test_data(name));
+    snprintf(name, sizeof name, "%s.wav", speech_rel ? speech_rel : rel);
+    strcpy(s, av_test_data(name));
+    if (qf_load(t, m, s) != 0)
+        exit(1);
+}
+
 /* Frames [from, to) of a take and the speech under them. */
 static inline void qf_cut(const qf_take *src, int from, int to, qf_take *out)
 {

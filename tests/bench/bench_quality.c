@@ -81,28 +81,11 @@ int main(void)
                                            "cospeech/zeggs/003_Neutral_2_mirror_x_1_0"};
     qf_take z[2], zm[2], beat;
     for (int i = 0; i < 2; i++) {
-        char rel[128], m[4096], s[4096];
-        snprintf(rel, sizeof rel, "%s.npy", mirrors[i]);
-        strcpy(m, av_test_data(rel));
-        snprintf(rel, sizeof rel, "%s.wav", i == 0 ? mirrors[i] : zeggs[i]); /* 003's mirror has 003's speech */
-        strcpy(s, av_test_data(rel));
-        if (qf_load(&zm[i], m, s) != 0)
-            return 1;
+        qf_load_data(&z[i], zeggs[i], NULL, 0);
+        /* 003's mirror has 003's speech (the same samples) */
+        qf_load_data(&zm[i], mirrors[i], i == 0 ? NULL : zeggs[i], 0);
     }
-    for (int i = 0; i < 2; i++) {
-        char rel[128], m[4096], s[4096];
-        snprintf(rel, sizeof rel, "%s.npy", zeggs[i]);
-        strcpy(m, av_test_data(rel));
-        snprintf(rel, sizeof rel, "%s.wav", zeggs[i]);
-        strcpy(s, av_test_data(rel));
-        if (qf_load(&z[i], m, s) != 0)
-            return 1;
-    }
-    char bm[4096], bs[4096];
-    strcpy(bm, av_test_data("cospeech/beat2_scott_0_1_1.bvh"));
-    strcpy(bs, av_test_data("cospeech/beat2_scott_0_1_1.wav"));
-    if (qf_load(&beat, bm, bs) != 0)
-        return 1;
+    qf_load_data(&beat, "cospeech/beat2_scott_0_1_1", NULL, 1);
     printf("quality on held-out takes (K = 4, C = 3, W = 4; online look-ahead %.2f s)\n"
            "r: hand speed vs loudness (0.5 s smoothing); distinct: distinct segments / plays, "
            "overall and in the worst minute; loop: a cycle of P segments repeated Nx in a row "

@@ -26,6 +26,18 @@ static inline int load(files *f, const char *ctl, const char *model)
     return 0;
 }
 
+/* The fixture meson names (AVATAR_FIXTURE_CONTROLLER, _MODEL); exits 1
+ * when run outside meson. */
+static inline int load_fixture(files *f)
+{
+    const char *ctl = getenv("AVATAR_FIXTURE_CONTROLLER"), *model = getenv("AVATAR_FIXTURE_MODEL");
+    if (!ctl || !model) {
+        fprintf(stderr, "FAIL: run through meson (the fixture paths are unset)\n");
+        exit(1);
+    }
+    return load(f, ctl, model);
+}
+
 static inline void unload(files *f)
 {
     av_library_free(&f->lib);

@@ -120,13 +120,8 @@ static void level_invariance(void)
 
 int main(void)
 {
-    const char *ctl = getenv("AVATAR_FIXTURE_CONTROLLER"), *model = getenv("AVATAR_FIXTURE_MODEL");
-    if (!ctl || !model) {
-        fprintf(stderr, "FAIL: run through meson (the fixture paths are unset)\n");
-        return 1;
-    }
     files f;
-    if (load(&f, ctl, model) != 0)
+    if (load_fixture(&f) != 0)
         return av_test_end();
     pause_inside_spurt(&f);
     level_invariance();

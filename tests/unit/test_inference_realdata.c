@@ -83,15 +83,8 @@ static void check_heldout_quality(void)
     static const char *const take[2] = {"cospeech/zeggs/001_Neutral_0_x_1_0",
                                         "cospeech/zeggs/003_Neutral_2_x_1_0"};
     qf_take z[2];
-    for (int i = 0; i < 2; i++) {
-        char rel[128], m[4096], s[4096];
-        snprintf(rel, sizeof rel, "%s.npy", take[i]);
-        strcpy(m, av_test_data(rel));
-        snprintf(rel, sizeof rel, "%s.wav", take[i]);
-        strcpy(s, av_test_data(rel));
-        if (qf_load(&z[i], m, s) != 0)
-            exit(1);
-    }
+    for (int i = 0; i < 2; i++)
+        qf_load_data(&z[i], take[i], NULL, 0);
     for (int f = 0; f < 2; f++) {
         qf_result r;
         int rc = qf_run(&z[f], 1, &z[1 - f], 1, &r);

@@ -61,8 +61,9 @@ start)
     exec ./build/server/avatard "${@:2}"
     ;;
 test)
-    # browser; the cluster test's own redis-server; keyword-spotting speech
-    install_deps chromium redis-server pocketsphinx-testdata espeak-ng
+    # browser; the cluster test's own redis-server; keyword-spotting speech;
+    # the JSON Schema test (tests/unit/test_schema.py)
+    install_deps chromium redis-server pocketsphinx-testdata espeak-ng python3-jsonschema
     npm_deps client-web tests/browser
     build
     exec meson test -C build --print-errorlogs "${@:2}"

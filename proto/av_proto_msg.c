@@ -188,6 +188,12 @@ static int get_array(const vp *p, json_t *o, const char *key, int required, size
     return 1;
 }
 
+/* A request's optional id (a label), which the error answering it echoes. */
+static int get_request_id(const vp *p, json_t *o, const char **out)
+{
+    return get_str(p, o, "id", 0, S_LABEL, AVP_REQUEST_ID_MAX, out) < 0 ? -1 : 0;
+}
+
 /* ==== Client → server ==== */
 
 static int parse_hello(const vp *p, json_t *o, avp_msg *m)
@@ -235,12 +241,14 @@ static int parse_style(const vp *p, json_t *o, avp_msg *m)
     }
     m->style.count = n;
     m->style.weights = ws;
-    return 0;
+    return get_request_id(p, o, &m->style.id);
 }
 
 static int parse_gesture(const vp *p, json_t *o, avp_msg *m)
 {
-    return get_str(p, o, "name", 1, S_IDENT, 0, &m->gesture.name) < 0 ? -1 : 0;
+    if (get_str(p, o, "name", 1, S_IDENT, 0, &m->gesture.name) < 0)
+        return -1;
+    return get_request_id(p, o, &m->gesture.id);
 }
 
 static int parse_ping(const vp *p, json_t *o, avp_msg *m)
@@ -417,8 +425,13 @@ static int parse_error(const vp *p, json_t *o, avp_msg *m)
     if (get_uint(p, o, "code", 1, 1, 65535, &code) < 0 ||
         get_str(p, o, "name", 1, S_IDENT, 0, &e->name) < 0 ||
         get_str(p, o, "message", 1, S_ANY, AVP_TEXT_MAX, &e->message) < 0 ||
-        get_bool(p, o, "fatal", 1, &e->fatal) < 0)
+        get_bool(p, o, "fatal", 1, &e->fatal) < 0 ||
+        get_str(p, o, "id", 0, S_LABEL, AVP_REQUEST_ID_MAX, &e->id) < 0)
         return -1;
+    int r = get_u32(p, o, "seq", 0, &e->seq);
+    if (r < 0)
+        return -1;
+    e->has_seq = r == 1;
     e->code = (int)code;
     const char *known = avp_code_name(e->code);
     if (known && strcmp(known, e->name) != 0)
@@ -552,9 +565,14 @@ static void build_style(json_t *o, const avp_msg *m)
         if (m->style.weights[i].name)
             set_real(w, m->style.weights[i].name, m->style.weights[i].weight);
     json_object_set_new(o, "weights", w);
+    set_str(o, "id", m->style.id);
 }
 
-static void build_gesture(json_t *o, const avp_msg *m) { set_str(o, "name", m->gesture.name); }
+static void build_gesture(json_t *o, const avp_msg *m)
+{
+    set_str(o, "name", m->gesture.name);
+    set_str(o, "id", m->gesture.id);
+}
 
 static void build_ping(json_t *o, const avp_msg *m) { set_real(o, "client_time", m->ping.client_time); }
 
@@ -644,6 +662,9 @@ static void build_error(json_t *o, const avp_msg *m)
     set_str(o, "name", m->error.name);
     set_str(o, "message", m->error.message);
     set_bool(o, "fatal", m->error.fatal);
+    set_str(o, "id", m->error.id);
+    if (m->error.has_seq)
+        set_int(o, "seq", m->error.seq);
 }
 
 /* ==== Message types ==== */
@@ -720,7 +741,113 @@ int avp_msg_parse(const char *text, size_t len, avp_dir dir, avp_msg *out, avp_e
         return -1;
     int rc = avp_msg_from_json(root, dir, out, err);
     json_decref(root);
+    if (rc == 0 && out->type == AVP_MSG_PING) { /* the text the pong echoes */
+        char num[AVP_NUMBER_TEXT_MAX + 1];
+        if (avp_json_number_text(text, len, "client_time", num, sizeof num) == 0 &&
+            (out->mem_[1] = strdup(num)))
+            out->ping.client_time_text = out->mem_[1];
+    }
     return rc;
+}
+
+/* ==== Member text ==== */
+
+/* A small scanner over JSON text jansson has already accepted: it only
+ * needs to find where values start and end. */
+typedef struct scan {
+    const char *p, *end;
+} scan;
+
+static void skip_ws(scan *c)
+{
+    while (c->p < c->end && (*c->p == ' ' || *c->p == '\t' || *c->p == '\n' || *c->p == '\r'))
+        c->p++;
+}
+
+/* Past a string starting at c->p ('"'); its raw bytes (escapes kept) in *s, *n. */
+static int skip_string(scan *c, const char **s, size_t *n)
+{
+    if (c->p >= c->end || *c->p != '"')
+        return -1;
+    const char *start = ++c->p;
+    while (c->p < c->end && *c->p != '"')
+        c->p += *c->p == '\\' ? 2 : 1;
+    if (c->p >= c->end)
+        return -1;
+    *s = start;
+    *n = (size_t)(c->p - start);
+    c->p++;
+    return 0;
+}
+
+static int skip_value(scan *c)
+{
+    skip_ws(c);
+    if (c->p >= c->end)
+        return -1;
+    if (*c->p == '"') {
+        const char *s;
+        size_t n;
+        return skip_string(c, &s, &n);
+    }
+    if (*c->p == '{' || *c->p == '[') {
+        int depth = 0;
+        while (c->p < c->end) {
+            if (*c->p == '"') {
+                const char *s;
+                size_t n;
+                if (skip_string(c, &s, &n))
+                    return -1;
+                continue;
+            }
+            depth += *c->p == '{' || *c->p == '[';
+            depth -= *c->p == '}' || *c->p == ']';
+            c->p++;
+            if (depth == 0)
+                return 0;
+        }
+        return -1;
+    }
+    while (c->p < c->end && !strchr(",}] \t\n\r", *c->p)) /* number, true, false, null */
+        c->p++;
+    return 0;
+}
+
+int avp_json_number_text(const char *text, size_t len, const char *key, char *out, size_t cap)
+{
+    scan c = {text, text + len};
+    int found = -1;
+    skip_ws(&c);
+    if (c.p >= c.end || *c.p++ != '{')
+        return -1;
+    for (;;) {
+        skip_ws(&c);
+        const char *k;
+        size_t kn;
+        if (skip_string(&c, &k, &kn))
+            return found;
+        skip_ws(&c);
+        if (c.p >= c.end || *c.p++ != ':')
+            return found;
+        skip_ws(&c);
+        const char *v = c.p;
+        if (skip_value(&c))
+            return found;
+        size_t vn = (size_t)(c.p - v);
+        if (kn == strlen(key) && memcmp(k, key, kn) == 0) {
+            int number = vn && (*v == '-' || (*v >= '0' && *v <= '9'));
+            found = -1;
+            if (number && vn < cap) {
+                memcpy(out, v, vn);
+                out[vn] = '\0';
+                found = 0;
+            }
+        }
+        skip_ws(&c);
+        if (c.p >= c.end || *c.p != ',')
+            return found;
+        c.p++;
+    }
 }
 
 /* ==== Building ==== */
@@ -744,11 +871,37 @@ json_t *avp_msg_json(const avp_msg *m, avp_error *err)
     return o;
 }
 
+/* A pong whose client_time is the ping's text, verbatim: jansson writes
+ * numbers from doubles (5 became 5.0, a 19-digit integer lost its last
+ * digits), so the canonical text is written here, after the same checks. */
+static char *dump_pong_echo(const avp_msg *m, avp_error *err)
+{
+    const char *t = m->pong.client_time_text;
+    json_t *n = strlen(t) <= AVP_NUMBER_TEXT_MAX ? json_loads(t, JSON_DECODE_ANY, NULL) : NULL;
+    int ok = json_is_number(n) && isfinite(json_number_value(n));
+    json_decref(n);
+    if (!ok) {
+        avp_error_set(err, AVP_ERR_INTERNAL, "pong: client_time text '%.40s' is not a number", t);
+        return NULL;
+    }
+    char *s = malloc(64 + strlen(t));
+    if (s)
+        sprintf(s, "{\"type\":\"pong\",\"client_time\":%s,\"server_time\":%llu}", t,
+                (unsigned long long)m->pong.server_time);
+    else
+        avp_error_set(err, AVP_ERR_INTERNAL, "pong: out of memory");
+    return s;
+}
+
 char *avp_msg_dump(const avp_msg *m, avp_error *err)
 {
     json_t *o = avp_msg_json(m, err);
     if (!o)
         return NULL;
+    if (m->type == AVP_MSG_PONG && m->pong.client_time_text) {
+        json_decref(o); /* checked: the rest of the message is valid */
+        return dump_pong_echo(m, err);
+    }
     char *s = json_dumps(o, JSON_COMPACT);
     json_decref(o);
     if (!s)
@@ -756,14 +909,21 @@ char *avp_msg_dump(const avp_msg *m, avp_error *err)
     return s;
 }
 
-char *avp_msg_dump_error(const avp_error *e)
+char *avp_msg_dump_error(const avp_error *e) { return avp_msg_dump_error_reply(e, NULL); }
+
+char *avp_msg_dump_error_reply(const avp_error *e, const avp_error_reply *reply)
 {
     int code = avp_code_name(e->code) ? (int)e->code : AVP_ERR_INTERNAL;
     avp_msg m = {.type = AVP_MSG_ERROR};
     m.error.code = code;
     m.error.name = avp_code_name(code);
     m.error.message = e->msg;
-    m.error.fatal = avp_code_fatal(code);
+    m.error.fatal = avp_code_fatal(code) || (reply && reply->fatal);
+    if (reply) {
+        m.error.id = reply->id;
+        m.error.has_seq = reply->has_seq;
+        m.error.seq = reply->seq;
+    }
     char *s = avp_msg_dump(&m, NULL);
     if (!s) { /* the message held invalid UTF-8: send the code alone */
         m.error.message = "";

@@ -27,6 +27,8 @@
 #define AVP_ROOM_AVATARS_MAX 65535
 #define AVP_DELAY_MAX 10000000   /* µs: look-ahead and playout delay, 10 s */
 #define AVP_MESSAGE_MIN 4096     /* the least max_message_bytes: a hello, an audio frame fit */
+#define AVP_REQUEST_ID_MAX 64    /* bytes of a request's id (a label), echoed by its error */
+#define AVP_NUMBER_TEXT_MAX 64   /* bytes of a number's text echoed verbatim (ping → pong) */
 
 typedef enum avp_msg_type {
     /* client → server */
@@ -65,14 +67,19 @@ typedef struct avp_weight {
 typedef struct avp_style {
     size_t count;            /* 0: neutral */
     const avp_weight *weights;
+    const char *id;          /* NULL, or the request's id: an error answering it echoes it */
 } avp_style;
 
 typedef struct avp_gesture {
     const char *name;        /* identifier: a gesture of the library */
+    const char *id;          /* NULL, or the request's id (as style's) */
 } avp_gesture;
 
 typedef struct avp_ping {
     double client_time;      /* any unit; echoed in pong */
+    /* set by avp_msg_parse: client_time's JSON text as received (e.g. a
+     * 19-digit integer no double holds), for the pong to echo unchanged */
+    const char *client_time_text;
 } avp_ping;
 
 /* An avatar in a room; its current segment when has_state. */
@@ -136,6 +143,9 @@ typedef struct avp_keyword {
 typedef struct avp_pong {
     double client_time;
     uint64_t server_time;
+    /* builders: when set, client_time is written as this text (the ping's,
+     * a JSON number), not from the double; the parser leaves it NULL */
+    const char *client_time_text;
 } avp_pong;
 
 typedef struct avp_errmsg {
@@ -143,7 +153,18 @@ typedef struct avp_errmsg {
     const char *name;
     const char *message;
     int fatal;
+    const char *id;          /* NULL, or the id of the request this answers (style, gesture) */
+    int has_seq;             /* it answers the audio frame of sequence number seq */
+    uint32_t seq;
 } avp_errmsg;
+
+/* What an error message says about the request it answers. */
+typedef struct avp_error_reply {
+    int fatal;               /* 1: fatal whatever the code (a bad hello ends the session) */
+    const char *id;          /* the request's id, or NULL */
+    int has_seq;             /* an audio frame's sequence number */
+    uint32_t seq;
+} avp_error_reply;
 
 typedef struct avp_msg {
     avp_msg_type type;
@@ -196,5 +217,12 @@ json_t *avp_msg_json(const avp_msg *m, avp_error *err);
 char *avp_msg_dump(const avp_msg *m, avp_error *err);
 /* The error message for an avp_error, fatal as avp_code_fatal says. */
 char *avp_msg_dump_error(const avp_error *e);
+/* The same, answering a request (reply may be NULL: as avp_msg_dump_error). */
+char *avp_msg_dump_error_reply(const avp_error *e, const avp_error_reply *reply);
+/* The text of the top-level member `key` of the JSON object in text, when
+ * its value is a number: copied NUL-terminated into out (cap bytes).
+ * Returns 0, or -1 (not found, not a number, too long). With duplicate keys
+ * the last one counts, as for the parser. */
+int avp_json_number_text(const char *text, size_t len, const char *key, char *out, size_t cap);
 
 #endif

@@ -10,6 +10,7 @@
 #include <openssl/evp.h>
 #include <openssl/hmac.h>
 #include <stdlib.h>
+#include <math.h>
 #include <string.h>
 
 #define MAC_LEN 32
@@ -154,6 +155,21 @@ static avp_token_status malformed(avp_error *err, const char *what)
     return AVP_TOKEN_MALFORMED;
 }
 
+/* A JSON number equal to an integer in int64 range (5, 5.0, 5.0e9: the
+ * same to a JavaScript peer, PROTOCOL.md "JSON rules") into *out. */
+static int integral(json_t *v, int64_t *out)
+{
+    if (json_is_integer(v)) {
+        *out = json_integer_value(v);
+        return 1;
+    }
+    double d = json_is_real(v) ? json_real_value(v) : NAN;
+    if (!(d == floor(d) && fabs(d) < 9.2e18))
+        return 0;
+    *out = (int64_t)d;
+    return 1;
+}
+
 /* Reads the payload JSON into t; 0, or -1 with a reason in *why. */
 static int read_payload(const uint8_t *text, size_t n, avp_token *t, const char **why)
 {
@@ -162,12 +178,13 @@ static int read_payload(const uint8_t *text, size_t n, avp_token *t, const char 
            *avatar = json_object_get(o, "avatar"), *role = json_object_get(o, "role"),
            *exp = json_object_get(o, "exp");
     int rc = -1;
+    int64_t version = 0, expires = 0;
     memset(t, 0, sizeof *t);
     if (!json_is_object(o))
         *why = "the payload is not a JSON object";
-    else if (!json_is_integer(v) || json_integer_value(v) != AVP_TOKEN_VERSION)
+    else if (!integral(v, &version) || version != AVP_TOKEN_VERSION)
         *why = "the payload's version \"v\" is not 1";
-    else if (!json_is_string(room) || !json_is_string(role) || !json_is_integer(exp) ||
+    else if (!json_is_string(room) || !json_is_string(role) || !integral(exp, &expires) ||
              (avatar && !json_is_string(avatar)))
         *why = "the payload lacks room, role or exp, or one has the wrong type";
     else if (strlen(json_string_value(room)) > AVP_NAME_MAX ||
@@ -178,7 +195,7 @@ static int read_payload(const uint8_t *text, size_t n, avp_token *t, const char 
         strcpy(t->room, json_string_value(room));
         if (avatar)
             strcpy(t->avatar, json_string_value(avatar));
-        t->expires = json_integer_value(exp);
+        t->expires = expires;
         rc = check_fields(t, NULL) ? (*why = "the payload's fields are out of range", -1) : 0;
     }
     json_decref(o);

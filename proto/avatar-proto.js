@@ -487,10 +487,12 @@ function style(r) {
       r.bad('weights', `has a tone name that is not 1 to ${L.NAME_MAX} characters of A-Z a-z 0-9 _ . -`);
     return [k, w.checkNum(k, w.raw(k), 0, 1, false)];
   });
-  return { type: 'style', weights: Object.fromEntries(weights) };
+  // id: optional, echoed by the error that answers this request
+  return compact({ type: 'style', weights: Object.fromEntries(weights), id: r.str('id', false, 'label') });
 }
 
-const gesture = (r) => ({ type: 'gesture', name: r.str('name', true, 'ident') });
+const gesture = (r) => compact({ type: 'gesture', name: r.str('name', true, 'ident'),
+  id: r.str('id', false, 'label') });
 const ping = (r) => ({ type: 'ping', client_time: r.num('client_time', -DBL_MAX, DBL_MAX) });
 
 // ==== JSON messages: server → client ====
@@ -566,10 +568,11 @@ const pong = (r) => ({
 
 function error(r) {
   const e = { type: 'error', code: r.uint('code', true, 1, 65535), name: r.str('name', true, 'ident'),
-    message: r.str('message', true, 'any', L.TEXT_MAX), fatal: r.bool('fatal', true) };
+    message: r.str('message', true, 'any', L.TEXT_MAX), fatal: r.bool('fatal', true),
+    id: r.str('id', false, 'label'), seq: r.u32('seq', false) }; // the request it answers
   const known = codeName(e.code);
   if (known && known !== e.name) r.bad('name', `is "${e.name}" but code ${e.code} is "${known}"`);
-  return e;
+  return compact(e);
 }
 
 const MESSAGES = {
@@ -639,6 +642,7 @@ export function buildMessage(obj) {
 
 // Shorthands for the messages a client sends.
 export const helloMessage = (fields) => buildMessage({ type: 'hello', ...fields });
-export const styleMessage = (weights) => buildMessage({ type: 'style', weights });
-export const gestureMessage = (name) => buildMessage({ type: 'gesture', name });
+/** id (optional): the request's id, echoed by an error that answers it. */
+export const styleMessage = (weights, id) => buildMessage(compact({ type: 'style', weights, id }));
+export const gestureMessage = (name, id) => buildMessage(compact({ type: 'gesture', name, id }));
 export const pingMessage = (clientTime) => buildMessage({ type: 'ping', client_time: clientTime });

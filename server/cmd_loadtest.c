@@ -352,6 +352,10 @@ struct lt_run {
     lt_latencies relay_lat; /* audio packet sent -> its relay received */
     long relay_lost;        /* relay frames missing between two a listener got */
     char first_error[300];
+    /* connections the daemon refused, by its reason (PROTOCOL.md, Refused connections) */
+    struct { char reason[64]; long n; } refused_by[8];
+    int nrefused_kinds;
+    long refused;
 };
 
 /* How long after the ramp the run counts as steady: the joins' burst of
@@ -395,6 +399,36 @@ static void note_error(lt_run *r, const char *fmt, ...)
     va_start(ap, fmt);
     vsnprintf(r->first_error, sizeof r->first_error, fmt, ap);
     va_end(ap);
+}
+
+static void note_refusal(lt_run *r, const char *reason)
+{
+    r->refused++;
+    int i = 0;
+    while (i < r->nrefused_kinds && strcmp(r->refused_by[i].reason, reason) != 0)
+        i++;
+    if (i == r->nrefused_kinds) {
+        if (i == (int)(sizeof r->refused_by / sizeof r->refused_by[0]))
+            i--; /* the last kind takes the rest */
+        else
+            r->nrefused_kinds++;
+        snprintf(r->refused_by[i].reason, sizeof r->refused_by[i].reason, "%s", reason);
+    }
+    r->refused_by[i].n++;
+}
+
+/* Why the daemon refused a connection: its x-avatar-refusal header, else
+ * the HTTP status, else lws's words (a socket closed without an answer). */
+static void refusal_reason(struct lws *wsi, const char *lws_says, char *out, size_t cap)
+{
+    unsigned status = wsi ? lws_http_client_http_response(wsi) : 0;
+    char name[40] = "";
+    if (wsi && lws_hdr_custom_copy(wsi, name, sizeof name, "x-avatar-refusal:", 17) > 0)
+        snprintf(out, cap, "%s (HTTP %u)", name, status);
+    else if (status)
+        snprintf(out, cap, "HTTP %u", status);
+    else
+        snprintf(out, cap, "%.40s", lws_says ? lws_says : "no answer");
 }
 
 static void queue(lt_conn *c, const void *data, size_t len, int binary, int audio, uint32_t seq)
@@ -709,7 +743,9 @@ static void on_closed(lt_conn *c, const char *why)
 static int lt_callback(struct lws *wsi, enum lws_callback_reasons reason, void *user, void *in,
                        size_t len)
 {
-    lt_conn *c = user;
+    /* before the protocol is bound (a refused upgrade) lws passes no user
+     * pointer: the connection is found through the wsi's opaque pointer */
+    lt_conn *c = user ? user : (wsi ? lws_get_opaque_user_data(wsi) : NULL);
     switch (reason) {
     case LWS_CALLBACK_CLIENT_ESTABLISHED:
         c->state = LT_OPEN;
@@ -718,10 +754,25 @@ static int lt_callback(struct lws *wsi, enum lws_callback_reasons reason, void *
         break;
     case LWS_CALLBACK_CLIENT_CONNECTION_ERROR:
         if (c && c->state != LT_CLOSED) {
-            note_error(c->run, "%s %d: cannot connect: %s", c->is_speaker ? "speaker" : "listener",
-                       c->index, in ? (const char *)in : "(no reason)");
+            char why[64];
+            refusal_reason(wsi, in, why, sizeof why);
+            note_refusal(c->run, why);
+            note_error(c->run, "%s %d: refused: %s (%s)", c->is_speaker ? "speaker" : "listener",
+                       c->index, why, in ? (const char *)in : "no reason given");
             c->state = LT_CLOSED;
             c->wsi = NULL;
+        }
+        break;
+    case LWS_CALLBACK_WSI_DESTROY:
+        /* lws frees the wsi now, whatever happened before: never touch it again */
+        if (c && c->wsi == wsi) {
+            if (c->state == LT_CONNECTING) { /* closed with no answer lws could report */
+                note_refusal(c->run, "closed before the handshake");
+                note_error(c->run, "%s %d: refused: the socket closed before the handshake",
+                           c->is_speaker ? "speaker" : "listener", c->index);
+            }
+            c->wsi = NULL;
+            c->state = LT_CLOSED;
         }
         break;
     case LWS_CALLBACK_CLIENT_RECEIVE:
@@ -785,6 +836,7 @@ static void conn_start(lt_run *r, lt_conn *c)
     ci.protocol = AVP_SUBPROTOCOL;
     ci.local_protocol_name = AVP_SUBPROTOCOL;
     ci.userdata = c;
+    ci.opaque_user_data = c;
     ci.pwsi = &c->wsi;
     c->state = LT_CONNECTING;
     char name[96];
@@ -1117,6 +1169,11 @@ static void print_summary(lt_run *r, double seconds, int as_json)
         json_object_set_new(o, "churn_listeners", json_integer(r->nchurn));
         json_object_set_new(o, "churn_connects", json_integer(r->churn_connects));
         json_object_set_new(o, "churn_disconnects", json_integer(r->churn_disconnects));
+        json_object_set_new(o, "refused", json_integer(r->refused));
+        json_t *why = json_object();
+        for (int i = 0; i < r->nrefused_kinds; i++)
+            json_object_set_new(why, r->refused_by[i].reason, json_integer(r->refused_by[i].n));
+        json_object_set_new(o, "refused_by", why);
         json_dumpf(o, stdout, JSON_INDENT(2) | JSON_REAL_PRECISION(6));
         putchar('\n');
         json_decref(o);
@@ -1137,6 +1194,10 @@ static void print_summary(lt_run *r, double seconds, int as_json)
     printf("  errors              %ld%s%s\n", r->errors, r->first_error[0] ? ", first: " : "",
            r->first_error);
     printf("  disconnects         %ld\n", r->disconnects);
+    printf("  refused             %ld", r->refused);
+    for (int i = 0; i < r->nrefused_kinds; i++)
+        printf("%s%s %ld", i ? ", " : " (", r->refused_by[i].reason, r->refused_by[i].n);
+    printf("%s\n", r->nrefused_kinds ? ")" : "");
     if (r->nchurn)
         printf("  churn               %d listeners: %ld joins, %ld leaves\n", r->nchurn,
                r->churn_connects, r->churn_disconnects);

@@ -2,6 +2,7 @@
 #include "config.h"
 #include "av_config.h"
 #include "av_fileio.h"
+#include "av_proto_msg.h"
 
 #include <jansson.h>
 #include <stdio.h>
@@ -304,7 +305,8 @@ static int load_limits(loader *L, json_t *o, avd_config *cfg)
         else if (strcmp(k, "max_speakers_per_room") == 0)
             rc = get_int(L, v, key, 1, 100000, &cfg->max_speakers_per_room);
         else if (strcmp(k, "max_message_bytes") == 0)
-            rc = get_int(L, v, key, 256, 16 << 20, &cfg->max_message_bytes);
+            /* not below the protocol's floor: a hello must always fit (PROTOCOL.md) */
+            rc = get_int(L, v, key, AVP_MESSAGE_MIN, 16 << 20, &cfg->max_message_bytes);
         else if (strcmp(k, "send_queue_bytes") == 0)
             rc = get_int(L, v, key, 4096, 1 << 30, &cfg->send_queue_bytes);
         else if (strcmp(k, "hello_timeout_ms") == 0)

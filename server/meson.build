@@ -27,6 +27,7 @@ avatar_exe = executable('avatar', avatar_cli_sources,
   dependencies : [libavatar_dep, avproto_dep, libuv_dep, lws_dep, jansson_dep, m_dep, dl_dep])
 
 avatard_sources = files(
+  'admission.c',
   'avatard.c',
   'cluster.c',
   'config.c',

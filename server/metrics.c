@@ -1,5 +1,6 @@
 /* metrics: Prometheus text rendering of the daemon's figures (see metrics.h). */
 #include "metrics.h"
+#include "admission.h"
 #include "poll_modify.h"
 #include "write_first.h"
 
@@ -117,7 +118,13 @@ char *avd_metrics_render(size_t *len)
     metric(&o, "avatar_listeners", "gauge", "sessions listening", atomic_load(&m->listeners));
     metric(&o, "avatar_rooms", "gauge", "rooms open", atomic_load(&m->rooms));
     metric(&o, "avatar_connections_total", "counter", "sessions accepted", (long long)atomic_load(&m->connections_total));
-    metric(&o, "avatar_connections_refused_total", "counter", "sessions refused", (long long)atomic_load(&m->connections_refused));
+    metric(&o, "avatar_connections_refused_total", "counter", "connections refused", (long long)atomic_load(&m->connections_refused));
+    metric(&o, "avatar_sockets", "gauge", "accepted sockets open, HTTP or WebSocket, from accept on (max_connections bounds them)", atomic_load(&m->sockets));
+    put(&o, "# HELP avatar_refusals_total connections refused, by reason (PROTOCOL.md, Refused connections)\n"
+        "# TYPE avatar_refusals_total counter\n");
+    for (int r = 1; r < AVD_REFUSE_KINDS; r++)
+        put(&o, "avatar_refusals_total{reason=\"%s\"} %llu\n", avd_refusal_name((avd_refusal)r),
+            (unsigned long long)atomic_load(&m->refused_by[r]));
     metric(&o, "avatar_audio_frames_in_total", "counter", "audio frames received", (long long)atomic_load(&m->audio_frames_in));
     metric(&o, "avatar_bad_frames_total", "counter", "malformed frames dropped", (long long)atomic_load(&m->bad_frames));
     metric(&o, "avatar_events_out_total", "counter", "gesture events sent", (long long)atomic_load(&m->events_out));

@@ -21,8 +21,12 @@ typedef struct avd_hist {
     atomic_ullong sum_ns;
 } avd_hist;
 
+#define AVD_REFUSAL_KINDS_MAX 8 /* admission.h's reasons */
+
 typedef struct avd_metrics {
     atomic_llong connections, speakers, listeners, rooms;  /* gauges */
+    atomic_llong sockets;            /* gauge: accepted sockets, HTTP or WebSocket (admission.h) */
+    atomic_ullong refused_by[AVD_REFUSAL_KINDS_MAX]; /* by avd_refusal */
     atomic_ullong connections_total, connections_refused;
     atomic_ullong audio_frames_in, bad_frames, events_out, decisions;
     atomic_ullong queue_drops, coalesced, merged_frames, batched_texts, slow_disconnects, relayed_frames;

@@ -21,7 +21,7 @@ typedef struct avd_avatar {
     uint32_t id;
     char name[AVP_NAME_MAX + 1];
     int speaking;
-    uint64_t last_audio_us;
+    uint64_t last_audio_mono_us; /* avd_mono_us of its last packet: the speaking timeout */
     int has_state;
     uint32_t segment, frame;
     uint64_t start_us;

@@ -13,7 +13,6 @@
 #include "av_gesture.h"
 #include "av_proto_msg.h"
 
-#include <arpa/inet.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -25,28 +24,29 @@
 /* ==== Protocols ==== */
 
 /* The vhost's first protocol gets the callbacks no protocol is chosen for
- * yet: the network-level filter, where a flood from one address is cut
- * before it costs a handshake. */
+ * yet: the network-level filter (admission.h: the address's rate, a flood
+ * answered at once), every accepted socket's creation and end (the socket
+ * count), and a request's admission, WebSocket upgrade or plain HTTP. */
 static int first_callback(struct lws *wsi, enum lws_callback_reasons reason, void *user,
                           void *in, size_t len)
 {
-    if (reason == LWS_CALLBACK_FILTER_NETWORK_CONNECTION) {
-        avd_server *srv = lws_context_user(lws_get_context(wsi)); /* wsi: the listener */
-        const struct lws_filter_network_conn_args *a = user;
-        char ip[64] = "?";
-        if (a && a->cli_addr.ss_family == AF_INET)
-            inet_ntop(AF_INET, &((const struct sockaddr_in *)&a->cli_addr)->sin_addr, ip, sizeof ip);
-        else if (a && a->cli_addr.ss_family == AF_INET6)
-            inet_ntop(AF_INET6, &((const struct sockaddr_in6 *)&a->cli_addr)->sin6_addr, ip, sizeof ip);
-        if (!avd_server_admit_ip(srv, ip)) {
-            atomic_fetch_add(&avd_stats.connections_refused, 1);
-            avd_debug("refusing a connection from %s: over %d per second", ip,
-                      srv->cfg->connections_per_ip);
-            return 1;
-        }
+    avd_server *srv = lws_context_user(lws_get_context(wsi));
+    switch (reason) {
+    case LWS_CALLBACK_FILTER_NETWORK_CONNECTION: /* wsi: the listener */
+        return avd_admission_accept(srv, user);
+    case LWS_CALLBACK_WSI_CREATE:
+        avd_admission_socket(srv, 1);
         return 0;
+    case LWS_CALLBACK_WSI_DESTROY:
+        avd_admission_socket(srv, -1);
+        return 0;
+    case LWS_CALLBACK_HTTP_CONFIRM_UPGRADE:
+        return avd_admission_upgrade(wsi);
+    case LWS_CALLBACK_FILTER_HTTP_CONNECTION:
+        return avd_admission_http(wsi);
+    default:
+        return lws_callback_http_dummy(wsi, reason, user, in, len);
     }
-    return lws_callback_http_dummy(wsi, reason, user, in, len);
 }
 
 static struct lws_protocols protocols[] = {
@@ -196,19 +196,19 @@ void avd_server_session_closed(avd_server *srv, avd_session *s)
 /* A fixed table hashed by address: one slot per address per second. Two
  * addresses sharing a slot share its budget; with 256 slots that is rare,
  * and it errs on the side of refusing, never of letting a flood through. */
-int avd_server_admit_ip(avd_server *srv, const char *ip)
+uint32_t avd_server_rate_ip(avd_server *srv, const char *ip)
 {
     uint32_t h = 2166136261u;
     for (const char *p = ip; *p; p++)
         h = (h ^ (uint8_t)*p) * 16777619u;
-    uint64_t second = avd_now_us() / 1000000u;
+    uint64_t second = avd_mono_us() / 1000000u;
     __typeof__(srv->ip_rate[0]) *slot = &srv->ip_rate[h % 256];
     if (slot->second != second || strcmp(slot->ip, ip) != 0) {
         slot->second = second;
         slot->count = 0;
         snprintf(slot->ip, sizeof slot->ip, "%s", ip);
     }
-    return ++slot->count <= (uint32_t)srv->cfg->connections_per_ip;
+    return ++slot->count;
 }
 
 /* ==== Worker results → clients ==== */
@@ -334,13 +334,40 @@ static void on_results(void *ud, avd_result *list)
     flush_rooms(srv, avd_mono_us());
 }
 
+/* The gauges are kept by increments where sessions change; this walk
+ * recounts what each names and says so in the log if one drifted (a refused
+ * hello once drove avatar_listeners negative). Cheap: a pass over the
+ * sessions four times a second. */
+static void check_gauges(avd_server *srv)
+{
+    long listening = 0, speaking = 0;
+    for (int i = 0; i < srv->nsessions; i++) {
+        const avd_session *s = srv->sessions[i];
+        listening += s->room && s->hello_done && (s->role & AVP_ROLE_LISTENER);
+        speaking += s->speaker != NULL;
+    }
+    long long c = atomic_load(&avd_stats.connections), l = atomic_load(&avd_stats.listeners),
+              sp = atomic_load(&avd_stats.speakers);
+    if (c == srv->nsessions && l == listening && sp == speaking)
+        return;
+    static uint64_t last_said;
+    uint64_t now = avd_mono_us();
+    if (now - last_said < 60000000u && last_said)
+        return;
+    last_said = now;
+    avd_error("gauges drifted from the sessions: avatar_connections %lld (sessions %d), "
+              "avatar_listeners %lld (%ld), avatar_speakers %lld (%ld)", c, srv->nsessions, l,
+              listening, sp, speaking);
+}
+
 /* Sessions that never said hello are closed; speakers who stopped sending
  * without an end-of-talk flag stop speaking. */
 static void on_housekeeping(uv_timer_t *t)
 {
     avd_server *srv = t->data;
-    uint64_t now = avd_now_us();
+    uint64_t now = avd_now_us(), mono = avd_mono_us(); /* wire times; timeouts */
     avd_reload_housekeeping(srv);
+    check_gauges(srv);
     for (int i = 0; i < srv->nsessions; i++)
         avd_session_check_timeouts(srv->sessions[i], now);
     for (int i = 0; i < srv->nrooms; i++) {
@@ -348,7 +375,7 @@ static void on_housekeeping(uv_timer_t *t)
         for (int k = 0; k < r->navatars; k++) {
             avd_avatar *a = r->avatars[k];
             /* a remote avatar's own node says when it stops */
-            if (!a->owner || !a->speaking || now - a->last_audio_us < SPEAKING_TIMEOUT_US)
+            if (!a->owner || !a->speaking || mono - a->last_audio_mono_us < SPEAKING_TIMEOUT_US)
                 continue;
             avd_room_announce_speaking(r, a, 0, now);
         }
@@ -386,9 +413,8 @@ static void begin_shutdown(avd_server *srv, const char *why)
     uv_close((uv_handle_t *)&srv->housekeeping, close_cb);
     uv_timer_stop(&srv->flush_timer);
     uv_close((uv_handle_t *)&srv->flush_timer, close_cb);
-    for (int i = 0; i < srv->nsessions; i++)
-        avd_session_close(srv->sessions[i], AVP_CLOSE_BASE + AVP_ERR_SHUTTING_DOWN,
-                          "shutting_down");
+    for (int i = 0; i < srv->nsessions; i++) /* the error, then the close 4024 (PROTOCOL.md) */
+        avd_session_error(srv->sessions[i], AVP_ERR_SHUTTING_DOWN, "the server is stopping");
     uv_timer_init(&srv->loop, &srv->shutdown_timer);
     srv->shutdown_timer.data = srv;
     uv_timer_start(&srv->shutdown_timer, finish_shutdown, srv->nsessions ? SHUTDOWN_GRACE_MS : 0, 0);
@@ -539,6 +565,7 @@ int avd_server_run(avd_server *srv)
     srv->cluster = NULL;
     free_rooms(srv);
     free(srv->sessions);
+    free(srv->adm.fd_state);
     if (srv->reloaded_cfg) {
         avd_config_free(srv->reloaded_cfg);
         free(srv->reloaded_cfg);

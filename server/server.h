@@ -11,6 +11,7 @@
 #include <libwebsockets.h>
 #include <uv.h>
 
+#include "admission.h"
 #include "config.h"
 #include "room.h"
 #include "worker.h"
@@ -52,6 +53,7 @@ typedef struct avd_server {
     int reloading;
     /* new connections per address in the current second (per-IP rate) */
     struct { char ip[48]; uint32_t count; uint64_t second; } ip_rate[256];
+    avd_admission adm;            /* sockets held, refusals (admission.h) */
 } avd_server;
 
 /* Loads the rooms, binds and prepares everything; on failure fills err. */
@@ -66,7 +68,8 @@ uint32_t avd_server_register(avd_server *srv, avd_session *s);
 void avd_server_unregister(avd_server *srv, avd_session *s);
 void avd_server_session_opened(avd_server *srv, avd_session *s);
 void avd_server_session_closed(avd_server *srv, avd_session *s);
-/* 1 if a new connection from ip is within limits.connections_per_ip. */
-int avd_server_admit_ip(avd_server *srv, const char *ip);
+/* Counts a new connection from ip; returns how many it has made in this
+ * second (monotonic), this one included (limits.connections_per_ip). */
+uint32_t avd_server_rate_ip(avd_server *srv, const char *ip);
 
 #endif

@@ -155,7 +155,7 @@ static void check_backlog(avd_session *s)
         s->over_since_us = 0;
         return;
     }
-    uint64_t now = avd_now_us();
+    uint64_t now = avd_mono_us();
     if (!s->over_since_us) {
         s->over_since_us = now;
     } else if (now - s->over_since_us > SLOW_GRACE_US && !s->close_code) {
@@ -170,7 +170,10 @@ static void check_backlog(avd_session *s)
         }
         s->q_tail = NULL;
         s->q_bytes = 0;
-        avd_session_close(s, AVP_CLOSE_BASE + AVP_ERR_SLOW_CONSUMER, "slow_consumer");
+        s->over_since_us = 0;
+        /* the error (small: it fits where the backlog was), then the close 4023 */
+        avd_session_error(s, AVP_ERR_SLOW_CONSUMER, "the send queue stayed over %zu bytes for "
+                          "a second", limit);
     }
 }
 
@@ -235,8 +238,8 @@ void avd_session_error(avd_session *s, avp_code code, const char *fmt, ...)
     va_end(ap);
     atomic_fetch_add(&avd_stats.errors_sent, 1);
     avd_debug("session %s: error %s: %s", s->id, avp_code_name(code), e.msg);
-    send_text(s, avp_msg_dump_error(&e));
-    if (avp_code_fatal(code))
+    send_text(s, avp_msg_dump_error_reply(&e, &s->reply));
+    if (avp_code_fatal(code) || s->reply.fatal)
         avd_session_close(s, AVP_CLOSE_BASE + (int)code, avp_code_name(code));
 }
 
@@ -389,9 +392,11 @@ static void send_welcome(avd_session *s)
     free(av);
 }
 
-static int become_speaker(avd_session *s, const avp_hello *h)
+/* A speaking role is refused before the session joins the room: a refused
+ * `both` never becomes a listener, so it is never counted as one (the
+ * listener gauge once went negative, -1 to -3, from refused hellos). */
+static int speaker_refused(avd_session *s, avd_room *r, const avp_hello *h)
 {
-    avd_room *r = s->room;
     const avd_config *cfg = s->srv->cfg;
     if (avd_room_find_avatar(r, h->avatar)) {
         avd_session_error(s, AVP_ERR_AVATAR_TAKEN, "avatar '%s' is already speaking in room '%s'",
@@ -403,6 +408,13 @@ static int become_speaker(avd_session *s, const avp_hello *h)
                           cfg->max_speakers_per_room);
         return -1;
     }
+    return 0;
+}
+
+static int become_speaker(avd_session *s, const avp_hello *h)
+{
+    avd_room *r = s->room;
+    const avd_config *cfg = s->srv->cfg;
     s->avatar = avd_room_add_avatar(r, h->avatar, s);
     if (!s->avatar) {
         avd_session_error(s, AVP_ERR_INTERNAL, "out of memory");
@@ -433,15 +445,19 @@ static void on_hello(avd_session *s, const avp_hello *h)
         avd_session_error(s, AVP_ERR_NO_SUCH_ROOM, "no room '%s' on this server", h->room);
         return;
     }
+    if ((h->role & AVP_ROLE_SPEAKER) && speaker_refused(s, r, h) != 0)
+        return;
     s->role = h->role;
     s->telemetry = h->telemetry;
     s->batch_text = h->batch;
     avd_room_join(r, s);
     s->hello_done = 1;
+    if (h->role & AVP_ROLE_LISTENER) {
+        s->counted_listener = 1; /* what on_closed takes back, whatever follows */
+        atomic_fetch_add(&avd_stats.listeners, 1);
+    }
     if ((h->role & AVP_ROLE_SPEAKER) && become_speaker(s, h) != 0)
         return;
-    if (h->role & AVP_ROLE_LISTENER)
-        atomic_fetch_add(&avd_stats.listeners, 1);
     send_welcome(s);
     if (s->avatar)
         avd_room_announce_joined(r, s->avatar, s);
@@ -501,7 +517,20 @@ static int within_rate(avd_session *s, uint16_t duration, uint64_t now)
     return 1;
 }
 
+static void on_audio_frame(avd_session *s, const uint8_t *buf, size_t len);
+
+/* An error about an audio frame names its sequence number (the header's,
+ * when the header is whole), so a client can tell which packet it was. */
 static void on_audio(avd_session *s, const uint8_t *buf, size_t len)
+{
+    if (len >= AVP_AUDIO_HEADER)
+        s->reply = (avp_error_reply){.has_seq = 1, .seq = (uint32_t)buf[4] | (uint32_t)buf[5] << 8 |
+                                                          (uint32_t)buf[6] << 16 | (uint32_t)buf[7] << 24};
+    on_audio_frame(s, buf, len);
+    s->reply = (avp_error_reply){0};
+}
+
+static void on_audio_frame(avd_session *s, const uint8_t *buf, size_t len)
 {
     avp_audio a;
     avp_error e;
@@ -515,8 +544,8 @@ static void on_audio(avd_session *s, const uint8_t *buf, size_t len)
                           avp_role_name(s->role));
         return;
     }
-    uint64_t now = avd_now_us();
-    if (!within_rate(s, a.duration, now))
+    uint64_t now = avd_now_us(), mono = avd_mono_us(); /* wire times; durations */
+    if (!within_rate(s, a.duration, mono))
         return;
     atomic_fetch_add(&avd_stats.audio_frames_in, 1);
     /* Place the packet on the server clock: it continues the talk spurt
@@ -527,7 +556,7 @@ static void on_audio(avd_session *s, const uint8_t *buf, size_t len)
     uint32_t duration_us = (uint32_t)((uint64_t)a.duration * 1000000u / 48000u);
     s->next_audio_us = stamp + duration_us;
     int eot = (a.flags & AVP_AUDIO_END_OF_TALK) != 0;
-    s->avatar->last_audio_us = now;
+    s->avatar->last_audio_mono_us = mono;
     if (!s->avatar->speaking && !eot)
         broadcast_speaking(s, 1, stamp);
     if (s->room->voice_relay && s->room->nlisteners > (s->role & AVP_ROLE_LISTENER ? 1 : 0))
@@ -546,9 +575,10 @@ static void on_text(avd_session *s, const char *text, size_t len)
     avp_msg m;
     avp_error e;
     if (avp_msg_parse(text, len, AVP_TO_SERVER, &m, &e) != 0) {
+        /* before hello, a broken message ends the session and says so: fatal */
+        s->reply = (avp_error_reply){.fatal = !s->hello_done};
         avd_session_error(s, e.code, "%s", e.msg);
-        if (!s->hello_done) /* a broken hello ends the session (PROTOCOL.md) */
-            avd_session_close(s, AVP_CLOSE_BASE + (int)e.code, avp_code_name(e.code));
+        s->reply = (avp_error_reply){0};
         return;
     }
     if (!s->hello_done && m.type != AVP_MSG_HELLO && m.type != AVP_MSG_PING) {
@@ -558,13 +588,17 @@ static void on_text(avd_session *s, const char *text, size_t len)
         on_hello(s, &m.hello);
     } else if (m.type == AVP_MSG_PING) {
         avp_msg p = {.type = AVP_MSG_PONG};
-        p.pong = (avp_pong){.client_time = m.ping.client_time, .server_time = avd_now_us()};
+        p.pong = (avp_pong){.client_time = m.ping.client_time, .server_time = avd_now_us(),
+                            .client_time_text = m.ping.client_time_text}; /* echoed unchanged */
         send_text(s, avp_msg_dump(&p, &e));
     } else if (m.type == AVP_MSG_STYLE) {
+        s->reply = (avp_error_reply){.id = m.style.id};
         avd_inputs_style(s, &m.style);
     } else if (m.type == AVP_MSG_GESTURE) {
+        s->reply = (avp_error_reply){.id = m.gesture.id};
         avd_inputs_gesture(s, &m.gesture);
     }
+    s->reply = (avp_error_reply){0};
     avp_msg_free(&m);
 }
 
@@ -590,6 +624,8 @@ static void on_binary(avd_session *s, const uint8_t *buf, size_t len)
 
 static void on_receive(avd_session *s, const void *in, size_t len)
 {
+    if (s->close_code)
+        return; /* closing (a fatal error was sent): nothing more is acted on */
     size_t max = (size_t)s->srv->cfg->max_message_bytes;
     if (lws_is_first_fragment(s->wsi)) {
         s->rx_len = 0;
@@ -637,7 +673,7 @@ static void on_established(avd_session *s, struct lws *wsi)
     memset(s, 0, sizeof *s);
     s->wsi = wsi;
     s->srv = lws_context_user(lws_get_context(wsi));
-    s->opened_us = s->last_rx_us = avd_now_us();
+    s->opened_us = s->last_rx_us = avd_mono_us();
     avd_server_session_opened(s->srv, s);
     /* Over the limit: accepted only to be told why, then closed. */
     if (s->srv->nsessions > s->srv->cfg->max_connections) {
@@ -651,7 +687,7 @@ static void on_established(avd_session *s, struct lws *wsi)
 
 void avd_session_check_timeouts(avd_session *s, uint64_t now)
 {
-    uint64_t mono = avd_mono_us();
+    uint64_t mono = avd_mono_us(); /* every timeout: a wall-clock step must not fire them */
     if (s->writable_asked_us && mono - s->writable_asked_us > WRITABLE_RENEW_US) {
         s->writable_asked_us = 0; /* a request lws may have dropped: ask again */
         atomic_fetch_add(&avd_stats.writable_renewed, 1);
@@ -662,13 +698,13 @@ void avd_session_check_timeouts(avd_session *s, uint64_t now)
         avd_session_error(s, AVP_ERR_TOKEN_EXPIRED, "the session's token expired");
         return;
     }
-    if (!s->close_code && now - s->last_rx_us > (uint64_t)s->srv->cfg->idle_timeout_s * 1000000u) {
+    if (!s->close_code && mono - s->last_rx_us > (uint64_t)s->srv->cfg->idle_timeout_s * 1000000u) {
         avd_info("session %s: idle for %d s, closing", s->id, s->srv->cfg->idle_timeout_s);
         avd_session_close(s, 1001, "idle");
         return;
     }
     if (!s->hello_done && !s->close_code &&
-        now - s->opened_us > (uint64_t)s->srv->cfg->hello_timeout_ms * 1000u)
+        mono - s->opened_us > (uint64_t)s->srv->cfg->hello_timeout_ms * 1000u)
         avd_session_error(s, AVP_ERR_HELLO_TIMEOUT, "no hello within %d ms",
                           s->srv->cfg->hello_timeout_ms);
 }
@@ -678,7 +714,7 @@ static void on_closed(avd_session *s)
     if (!s || !s->srv)
         return; /* refused before it was established: nothing was set up */
     avd_room *r = s->room;
-    if (s->hello_done && (s->role & AVP_ROLE_LISTENER))
+    if (s->counted_listener)
         atomic_fetch_sub(&avd_stats.listeners, 1);
     if (s->speaker) {
         if (s->srv->workers) /* after shutdown stopped them, they freed every speaker */
@@ -705,46 +741,20 @@ static void on_closed(avd_session *s)
     s->wsi = NULL;
 }
 
-/* With allowed_origins set, a browser's Origin header must be one of them
- * (clients that send none, like our tools, are not browsers and pass). */
-static int origin_allowed(const avd_config *cfg, struct lws *wsi)
-{
-    if (!cfg->norigins || lws_hdr_total_length(wsi, WSI_TOKEN_ORIGIN) <= 0)
-        return 1;
-    char origin[256];
-    if (lws_hdr_copy(wsi, origin, sizeof origin, WSI_TOKEN_ORIGIN) < 0)
-        return 0;
-    for (int i = 0; i < cfg->norigins; i++)
-        if (strcmp(origin, cfg->origins[i]) == 0)
-            return 1;
-    avd_info("refusing a WebSocket from origin '%s' (not in allowed_origins)", origin);
-    return 0;
-}
-
 int avd_session_callback(struct lws *wsi, enum lws_callback_reasons reason, void *user,
                          void *in, size_t len)
 {
     avd_session *s = user;
     switch (reason) {
-    case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION: {
-        avd_server *srv = lws_context_user(lws_get_context(wsi));
-        if (!origin_allowed(srv->cfg, wsi)) {
-            atomic_fetch_add(&avd_stats.connections_refused, 1);
-            return 1;
-        }
-        /* Far over the limit (or stopping): refuse the upgrade outright, so a
-         * flood costs no session state; just over it, accept and say why. */
-        if (srv->stopping || srv->nsessions >= 2 * srv->cfg->max_connections + 16) {
-            atomic_fetch_add(&avd_stats.connections_refused, 1);
-            return 1;
-        }
-        return 0;
-    }
+    case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION:
+        /* admission.c decided at the upgrade (and answered a refusal in
+         * HTTP); stopping in between is the one change left to catch */
+        return ((avd_server *)lws_context_user(lws_get_context(wsi)))->stopping;
     case LWS_CALLBACK_ESTABLISHED:
         on_established(s, wsi);
         break;
     case LWS_CALLBACK_RECEIVE:
-        s->last_rx_us = avd_now_us();
+        s->last_rx_us = avd_mono_us();
         on_receive(s, in, len);
         break;
     case LWS_CALLBACK_SERVER_WRITEABLE:

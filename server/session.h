@@ -16,6 +16,7 @@
 #include <stdint.h>
 
 #include "av_proto.h"
+#include "av_proto_msg.h"
 #include "room.h"
 #include "worker.h"
 
@@ -41,19 +42,21 @@ struct avd_session {
     int lane;                     /* listeners: the room's flush lane (room.h) */
     avp_role role;
     int hello_done;
+    int counted_listener;         /* counted in avatar_listeners (taken back at close) */
     int telemetry;
     int batch_text;               /* hello.batch: waiting text goes out as one array */
     char id[24];
+    avp_error_reply reply;        /* what an error sent now answers (while a request is handled) */
     /* speaking */
     avd_avatar *avatar;
     uint32_t key;                 /* worker speaker key, 0 if none */
     avd_speaker *speaker;
     uint64_t next_audio_us;       /* server time the next packet continues at */
-    uint64_t opened_us;           /* for the hello timeout */
-    uint64_t last_rx_us;          /* for the idle timeout */
+    uint64_t opened_us;           /* for the hello timeout (avd_mono_us, as every timeout) */
+    uint64_t last_rx_us;          /* for the idle timeout (avd_mono_us) */
     int64_t token_expires;        /* Unix seconds; the session ends then (0: no token) */
     int64_t audio_ahead_us;       /* audio received minus time elapsed (rate limit) */
-    uint64_t audio_clock_us;      /* when audio_ahead_us was last brought up to date */
+    uint64_t audio_clock_us;      /* when audio_ahead_us was last brought up to date (mono) */
     uint64_t last_rate_error_us;
     /* receiving */
     unsigned char *rx;

@@ -221,7 +221,7 @@ def msg_bad(name, text, error, mentions, **kw):
 AV_ALICE = {'id': 1, 'name': 'alice', 'speaking': True, 'segment': 42, 'frame': 3,
             'start_time': 4966667}
 AV_BOB = {'id': 2, 'name': 'bob', 'speaking': False}
-LIB = {'name': 'default', 'url': '/rooms/lobby/library/', 'fps': 30,
+LIB = {'name': 'default', 'url': '/library/lobby/', 'fps': 30,
        'hash': 'sha256:9f86d081884c7d659a2feaa0c55ad015a3bf4f1b2b0b822cd15d6c15b0f00a08',
        'segments': 812}
 WELCOME = {'type': 'welcome', 'session': 's-5f3a', 'server_time': 5000000, 'lookahead_us': 150000,
@@ -258,6 +258,21 @@ def json_cases():
     msg_same('gesture_wave', {'type': 'gesture', 'name': 'wave'})
     msg_same('ping', {'type': 'ping', 'client_time': 12345.678})
     msg_same('ping_negative_integer_time', {'type': 'ping', 'client_time': -1000})
+    # PROTOCOL.md: client_time is echoed unchanged, as the number's text
+    msg('ping_19_digit_nanoseconds', '{"type":"ping","client_time":1766102400123456789}',
+        {'type': 'ping', 'client_time': 1766102400123456789},
+        client_time_text='1766102400123456789',
+        note='no double holds it: the pong echoes the text, 1766102400123456789')
+    msg('ping_integer_stays_integer', '{"type":"ping","client_time":5}',
+        {'type': 'ping', 'client_time': 5}, client_time_text='5')
+    msg('ping_exponent_text_kept', '{"type": "ping", "client_time" : 1.50e3 }',
+        {'type': 'ping', 'client_time': 1500}, client_time_text='1.50e3',
+        note='the pong says 1.50e3, not 1500.0')
+    msg('ping_duplicate_key_last_counts', '{"type":"ping","client_time":1,"client_time":2}',
+        {'type': 'ping', 'client_time': 2}, client_time_text='2')
+    # PROTOCOL.md: a request's optional id comes back in the error answering it
+    msg_same('style_with_request_id', {'type': 'style', 'weights': {'happy': 1}, 'id': 'req-7'})
+    msg_same('gesture_with_request_id', {'type': 'gesture', 'name': 'wave', 'id': '42'})
 
     msg_bad('not_json', '{"type":"hello",', 'bad_message', 'JSON')
     msg_bad('not_an_object', '[1,2]', 'bad_message', 'object')
@@ -325,6 +340,17 @@ def json_cases():
     msg_same('error_bad_frame', {'type': 'error', 'code': 3, 'name': 'bad_frame',
                                  'message': 'audio frame: 7 bytes, shorter than its 8-byte header',
                                  'fatal': False})
+    msg_same('error_answering_a_request', {'type': 'error', 'code': 22,
+                                           'name': 'unknown_gesture',
+                                           'message': "room 'lobby' has no gesture 'dab'",
+                                           'fatal': False, 'id': '42'})
+    msg_same('error_answering_an_audio_frame', {'type': 'error', 'code': 20,
+                                                'name': 'rate_limited', 'message': 'too fast',
+                                                'fatal': False, 'seq': 4294967295})
+    msg_same('error_bad_hello_is_fatal', {'type': 'error', 'code': 1, 'name': 'bad_message',
+                                          'message': "hello: field 'room' is missing",
+                                          'fatal': True},
+             note='bad_message is not fatal, except for a hello: then fatal is true')
     msg_same('error_from_a_later_version', {'type': 'error', 'code': 100, 'name': 'future_thing',
                                             'message': '', 'fatal': True},
              note='unknown codes are accepted; fatal says what happens next')
@@ -366,6 +392,12 @@ def json_cases():
             'bad_message', "'name'")
     msg_bad('error_code_zero', {'type': 'error', 'code': 0, 'name': 'ok', 'message': '',
                                 'fatal': False}, 'bad_message', "'code'")
+    msg_bad('gesture_request_id_empty', {'type': 'gesture', 'name': 'wave', 'id': ''},
+            'bad_message', "'id'")
+    msg_bad('style_request_id_65_bytes', {'type': 'style', 'weights': {}, 'id': 'x' * 65},
+            'bad_message', "'id'")
+    msg_bad('error_seq_over_u32', {'type': 'error', 'code': 3, 'name': 'bad_frame', 'message': '',
+                                   'fatal': False, 'seq': 2**32}, 'bad_message', "'seq'")
     msg_bad('left_avatar_over_u32', {'type': 'left', 'avatar': 2**32}, 'bad_message', "'avatar'")
 
 
@@ -458,6 +490,19 @@ def token_cases():
               'bad_token')
     token_bad('token_bad_role', mint(payload('lobby', 'a', 'admin', exp)), now, 'malformed',
               'bad_token')
+    # exp: any JSON number equal to an integer (PROTOCOL.md, JSON rules)
+    exp_text = '{"v":1,"room":"lobby","avatar":"alice","role":"speaker","exp":5.0e9}'
+    case(name='token_exp_as_real', kind='token', secret=SECRET, now=now, token=mint(exp_text),
+         decoded={'room': 'lobby', 'avatar': 'alice', 'role': 'speaker', 'expires': 5000000000},
+         checks=[check('lobby', 'alice', 'speaker')], decode_only=True,
+         note='5.0e9 is the integer 5000000000; minting writes 5000000000')
+    token_bad('token_exp_fractional',
+              mint('{"v":1,"room":"lobby","avatar":"alice","role":"speaker","exp":1700003600.5}'),
+              now, 'malformed', 'bad_token')
+    case(name='token_version_as_real', kind='token', secret=SECRET, now=now,
+         token=mint('{"v":1.0,"room":"lobby","role":"listener","exp":5e9}'),
+         decoded={'room': 'lobby', 'avatar': '', 'role': 'listener', 'expires': 5000000000},
+         checks=[check('lobby', '', 'listener')], decode_only=True, note='v 1.0 is the integer 1')
 
 
 # ==== Error codes (PROTOCOL.md, "Errors"): number, name, fatal ====
@@ -507,7 +552,57 @@ def batch_cases():
               'unknown_type', 'element 1')
 
 
+# ==== Motion library manifests (PROTOCOL.md, "Motion library") ====
+
+MANIFESTS = []
+
+COLUMNS = ['clip', 'first', 'last', 'active', 'interrupt1', 'interrupt2', 'interrupt3']
+
+
+def clip(name, frames, first_segment, segments):
+    return {'name': name, 'file': f'clips/{name}.bvh', 'frames': frames,
+            'frame_time': 1 / 30, 'unit_scale': 0.01, 'first_segment': first_segment,
+            'segments': segments}
+
+
+def manifest(name, doc, valid, note=None):
+    m = {'name': name, 'manifest': doc, 'valid': valid}
+    if note:
+        m['note'] = note
+    MANIFESTS.append(m)
+
+
+def manifest_cases():
+    # wave_01: 40 frames, two segments; frames are the clip's, ranges inclusive:
+    # segment 0 plays frames 0..13 (14 frames), segment 1 frames 14..39.
+    good = {'format': 'avatar-library', 'version': 1, 'name': 'tiny', 'fps': 30,
+            'clips': [clip('wave_01', 40, 0, 2), clip('nod_01', 20, 2, 1)],
+            'segment_columns': COLUMNS,
+            'segments': [[0, 0, 13, False, 3, 7, 10], [0, 14, 39, True, 20, 27, 33],
+                         [1, 0, 19, True, 5, 10, 15]]}
+    manifest('manifest_two_clips', good, True,
+             note='segment 1 cut at interruption frame 27 shows 14..27, 14 frames')
+    manifest('manifest_interruption_frames_may_repeat',
+             with_(good, segments=[[0, 0, 1, False, 0, 1, 1], [0, 2, 39, True, 2, 20, 39],
+                                   [1, 0, 19, True, 5, 10, 15]]), True,
+             note='a short segment: its interruption frames may be its first and last')
+    manifest('manifest_wrong_format', with_(good, format='bvh-library'), False)
+    manifest('manifest_version_2', with_(good, version=2), False)
+    manifest('manifest_no_clips', with_(good, clips=[]), False)
+    manifest('manifest_row_of_six', with_(good, segments=[[0, 0, 13, False, 3, 7]]), False)
+    manifest('manifest_active_not_bool', with_(good, segments=[[0, 0, 13, 1, 3, 7, 10]]), False)
+    manifest('manifest_negative_frame', with_(good, segments=[[0, -1, 13, False, 3, 7, 10]]), False)
+    manifest('manifest_clip_without_frames',
+             with_(good, clips=[with_(good['clips'][0], frames=None)]), False)
+    manifest('manifest_absolute_clip_path',
+             with_(good, clips=[with_(good['clips'][0], file='/etc/wave.bvh')]), False)
+    manifest('manifest_columns_renamed',
+             with_(good, segment_columns=['clip', 'start', 'end', 'active', 'i1', 'i2', 'i3']),
+             False)
+
+
 def main():
+    manifest_cases()
     binary_cases()
     json_cases()
     batch_cases()
@@ -515,7 +610,8 @@ def main():
     doc = {'protocol': 'avatar.v1',
            'generator': 'proto/vectors/gen_vectors.py (do not edit this file by hand)',
            'errors': [{'code': c, 'name': n, 'fatal': f} for c, n, f in ERRORS],
-           'cases': CASES}
+           'cases': CASES,
+           'manifests': MANIFESTS}
     text = json.dumps(doc, ensure_ascii=False, indent=1) + '\n'
     if len(sys.argv) == 3 and sys.argv[1] == '--check':
         with open(sys.argv[2], encoding='utf-8') as f:

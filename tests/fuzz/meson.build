@@ -8,7 +8,7 @@ fuzz_harnesses = {
   'rttm' : [[], []],
   'prosody_opus' : [[], []],
   'config' : [[meson.project_source_root() / 'server' / 'config.c',
-               meson.project_source_root() / 'server' / 'log.c'], []],
+               meson.project_source_root() / 'server' / 'log.c'], [avproto_dep]],
 }
 fuzz_exes = []
 foreach name, spec : fuzz_harnesses

@@ -159,6 +159,81 @@ static inline int harness_connect(int port)
     return fd;
 }
 
+/* Reads an answer from fd into buf (NUL-terminated) until done(buf, got)
+ * says it is complete, the peer closes (*eof = 1) or `timeout` s pass.
+ * Returns the bytes read. */
+static inline size_t harness_read_answer(int fd, char *buf, size_t cap, double timeout,
+                                         int (*done)(const char *buf, size_t got), int *eof)
+{
+    size_t got = 0;
+    double end = harness_now() + timeout;
+    buf[0] = '\0';
+    if (eof)
+        *eof = 0;
+    for (;;) {
+        struct pollfd p = {fd, POLLIN, 0};
+        int ms = (int)((end - harness_now()) * 1000);
+        if (ms <= 0 || poll(&p, 1, ms) <= 0)
+            break;
+        ssize_t r = read(fd, buf + got, cap - 1 - got);
+        if (r <= 0) {
+            if (eof)
+                *eof = 1;
+            break;
+        }
+        got += (size_t)r;
+        buf[got] = '\0';
+        if (done(buf, got))
+            break;
+    }
+    return got;
+}
+
+static inline int harness_upgraded(const char *buf, size_t got)
+{
+    (void)got;
+    return strstr(buf, " 101 ") && strstr(buf, "\r\n\r\n");
+}
+
+/* Done once the body is complete (servers may keep the connection). */
+static inline int harness_body_complete(const char *buf, size_t got)
+{
+    const char *end = strstr(buf, "\r\n\r\n");
+    const char *cl = strcasestr(buf, "\r\ncontent-length:");
+    return end && cl && cl < end && got >= (size_t)(end + 4 - buf) + strtoul(cl + 17, NULL, 10);
+}
+
+/* A WebSocket upgrade written by hand on a fresh connection, with `headers`
+ * (each ending in \r\n: "Sec-WebSocket-Protocol: avatar.v1\r\n", an Origin)
+ * added. Reads the answer into buf: a 101's headers, or a refusal up to the
+ * server's close (*closed = 1 when it closed within 3 s). Returns the HTTP
+ * status (0: none); *fd_out, when given, keeps the socket open (else closed). */
+static inline int harness_upgrade(int port, const char *headers, char *buf, size_t cap,
+                                  int *closed, int *fd_out)
+{
+    buf[0] = '\0';
+    if (closed)
+        *closed = 0;
+    if (fd_out)
+        *fd_out = -1;
+    int fd = harness_connect(port);
+    if (fd < 0)
+        return 0;
+    char req[1024];
+    int n = snprintf(req, sizeof req,
+                     "GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\n"
+                     "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+                     "Sec-WebSocket-Version: 13\r\n%s\r\n", headers ? headers : "");
+    if (write(fd, req, (size_t)n) == n)
+        harness_read_answer(fd, buf, cap, 3, harness_upgraded, closed);
+    int status = strncmp(buf, "HTTP/1.", 7) == 0 ? atoi(buf + 9) : 0;
+    if (fd_out && status == 101)
+        *fd_out = fd;
+    else
+        close(fd);
+    return status;
+}
+
 /* GET path over a fresh TCP connection; the whole response into buf. */
 static inline int http_get(int port, const char *path, char *buf, size_t cap)
 {
@@ -171,24 +246,7 @@ static inline int http_get(int port, const char *path, char *buf, size_t cap)
         close(fd);
         return -1;
     }
-    size_t got = 0;
-    double end = harness_now() + 5;
-    for (;;) {
-        struct pollfd p = {fd, POLLIN, 0};
-        int ms = (int)((end - harness_now()) * 1000);
-        if (ms <= 0 || poll(&p, 1, ms) <= 0)
-            break;
-        ssize_t r = read(fd, buf + got, cap - 1 - got);
-        if (r <= 0)
-            break;
-        got += (size_t)r;
-        buf[got] = '\0';
-        /* Done once the body is complete (servers may keep the connection). */
-        const char *end = strstr(buf, "\r\n\r\n");
-        const char *cl = strcasestr(buf, "\r\ncontent-length:");
-        if (end && cl && cl < end && got >= (size_t)(end + 4 - buf) + strtoul(cl + 17, NULL, 10))
-            break;
-    }
+    size_t got = harness_read_answer(fd, buf, cap, 5, harness_body_complete, NULL);
     buf[got] = '\0';
     close(fd);
     return got > 0 ? atoi(buf + 9) : -1; /* "HTTP/1.1 200" */

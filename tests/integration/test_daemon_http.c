@@ -72,6 +72,12 @@ int main(void)
     snprintf(cmdargs, sizeof cmdargs, "--config %s", cfg);
     CHECK(run_status(cmdargs, out, sizeof out) == 1 && strstr(out, "unknown key 'limits.max_conections'"),
           "bad config key named: %s", out);
+    /* Below the protocol's 4096-byte floor, every join would break (no
+     * welcome fits): refused at load, naming the key and the range. */
+    av_test_write(cfg, "{\"port\": 0, \"limits\": {\"max_message_bytes\": 1024}}");
+    CHECK(run_status(cmdargs, out, sizeof out) == 1 &&
+              strstr(out, "'limits.max_message_bytes' must be an integer from 4096"),
+          "max_message_bytes below 4096 refused: %s", out);
     av_test_write(cfg, "{\"port\": \"eighty\"}");
     CHECK(run_status(cmdargs, out, sizeof out) == 1 && strstr(out, "'port' must be an integer"),
           "bad config type named: %s", out);

@@ -1,6 +1,6 @@
 /* test_daemon_limits: limits that hold under abuse. A client that never
  * says hello is closed after the hello timeout; past max_connections a new
- * session is told server_full and closed while the others carry on; a
+ * upgrade is refused (HTTP 503 server_full) while the others carry on; a
  * speaker sending ten times faster than real time is throttled (rate_limited)
  * and costs the workers no more than real time. */
 #include "av_test.h"
@@ -16,26 +16,10 @@ static int is_closed(void *ud) { return ((wsc_client *)ud)->closed; }
 /* The HTTP status of a WebSocket upgrade request with this Origin (NULL: none). */
 static int upgrade_status(int port, const char *origin)
 {
-    int fd = harness_connect(port);
-    if (fd < 0)
-        return -1;
-    char req[1024], hdr[256] = "";
-    if (origin)
-        snprintf(hdr, sizeof hdr, "Origin: %s\r\n", origin);
-    int n = snprintf(req, sizeof req,
-                     "GET / HTTP/1.1\r\nHost: 127.0.0.1\r\n%sUpgrade: websocket\r\n"
-                     "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
-                     "Sec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: avatar.v1\r\n\r\n", hdr);
-    char buf[256] = "";
-    if (write(fd, req, (size_t)n) == n) {
-        struct pollfd p = {fd, POLLIN, 0};
-        if (poll(&p, 1, 3000) > 0) {
-            ssize_t r = read(fd, buf, sizeof buf - 1);
-            buf[r > 0 ? r : 0] = '\0';
-        }
-    }
-    close(fd);
-    return strncmp(buf, "HTTP/1.1 ", 9) == 0 ? atoi(buf + 9) : 0;
+    char hdr[512], buf[2048];
+    snprintf(hdr, sizeof hdr, "%s%s%sSec-WebSocket-Protocol: avatar.v1\r\n", origin ? "Origin: " : "",
+             origin ? origin : "", origin ? "\r\n" : "");
+    return harness_upgrade(port, hdr, buf, sizeof buf, NULL, NULL);
 }
 
 static void hello(wsc_client *c, const char *role, const char *avatar)
@@ -88,9 +72,10 @@ int main(void)
     wsc_wait(&world, 1.0, NULL, NULL);
     wsc_connect(&world, &c[3], NULL);
     wsc_wait(&world, 3, is_closed, &c[3]);
-    CHECK(c[3].closed && c[3].close_code == 4000 + AVP_ERR_SERVER_FULL &&
-              wsc_find(&c[3], 0, "\"server_full\"") >= 0,
-          "the fourth session is refused with server_full (close %d)", c[3].close_code);
+    /* refused at the upgrade: HTTP 503 server_full (test_daemon_admission reads it) */
+    CHECK(c[3].closed && c[3].failed && c[3].nmsgs == 0,
+          "the fourth session is refused at the upgrade (failed %d, close %d)", c[3].failed,
+          c[3].close_code);
     for (int i = 0; i < 3; i++)
         wsc_send_text(&c[i], "{\"type\":\"ping\",\"client_time\":7}");
     wsc_wait(&world, 1.0, NULL, NULL);
@@ -180,7 +165,7 @@ int main(void)
     /* A browser's handshake carries its page's origin (written by hand here,
      * as a browser would). */
     CHECK(upgrade_status(d.port, "http://good.example") == 101, "an allowed origin is upgraded");
-    CHECK(upgrade_status(d.port, "http://evil.example") != 101, "another origin is refused");
+    CHECK(upgrade_status(d.port, "http://evil.example") == 403, "another origin is refused (403)");
     CHECK(upgrade_status(d.port, NULL) == 101, "a client without Origin (not a browser) passes");
     CHECK(daemon_stop(&d, &secs) == 0, "clean exit");
     return av_test_end();

@@ -113,6 +113,8 @@ static void talk(wsc_client *c, int first, int count)
 
 typedef struct manifest {
     int nseg;
+    int (*rows)[7];    /* per segment: clip, first, last, active, the interruption frames */
+    double fps;
     double *first_s;   /* per segment: its first frame, end points as durations */
     double (*dur)[4];  /* durations (s) from its first frame to the end of each end point */
     int *nend;
@@ -129,6 +131,8 @@ static int fetch_manifest(manifest *m)
         return -1;
     json_t *segs = json_object_get(o, "segments"), *clips = json_object_get(o, "clips");
     m->nseg = (int)json_array_size(segs);
+    m->fps = json_number_value(json_object_get(o, "fps"));
+    m->rows = calloc((size_t)m->nseg, sizeof *m->rows);
     m->dur = calloc((size_t)m->nseg, sizeof *m->dur);
     m->nend = calloc((size_t)m->nseg, sizeof *m->nend);
     for (int i = 0; i < m->nseg; i++) {
@@ -136,6 +140,8 @@ static int fetch_manifest(manifest *m)
         int clip = (int)json_integer_value(json_array_get(row, 0));
         int first = (int)json_integer_value(json_array_get(row, 1));
         int last = (int)json_integer_value(json_array_get(row, 2));
+        for (int k = 0; k < 7; k++)
+            m->rows[i][k] = (int)json_number_value(json_array_get(row, (size_t)k));
         double ft = json_real_value(json_object_get(json_array_get(clips, (size_t)clip), "frame_time"));
         int prev = first;
         for (int k = 0; k < 3; k++) {
@@ -151,7 +157,25 @@ static int fetch_manifest(manifest *m)
     return 0;
 }
 
-typedef struct stream_stats { int events, relayed, bad_segment, overlaps, gaps; } stream_stats;
+typedef struct stream_stats {
+    int events, relayed, bad_segment, overlaps, gaps;
+    int interrupts, interrupts_off; /* INTERRUPT events; those not cut after an interruption frame */
+    int off_without_slack;          /* ... found with floor() and no slack */
+} stream_stats;
+
+/* PROTOCOL.md, Motion library: an INTERRUPT event starts right after one of
+ * the previous segment's interruption frames i has played, found as a
+ * client finds frames (Playing events: with 1 us of slack for times
+ * rounded to the us). 1 if the frame shown last before it is one of them. */
+static int cut_at_interruption(const manifest *m, const avp_event *prev, const avp_event *ev,
+                               int slack_us)
+{
+    const int *row = m->rows[prev->segment];
+    long shown = (long)floor((double)(ev->start_time - prev->start_time + (uint64_t)slack_us) *
+                             m->fps / 1e6);
+    long last = row[1] + (long)prev->frame + shown - 1; /* clip frame shown last */
+    return last == row[4] || last == row[5] || last == row[6];
+}
 
 static void check_events(const wsc_client *c, uint32_t avatar, const manifest *m, stream_stats *st)
 {
@@ -159,6 +183,7 @@ static void check_events(const wsc_client *c, uint32_t avatar, const manifest *m
     avp_event ev[AVP_EVENTS_MAX];
     uint64_t prev_start = 0;
     int prev_seg = -1;
+    avp_event prev = {0};
     for (int i = 0; i < c->nmsgs; i++) {
         const wsc_msg *msg = &c->msgs[i];
         if (!msg->binary)
@@ -188,7 +213,13 @@ static void check_events(const wsc_client *c, uint32_t avatar, const manifest *m
                 for (int q = 0; q < m->nend[prev_seg]; q++)
                     ok |= fabs(d - m->dur[prev_seg][q]) < 0.002;
                 st->gaps += !ok && ev[k].start_time > prev_start;
+                if (ev[k].flags & AVP_EVENT_INTERRUPT) {
+                    st->interrupts++;
+                    st->interrupts_off += !cut_at_interruption(m, &prev, &ev[k], 1);
+                    st->off_without_slack += !cut_at_interruption(m, &prev, &ev[k], 0);
+                }
             }
+            prev = ev[k];
             prev_start = ev[k].start_time;
             prev_seg = (int)ev[k].segment;
         }
@@ -253,6 +284,12 @@ static void test_conversation(manifest *m)
     CHECK(st.bad_segment == 0, "every event's segment exists (%d do not)", st.bad_segment);
     CHECK(st.overlaps == 0 && st.gaps == 0, "start times follow each other exactly: %d overlaps, "
           "%d gaps", st.overlaps, st.gaps);
+    CHECK(st.interrupts_off == 0, "every interrupting event (%d) cuts its predecessor right after "
+          "an interruption frame, found as PROTOCOL.md says: %d not", st.interrupts,
+          st.interrupts_off);
+    printf("interrupting events: %d, cut right after an interruption frame: %d; found "
+           "without the 1 us of slack: %d\n", st.interrupts, st.interrupts - st.interrupts_off,
+           st.interrupts - st.off_without_slack);
     CHECK(st.relayed >= 190 && st.relayed <= 200, "voice relayed: %d of 200 packets", st.relayed);
     CHECK(wsc_find(&L1, 0, "\"speaking\"") >= 0, "speaking indicator messages");
     for (int i = 0; i < NLANE_LISTENERS; i++) {
@@ -419,6 +456,12 @@ static void test_slow_listener(void)
     CHECK(!ok.closed && ok.nmsgs >= before + 20, "the other listener keeps receiving (%d new "
           "messages)", ok.nmsgs - before);
     lws_rx_flow_control(slow.wsi, 1);
+    wsc_wait(&world, 5, is_closed, &slow);
+    const char *why = wsc_find(&slow, 0, "\"slow_consumer\"") >= 0
+                          ? (const char *)slow.msgs[wsc_find(&slow, 0, "\"slow_consumer\"")].data : "";
+    CHECK(slow.close_code == 4000 + AVP_ERR_SLOW_CONSUMER && strstr(why, "\"fatal\":true"),
+          "reading again, it gets the slow_consumer error, then close 4023 (%d): %s",
+          slow.close_code, why);
     wsc_close(&slow);
     wsc_close(&ok);
     wsc_close(&S);
@@ -443,6 +486,8 @@ static void test_sigterm(void)
     wsc_wait(&world, 1, is_closed, &b);
     CHECK(a.close_code == 4024 && b.close_code == 4024, "everyone gets close 4024 (got %d, %d)",
           a.close_code, b.close_code);
+    CHECK(wsc_find(&a, 0, "\"shutting_down\"") >= 0 && wsc_find(&b, 0, "\"shutting_down\"") >= 0,
+          "after the shutting_down error (PROTOCOL.md: a fatal error's message comes first)");
     int st = -1;
     for (int i = 0; i < 300 && waitpid(daemon_.pid, &st, WNOHANG) != daemon_.pid; i++)
         usleep(10000);
@@ -575,6 +620,7 @@ int main(void)
     test_slow_listener();
     test_sigterm();
     free(m.dur);
+    free(m.rows);
     free(m.nend);
     wsc_world_free(&world);
     av_opus_stream_free(&speech);

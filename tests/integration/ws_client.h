@@ -18,6 +18,7 @@
 #include <time.h>
 
 #define WSC_MAX_MSGS 100000
+#define WSC_PING 2 /* wsc_send's `binary`: a WebSocket PING control frame */
 
 typedef struct wsc_msg {
     int binary;
@@ -118,7 +119,8 @@ static inline int wsc_callback(struct lws *wsi, enum lws_callback_reasons reason
         if (c->out_head) {
             wsc_out *o = c->out_head;
             if (lws_write(wsi, o->buf + LWS_PRE, o->len,
-                          o->binary ? LWS_WRITE_BINARY : LWS_WRITE_TEXT) < (int)o->len)
+                          o->binary == WSC_PING ? LWS_WRITE_PING
+                          : o->binary ? LWS_WRITE_BINARY : LWS_WRITE_TEXT) < (int)o->len)
                 return -1;
             c->out_head = o->next;
             if (!c->out_head)

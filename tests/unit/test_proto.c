@@ -244,6 +244,28 @@ static void binary_case(json_t *c)
 
 /* ==== JSON messages ==== */
 
+/* A ping's client_time comes back in the pong as the text received. */
+static void check_echo(const avp_msg *ping, const char *text)
+{
+    CHECK(ping->type == AVP_MSG_PING && ping->ping.client_time_text &&
+              strcmp(ping->ping.client_time_text, text) == 0,
+          "%s: the ping keeps client_time's text %s (got %s)", case_name, text,
+          ping->ping.client_time_text ? ping->ping.client_time_text : "none");
+    avp_msg pong = {.type = AVP_MSG_PONG};
+    pong.pong = (avp_pong){.client_time = ping->ping.client_time, .server_time = 77,
+                           .client_time_text = ping->ping.client_time_text};
+    avp_error err = {0};
+    char *out = avp_msg_dump(&pong, &err), want[160];
+    snprintf(want, sizeof want, "{\"type\":\"pong\",\"client_time\":%s,\"server_time\":77}", text);
+    CHECK(out && strcmp(out, want) == 0, "%s: the pong echoes it: %s", case_name, out ? out : err.msg);
+    avp_msg back;
+    CHECK(out && avp_msg_parse(out, strlen(out), AVP_TO_CLIENT, &back, &err) == 0,
+          "%s: the echoing pong parses: %s", case_name, err.msg);
+    if (out && back.type)
+        avp_msg_free(&back);
+    free(out);
+}
+
 static void json_case(json_t *c)
 {
     const char *text = json_string_value(json_object_get(c, "text"));
@@ -266,6 +288,9 @@ static void json_case(json_t *c)
     CHECK(built, "%s: build failed: %s", case_name, err.msg);
     if (built)
         check_same(built, want, "canonical form");
+    const char *echo = json_string_value(json_object_get(c, "client_time_text"));
+    if (echo)
+        check_echo(&m, echo);
     /* the builder's text parses back to the same message */
     char *again = avp_msg_dump(&m, &err);
     avp_msg m2;
@@ -358,6 +383,8 @@ static void token_case(json_t *c)
             check_token_fields(&t, d);
             token_checks(&t, json_object_get(c, "checks"));
         }
+        if (json_is_true(json_object_get(c, "decode_only")))
+            return; /* a payload in another spelling than the minter's */
         avp_token in = {0};
         snprintf(in.room, sizeof in.room, "%s", json_string_value(json_object_get(d, "room")));
         snprintf(in.avatar, sizeof in.avatar, "%s", json_string_value(json_object_get(d, "avatar")));

@@ -69,6 +69,8 @@ struct avd_cluster {
     cl_node *nodes;
     int nnodes, capnodes;
     double usage_wall, usage_cpu;
+    void (*events_fn)(void *ud);  /* schedules the rooms' lane flushes (server.c) */
+    void *events_ud;
 };
 
 static uint32_t slot_of(uint32_t avatar_id) { return avatar_id >> AVD_CLUSTER_LOCAL_BITS; }
@@ -556,8 +558,20 @@ static void on_events(avd_cluster_room *cr, json_t *e, uint32_t slot, uint64_t n
                         .flags = (uint16_t)f[5]};
         avd_room_event(cr->room, a, &ev);
     }
-    if (cr->room->lanes.n)
+    if (!cr->room->lanes.n)
+        return;
+    if (cr->c->events_fn) /* the room's lanes take their turns, as for local events */
+        cr->c->events_fn(cr->c->events_ud);
+    else
         avd_room_flush(cr->room);
+}
+
+void avd_cluster_on_events(avd_cluster *c, void (*fn)(void *ud), void *ud)
+{
+    if (!c)
+        return;
+    c->events_fn = fn;
+    c->events_ud = ud;
 }
 
 /* A roster is complete: the node's avatars it does not name have left. */

@@ -45,6 +45,10 @@ typedef struct avd_cluster avd_cluster;
 
 /* Starts connecting (in the background) to cfg's Redis. */
 avd_cluster *avd_cluster_start(uv_loop_t *loop, const avd_cluster_config *cfg, av_error *err);
+/* Remote events are queued in their room's flush lanes like local ones;
+ * `fn` is then called (on the loop) to send them on the lanes' schedule
+ * (server.c). Without it they go out at once. */
+void avd_cluster_on_events(avd_cluster *c, void (*fn)(void *ud), void *ud);
 /* Shares a room with the cluster: subscribes to it and reads its state. */
 int avd_cluster_attach(avd_cluster *c, avd_room *r);
 /* At shutdown, on the loop: says goodbye, closes the connections and timers. */

@@ -3,10 +3,11 @@
  * Three places, one file. The loop thread builds a room's spotter set from
  * its config (avd_keywords_room_new) and, when a worker reports a spotted
  * keyword, broadcasts the `keyword` message to the room (avd_keywords_send).
- * A worker thread owns each speaker's spotter (avd_kws): its own Opus
- * decoder at 16 kHz (the gesture controller's decoder keeps its PCM to
- * itself) and a PocketSphinx decoder, created on the worker so loading the
- * acoustic model (about 20 ms) never blocks the network loop.
+ * A spotter thread (spotter.h) owns each speaker's spotter (avd_kws): its
+ * own Opus decoder at 16 kHz (the gesture controller's decoder keeps its PCM
+ * to itself) and a PocketSphinx decoder, created there so loading the
+ * acoustic model (20-60 ms) blocks neither the network loop nor the
+ * speakers' controllers.
  *
  * Without pocketsphinx at build time a room's keywords are validated as
  * config and then ignored with a warning: the room works, spots nothing,
@@ -52,7 +53,7 @@ int avd_keywords_gestures(const avd_room_keywords *k, int word, const av_control
 /* Loop thread: the `keyword` message for an AVD_R_KEYWORD result, to the room. */
 void avd_keywords_send(struct avd_session *speaker, const struct avd_result *r);
 
-/* ==== One speaker's spotter (worker thread) ==== */
+/* ==== One speaker's spotter (a spotter thread, spotter.h) ==== */
 
 typedef struct avd_kws avd_kws;
 

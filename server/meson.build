@@ -44,6 +44,7 @@ avatard_sources = files(
   'room.c',
   'server.c',
   'session.c',
+  'spotter.c',
   'worker.c',
   'write_first.c',
 )

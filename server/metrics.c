@@ -136,6 +136,7 @@ char *avd_metrics_render(size_t *len)
     metric(&o, "avatar_slow_disconnects_total", "counter", "clients cut for staying over their send queue", (long long)atomic_load(&m->slow_disconnects));
     metric(&o, "avatar_relayed_frames_total", "counter", "voice frames relayed to listeners", (long long)atomic_load(&m->relayed_frames));
     metric(&o, "avatar_keywords_total", "counter", "spoken keywords spotted", (long long)atomic_load(&m->keywords));
+    metric(&o, "avatar_keyword_audio_dropped_total", "counter", "audio packets the keyword spotters skipped for lagging over 2 s behind (spotting runs below the controllers)", (long long)atomic_load(&m->keyword_audio_dropped));
     metric(&o, "avatar_errors_sent_total", "counter", "error messages sent", (long long)atomic_load(&m->errors_sent));
     metric(&o, "avatar_writable_renewed_total", "counter", "asks for a WRITEABLE callback renewed after a second without one", (long long)atomic_load(&m->writable_renewed));
     avd_poll_modify_stats pm = avd_poll_modify_get_stats(); /* both: loop thread */

@@ -31,6 +31,7 @@ typedef struct avd_metrics {
     atomic_ullong audio_frames_in, bad_frames, events_out, decisions;
     atomic_ullong queue_drops, coalesced, merged_frames, batched_texts, slow_disconnects, relayed_frames;
     atomic_ullong keywords;          /* keyword messages sent (issue 10) */
+    atomic_ullong keyword_audio_dropped; /* packets a lagging spotter skipped (spotter.h) */
     atomic_ullong errors_sent, rate_limited;
     atomic_ullong writable_renewed;  /* WRITEABLE asks that got no callback for a second */
     atomic_ullong reloads_ok, reloads_failed;          /* SIGHUP (reload.c) */

@@ -295,6 +295,12 @@ static void on_flush_timer(uv_timer_t *t)
     flush_rooms(t->data, avd_mono_us());
 }
 
+/* Remote events (cluster.c) wait in the lanes like local ones. */
+static void on_remote_events(void *ud)
+{
+    flush_rooms(ud, avd_mono_us());
+}
+
 /* Why a segment was entered: av_gesture's event flags are the protocol's bits. */
 #define EVENT_WHY (AVP_EVENT_INTERRUPT | AVP_EVENT_KEYWORD | AVP_EVENT_REQUESTED)
 _Static_assert(AV_GESTURE_EV_INTERRUPT == AVP_EVENT_INTERRUPT &&
@@ -545,6 +551,7 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
     signal(SIGPIPE, SIG_IGN);
     if (cfg->cluster.enabled) {
         srv->cluster = avd_cluster_start(&srv->loop, &cfg->cluster, err);
+        avd_cluster_on_events(srv->cluster, on_remote_events, srv);
         for (int i = 0; srv->cluster && i < srv->nrooms; i++)
             avd_cluster_attach(srv->cluster, srv->rooms[i]);
     }

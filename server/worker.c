@@ -5,8 +5,10 @@
 #include "clock.h"
 #include "log.h"
 #include "metrics.h"
+#include "spotter.h"
 
 #include <math.h>
+#include <pthread.h>
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
@@ -31,10 +33,10 @@ struct avd_speaker {
     uint64_t due_us;                 /* when its controller next has something to do unasked;
                                       * 0 until its first decision (due_us()) */
     const avd_room_keywords *kw;     /* the room's keywords (NULL: none) */
-    avd_kws *kws;                    /* their spotter, made by the worker thread */
+    avd_spot *spot;                  /* their spotting, on a spotter thread (spotter.h) */
 };
 
-typedef enum { CMD_AUDIO, CMD_REMOVE, CMD_SWITCH, CMD_REQUEST, CMD_STYLE } cmd_kind;
+typedef enum { CMD_AUDIO, CMD_REMOVE, CMD_SWITCH, CMD_REQUEST, CMD_STYLE, CMD_KEYWORDS } cmd_kind;
 
 /* CMD_STYLE's data: n of these */
 typedef struct style_weight {
@@ -50,7 +52,8 @@ typedef struct cmd {
     uint64_t stamp_us, arrival_us;
     uint32_t duration_us, seq;
     int end_of_talk;
-    size_t len;                      /* CMD_REQUEST: data is the name; CMD_STYLE: len weights */
+    size_t len;                      /* CMD_REQUEST: data is the name; CMD_STYLE: len weights;
+                                      * CMD_KEYWORDS: len avd_kws_hit for speaker `seq` */
     int pooled;                      /* from the worker's free list, POOLED_BYTES of data */
     uint8_t data[];
 } cmd;
@@ -80,6 +83,7 @@ struct avd_workers {
     avd_results_fn fn;
     void *ud;
     uint32_t rr;                     /* round-robin assignment */
+    avd_spotters *spotters;          /* keyword spotting's own threads */
 };
 
 static atomic_int telemetry_listeners; /* loop thread writes, workers read */
@@ -201,21 +205,56 @@ static void post_keywords(worker *w, avd_speaker *s, const avd_kws_hit *h, int n
     }
 }
 
-/* The speaker's spotter hears the packet too; one that fails is switched off
- * (the gestures go on). */
-static void spot_keywords(worker *w, avd_speaker *s, const cmd *c)
+/* Commands wait for the worker's next 5 ms tick: nothing needs an audio
+ * packet sooner (decisions are scheduled, not triggered by packets), and not
+ * waking the thread per packet saves a futex round trip each time. A worker
+ * that is stopping takes none (-1; the caller keeps c). */
+static int enqueue(worker *w, cmd *c)
 {
-    avd_kws_hit h[16];
-    av_error err;
-    int n = avd_kws_audio(s->kws, c->data, c->len, stream_s(s, c->stamp_us), c->end_of_talk, h,
-                          16, &err);
-    if (n < 0) {
-        avd_warn("keyword spotting off for speaker %u: %s", s->key, err.msg);
-        avd_kws_free(s->kws);
-        s->kws = NULL;
-        return;
+    c->next = NULL;
+    uv_mutex_lock(&w->mutex);
+    int stopped = w->stop;
+    if (!stopped) {
+        if (w->tail)
+            w->tail->next = c;
+        else
+            w->head = c;
+        w->tail = c;
     }
-    post_keywords(w, s, h, n);
+    uv_mutex_unlock(&w->mutex);
+    return stopped ? -1 : 0;
+}
+
+/* Hits from a spotter thread (spotter.h), as a command to the speaker's
+ * worker: the gesture controller a keyword asks a gesture of is the
+ * worker's. Dropped once the workers are stopping. */
+static void on_spot_hits(void *ud, int worker_id, uint32_t key, const avd_kws_hit *h, int n)
+{
+    struct avd_workers *p = ud;
+    worker *w = &p->w[worker_id];
+    cmd *c = malloc(sizeof *c + (size_t)n * sizeof *h);
+    if (!c)
+        return;
+    memset(c, 0, sizeof *c);
+    c->kind = CMD_KEYWORDS;
+    c->seq = key; /* the speaker, by key: it may have gone meanwhile */
+    c->len = (size_t)n;
+    memcpy(c->data, h, (size_t)n * sizeof *h);
+    if (enqueue(w, c) != 0)
+        free(c);
+}
+
+static void keyword_hits(worker *w, const cmd *c)
+{
+    for (int i = 0; i < w->nspeakers; i++)
+        if (w->speakers[i]->key == c->seq) {
+            avd_kws_hit h[16];
+            size_t n = c->len < 16 ? c->len : 16;
+            memcpy(h, c->data, n * sizeof *h);
+            post_keywords(w, w->speakers[i], h, (int)n);
+            w->speakers[i]->fed = 1; /* the requested gesture: at its next decision */
+            return;
+        }
 }
 
 /* ==== The worker thread, audio ==== */
@@ -247,8 +286,9 @@ static void handle_audio(worker *w, cmd *c)
     s->speaking = !c->end_of_talk;
     if (c->end_of_talk)
         av_gesture_end_of_talk(s->g);
-    if (s->kws && rc == 0)
-        spot_keywords(w, s, c);
+    if (s->spot && rc == 0)
+        avd_spot_audio(w->pool->spotters, s->spot, c->data, c->len, stream_s(s, c->stamp_us),
+                       c->end_of_talk);
 }
 
 static void drop_speaker(worker *w, avd_speaker *s)
@@ -259,7 +299,8 @@ static void drop_speaker(worker *w, avd_speaker *s)
         w->speakers[i]->index = i;
     }
     av_gesture_free(s->g);
-    avd_kws_free(s->kws);
+    if (s->spot)
+        avd_spot_remove(w->pool->spotters, s->spot);
     post_release(w->pool, s->res);
     free(s);
 }
@@ -421,9 +462,9 @@ static void tick_speaker(worker *w, avd_speaker *s, uint64_t now)
 
 static int push_speaker(worker *w, avd_speaker *s)
 {
-    av_error err;
-    if (s->kw && !(s->kws = avd_kws_new(s->kw, &err)))
-        avd_warn("no keyword spotting for speaker %u: %s", s->key, err.msg);
+    /* its decoder is made on the spotter thread: no model load here */
+    if (s->kw && w->pool->spotters && !(s->spot = avd_spot_add(w->pool->spotters, s->kw, w->id, s->key)))
+        avd_warn("no keyword spotting for speaker %u: out of memory", s->key);
     if (w->nspeakers == w->cap) {
         int cap = w->cap ? w->cap * 2 : 64;
         avd_speaker **a = realloc(w->speakers, (size_t)cap * sizeof *a);
@@ -440,6 +481,7 @@ static int push_speaker(worker *w, avd_speaker *s)
 static void worker_main(void *arg)
 {
     worker *w = arg;
+    pthread_setname_np(pthread_self(), "avd-worker");
     uv_mutex_lock(&w->mutex);
     while (!w->stop) {
         /* Without speakers there is nothing to tick: it sleeps until one is
@@ -472,6 +514,8 @@ static void worker_main(void *arg)
                 request_gesture(w, c->s, (const char *)c->data);
             else if (c->kind == CMD_STYLE)
                 set_style(c->s, c->data, c->len);
+            else if (c->kind == CMD_KEYWORDS)
+                keyword_hits(w, c);
             else
                 drop_speaker(w, c->s);
             if (c->pooled) {
@@ -495,21 +539,6 @@ static void worker_main(void *arg)
 }
 
 /* ==== Loop-thread side ==== */
-
-/* Commands wait for the worker's next 5 ms tick: nothing needs an audio
- * packet sooner (decisions are scheduled, not triggered by packets), and not
- * waking the thread per packet saves a futex round trip each time. */
-static void enqueue(worker *w, cmd *c)
-{
-    c->next = NULL;
-    uv_mutex_lock(&w->mutex);
-    if (w->tail)
-        w->tail->next = c;
-    else
-        w->head = c;
-    w->tail = c;
-    uv_mutex_unlock(&w->mutex);
-}
 
 avd_workers *avd_workers_start(int n, uv_loop_t *loop, avd_results_fn fn, void *ud)
 {
@@ -540,6 +569,7 @@ avd_workers *avd_workers_start(int n, uv_loop_t *loop, avd_results_fn fn, void *
         uv_cond_init(&w->cond);
         uv_thread_create(&w->thread, worker_main, w);
     }
+    p->spotters = avd_spotters_start(n, on_spot_hits, p); /* idle until a room spots */
     return p;
 }
 
@@ -559,10 +589,13 @@ void avd_workers_stop(avd_workers *p)
     for (int i = 0; i < p->n; i++) {
         worker *w = &p->w[i];
         uv_mutex_lock(&w->mutex);
-        w->stop = 1;
+        w->stop = 1; /* from now on spotters' hits are dropped (on_spot_hits) */
         uv_cond_signal(&w->cond);
         uv_mutex_unlock(&w->mutex);
         uv_thread_join(&w->thread);
+    }
+    for (int i = 0; i < p->n; i++) {
+        worker *w = &p->w[i];
         while (w->head) {
             cmd *c = w->head;
             w->head = c->next;
@@ -581,6 +614,13 @@ void avd_workers_stop(avd_workers *p)
             drop_speaker(w, w->incoming[k]);
         while (w->nspeakers)
             drop_speaker(w, w->speakers[w->nspeakers - 1]);
+    }
+    /* the spots the drops removed are freed as the spotters drain; a hit
+     * they find meanwhile meets a stopped worker whose mutex still exists */
+    avd_spotters_stop(p->spotters);
+    p->spotters = NULL;
+    for (int i = 0; i < p->n; i++) {
+        worker *w = &p->w[i];
         free(w->speakers);
         free(w->incoming);
         uv_mutex_destroy(&w->mutex);

@@ -9,6 +9,8 @@
  * every 5 ms, so an avatar keeps moving when no audio arrives. A packet waits
  * for the next tick; with 10 ms ticks 700 talking speakers had a p99 event
  * latency of 56 ms, with 5 ms 37 ms, for 200 wake-ups a second per thread.
+ * Keyword spotting is not theirs: the pool starts spotter threads
+ * (spotter.h) that hear a copy of each packet and hand hits back as commands.
  */
 #ifndef AVD_WORKER_H
 #define AVD_WORKER_H

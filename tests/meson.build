@@ -157,7 +157,7 @@ browser_speaker = executable('browser_speaker', 'browser' / 'speaker.c',
   include_directories : [test_inc, config_inc, include_directories('integration')],
   dependencies : [libavatar_dep, avproto_dep, lws_dep, opus_dep])
 if node.found()
-  foreach name : ['view', 'microphone']
+  foreach name : ['view', 'microphone', 'hear']
     test('browser_' + name, node, args : [files('browser' / 'test_' + name + '.mjs')],
       suite : 'browser', env : test_env, timeout : 180, is_parallel : false,
       depends : [avatard_exe, default_controller, browser_speaker])

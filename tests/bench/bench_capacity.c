@@ -15,7 +15,9 @@
  * decode alone: receiving the same packets over loopback TCP with nothing
  * else done (recv_floor.h). BENCH_CAPACITY_STEPS="100 300" and BENCH_CAPACITY_SECONDS
  * override the speaker steps and their length; BENCH_CAPACITY_FANOUT=0 skips
- * the fan-out steps. Prints figures; never fails on speed.
+ * the fan-out steps. Last, 100 talking speakers with keyword spotting off and on
+ * (BENCH_CAPACITY_KEYWORDS=0 skips them): the p99 event latency with spotting
+ * beside the same run's without. Prints figures; never fails on speed.
  */
 #include "bench_proc.h"
 #include "recv_floor.h"
@@ -31,6 +33,7 @@ typedef struct step {
     int speakers, listeners, relay;
     int conversation; /* dev00 with its RTTM turns instead of --voices */
     const char *label;
+    int keywords;     /* the lobby spots the reference config's keywords */
 } step;
 
 typedef struct outcome {
@@ -45,15 +48,21 @@ static const char *bin_dir(void)
     return b ? b : "build/server";
 }
 
-static int write_config(const char *path, int relay)
+/* The reference config's lobby words (configs/avatard.json). */
+#define LOBBY_KEYWORDS ", \"keywords\": {\"hello\": [\"wave\"], \"bye\": [\"wave\"], " \
+    "\"this\": [\"point\"], \"that\": [\"point\"], \"no\": [\"shake\"], \"big\": [\"spread\"], " \
+    "\"huge\": [\"spread\"]}, \"keyword_thresholds\": {\"bye\": 1e-10, \"this\": 1e-10, " \
+    "\"that\": 1e-10, \"no\": 1e-10, \"big\": 1e-10, \"huge\": 1e-10}"
+
+static int write_config(const char *path, int relay, int keywords)
 {
     char text[8192];
     snprintf(text, sizeof text, "{\"port\": 0, \"log_level\": \"warn\", \"limits\": "
              "{\"max_connections\": 4096, \"max_speakers_per_room\": 4096, "
              "\"connections_per_ip\": 100000}, \"rooms\": {\"lobby\": "
-             "{\"controller\": \"%s\", \"model\": \"%s\", \"voice_relay\": %s}}}",
+             "{\"controller\": \"%s\", \"model\": \"%s\", \"voice_relay\": %s%s}}}",
              daemon_fixture("AVATAR_FIXTURE_CONTROLLER"), daemon_fixture("AVATAR_FIXTURE_MODEL"),
-             relay ? "true" : "false");
+             relay ? "true" : "false", keywords ? LOBBY_KEYWORDS : "");
     av_test_write(path, text);
     return 0;
 }
@@ -152,8 +161,9 @@ static double num(json_t *o, const char *path1, const char *path2)
 static void run_step(const step *st, const char *cfg_dir, double seconds, double dec_us)
 {
     char cfg[4200];
-    snprintf(cfg, sizeof cfg, "%s/capacity-%s.json", cfg_dir, st->relay ? "relay" : "norelay");
-    write_config(cfg, st->relay);
+    snprintf(cfg, sizeof cfg, "%s/capacity-%s%s.json", cfg_dir, st->relay ? "relay" : "norelay",
+             st->keywords ? "-keywords" : "");
+    write_config(cfg, st->relay, st->keywords);
     daemon_proc d;
     const char *args[] = {"--config", cfg, NULL};
     if (daemon_start(&d, args) != 0) {
@@ -224,15 +234,24 @@ int main(void)
     for (int i = 0; i < nsteps; i++) {
         char label[64];
         snprintf(label, sizeof label, "%d speakers", steps[i]);
-        step st = {steps[i], 1, 0, 0, label};
+        step st = {steps[i], 1, 0, 0, label, 0};
         run_step(&st, av_test_tmpdir(), seconds, dec_us);
     }
     const char *fan = getenv("BENCH_CAPACITY_FANOUT");
     if (!fan || atoi(fan)) {
-        step a = {100, 1000, 0, 0, "100 spk + 1000 lis"};
+        step a = {100, 1000, 0, 0, "100 spk + 1000 lis", 0};
         run_step(&a, av_test_tmpdir(), seconds, dec_us);
-        step b = {2, 500, 1, 1, "dev00 turns + 500 lis"};
+        step b = {2, 500, 1, 1, "dev00 turns + 500 lis", 0};
         run_step(&b, av_test_tmpdir(), seconds, dec_us);
+    }
+    /* Issue 23, item 14: keyword spotting on its own threads below the
+     * controllers; the same-run baseline is the same step without it. */
+    const char *kw = getenv("BENCH_CAPACITY_KEYWORDS");
+    if (!kw || atoi(kw)) {
+        step off = {100, 1, 0, 0, "100 spk, spotting off", 0};
+        run_step(&off, av_test_tmpdir(), seconds, dec_us);
+        step on = {100, 1, 0, 0, "100 spk, spotting on", 1};
+        run_step(&on, av_test_tmpdir(), seconds, dec_us);
     }
     printf("(daemon CPU and us/packet: between 10%% and 90%% of the step's audio packets "
            "received, all daemon threads; ratio: us/packet over decode alone; RSS/spk: peak RSS growth per speaker; "
@@ -240,7 +259,9 @@ int main(void)
            "from 1 s after the ramp until every avatar stops at once at the end; errors: "
            "errors + disconnects; relayed: voice frames the listeners received, relay p99 their "
            "latency (ms, packet sent -> relay received), lost: relay frames missing; tool CPU: the "
-           "load tool's, same window)\n");
+           "load tool's, same window; spotting on: the lobby spots the reference config's "
+           "words, on spotter threads below the controllers, which skip audio they fall 2 s "
+           "behind on: avatar_keyword_audio_dropped_total)\n");
     for (int i = 0; i < nrec; i++)
         av_opus_stream_free(&rec[i]);
     return 0;

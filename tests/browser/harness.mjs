@@ -79,13 +79,14 @@ function waitOutput(child, re, ms, what) {
   });
 }
 
-export async function startDaemon() {
+// port 0: any free port; a given port: a restart where the page expects it.
+export async function startDaemon(port = 0) {
   const config = join(TMP, `avatard-${process.pid}.json`);
   writeFileSync(config, JSON.stringify({
     port: 0, web_root: join(SOURCE, 'client-web'),
     rooms: { lobby: { controller: env.AVATAR_FIXTURE_CONTROLLER, model: env.AVATAR_FIXTURE_MODEL } },
   }));
-  const child = spawn(join(env.AVATAR_BIN, 'avatard'), ['--config', config, '--port', '0'],
+  const child = spawn(join(env.AVATAR_BIN, 'avatard'), ['--config', config, '--port', String(port)],
     { stdio: ['ignore', 'pipe', 'inherit'] });
   const m = await waitOutput(child, /serving (http:\/\/127\.0\.0\.1:(\d+)\/)/, 20000, 'avatard');
   return {

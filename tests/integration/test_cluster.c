@@ -20,6 +20,7 @@
 #include <fcntl.h>
 
 #define PRESENCE_TTL_S 2
+#define MAX_SPEAKERS 5 /* limits.max_speakers_per_room: counts the room's avatars on every node */
 
 static wsc_world world;
 static daemon_proc node_a, node_b;
@@ -122,11 +123,12 @@ static int start_node(daemon_proc *d, const char *name)
     snprintf(path, sizeof path, "%s/%s.json", dir, name);
     snprintf(text, sizeof text,
              "{\"port\": 0, \"workers\": 1, \"look_ahead_ms\": 150,"
+             " \"limits\": {\"max_speakers_per_room\": %d},"
              " \"rooms\": {\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"}},"
              " \"cluster\": {\"enabled\": true, \"redis\": \"redis://127.0.0.1:%d\","
              " \"node\": \"%s\", \"presence_ttl_s\": %d}}",
-             daemon_fixture("AVATAR_FIXTURE_CONTROLLER"), daemon_fixture("AVATAR_FIXTURE_MODEL"),
-             redis_port, name, PRESENCE_TTL_S);
+             MAX_SPEAKERS, daemon_fixture("AVATAR_FIXTURE_CONTROLLER"),
+             daemon_fixture("AVATAR_FIXTURE_MODEL"), redis_port, name, PRESENCE_TTL_S);
     av_test_write(path, text);
     const char *args[] = {"--config", path, NULL};
     return daemon_start(d, args);
@@ -160,6 +162,8 @@ static void connect_to(wsc_client *c, const daemon_proc *d, const char *role, co
 }
 
 typedef struct want { wsc_client *c; const char *needle; int from; } want;
+
+static int is_closed(void *ud) { return ((wsc_client *)ud)->closed; }
 
 static int has_text(void *ud)
 {
@@ -320,6 +324,21 @@ static void test_cluster(void)
                   strstr((const char *)lb.msgs[wait_text(&lb, needle, 0, 0)].data, "\"joined\"");
     }
     CHECK(joined == NSP, "node b's listener is told node a's %d speakers joined (%d)", NSP, joined);
+
+    /* max_speakers_per_room counts the remote avatars: with a's 4, node b
+     * takes one more speaker (5) and refuses the next (configs/README.md). */
+    wsc_client eve, fay;
+    connect_to(&eve, &node_b, "speaker", "eve");
+    json_t *we = welcome_of(&eve);
+    connect_to(&fay, &node_b, "speaker", "fay");
+    wsc_wait(&world, 3, is_closed, &fay);
+    CHECK(we && fay.closed && fay.close_code == 4000 + AVP_ERR_ROOM_FULL,
+          "node b: a 5th speaker of the room joins, a 6th is room_full (close %d)", fay.close_code);
+    json_decref(we);
+    wsc_close(&eve);
+    wsc_wait(&world, 0.5, NULL, NULL);
+    wsc_client_free(&eve);
+    wsc_client_free(&fay);
 
     /* 8 s of speech: the same events on both nodes. */
     talk(spp, NSP, 0, 400);

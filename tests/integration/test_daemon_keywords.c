@@ -7,7 +7,8 @@
  * the start with a message naming the room and the word (or the gesture the
  * controller lacks). The word asks for its gestures: an event flagged
  * KEYWORD, of a segment of the mapped gesture ("forward" → point), follows
- * within a bounded delay. */
+ * within a bounded delay. Spotting runs on threads of its own ("avd-spot",
+ * nice 5, below the controllers' "avd-worker" threads: issue 23, item 14). */
 #include "kws_fixture.h"
 #include "daemon_harness.h"
 #include "gesture_events.h"
@@ -17,6 +18,8 @@
 #include "av_proto.h"
 
 #include <jansson.h>
+
+#include <dirent.h>
 
 static wsc_world world;
 static daemon_proc daemon_;
@@ -207,6 +210,43 @@ static void refuses(const char *dir, const char *lobby_extra, const char *fragme
     CHECK_ERR(out, fragment);
 }
 
+/* How many of pid's threads are named `name`, and the nice value of one. */
+static int threads_named(pid_t pid, const char *name, int *nice_out)
+{
+    char path[64];
+    snprintf(path, sizeof path, "/proc/%d/task", (int)pid);
+    DIR *d = opendir(path);
+    int n = 0;
+    struct dirent *e;
+    while (d && (e = readdir(d))) {
+        char file[400], comm[64] = "", stat[1024] = "";
+        snprintf(file, sizeof file, "%s/%s/comm", path, e->d_name);
+        FILE *f = fopen(file, "r");
+        if (!f)
+            continue;
+        if (fgets(comm, sizeof comm, f))
+            comm[strcspn(comm, "\n")] = '\0';
+        fclose(f);
+        if (strcmp(comm, name) != 0)
+            continue;
+        n++;
+        snprintf(file, sizeof file, "%s/%s/stat", path, e->d_name);
+        if ((f = fopen(file, "r"))) {
+            if (fgets(stat, sizeof stat, f)) { /* field 19 is nice, after "(comm)" */
+                const char *p = strrchr(stat, ')');
+                for (int k = 0; p && k < 17; k++)
+                    p = strchr(p + 1, ' ');
+                if (p)
+                    *nice_out = atoi(p + 1);
+            }
+            fclose(f);
+        }
+    }
+    if (d)
+        closedir(d);
+    return n;
+}
+
 int main(void)
 {
     setvbuf(stdout, NULL, _IONBF, 0);
@@ -239,6 +279,12 @@ int main(void)
     }
     wsc_world_init(&world, daemon_.port);
     test_keyword_event();
+    int spot_nice = -99, worker_nice = -99;
+    int spotters = threads_named(daemon_.pid, "avd-spot", &spot_nice);
+    int workers = threads_named(daemon_.pid, "avd-worker", &worker_nice);
+    CHECK(spotters >= 1 && workers >= 1 && spot_nice > worker_nice,
+          "keywords are spotted on threads of their own, below the controllers: %d avd-spot "
+          "(nice %d), %d avd-worker (nice %d)", spotters, spot_nice, workers, worker_nice);
     test_room_without_keywords();
     char metrics[65536];
     CHECK(http_get(daemon_.port, "/metrics", metrics, sizeof metrics) > 0 &&

@@ -18,9 +18,12 @@
 #include "log.h"
 #include "metrics.h"
 
+#include "av_proto.h"
+
 #include <hiredis/async.h>
 #include <hiredis/hiredis.h>
 #include <jansson.h>
+#include <libwebsockets.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -494,6 +497,19 @@ void avd_cluster_flush(avd_room *r)
     cr->nout = 0;
 }
 
+void avd_cluster_voice(avd_room *r, const uint8_t *frame, size_t len)
+{
+    avd_cluster_room *cr = r->cl;
+    if (!cr || !cr->c->pub_up || len > AVP_RELAY_HEADER + AVP_OPUS_MAX)
+        return; /* down: voice is live, nothing to keep */
+    char b64[((AVP_RELAY_HEADER + AVP_OPUS_MAX + 2) / 3) * 4 + 4];
+    if (lws_b64_encode_string((const char *)frame, (int)len, b64, (int)sizeof b64) < 0)
+        return;
+    json_t *m = header(cr->c, "voice");
+    json_object_set_new(m, "f", json_string(b64));
+    publish(cr, m);
+}
+
 /* ==== Messages in ==== */
 
 /* Creates or updates a remote avatar from an avatar object. */
@@ -574,6 +590,27 @@ void avd_cluster_on_events(avd_cluster *c, void (*fn)(void *ud), void *ud)
     c->events_ud = ud;
 }
 
+/* A remote speaker's relay frame, to this node's listeners of the room
+ * (if it relays voices), byte for byte as its node sent it. */
+static void on_voice(avd_cluster_room *cr, json_t *f, uint32_t slot, uint64_t now)
+{
+    uint8_t frame[AVP_RELAY_HEADER + AVP_OPUS_MAX];
+    int n = json_is_string(f) ? lws_b64_decode_string(json_string_value(f), (char *)frame,
+                                                      (int)sizeof frame) : -1;
+    avp_relay rl;
+    avp_error e;
+    if (n <= 0 || avp_relay_decode(frame, (size_t)n, &rl, &e) != 0 || !cr->room->voice_relay)
+        return;
+    json_t *id = json_integer(rl.avatar);
+    avd_avatar *a = remote(cr->room, id, slot);
+    json_decref(id);
+    if (!a)
+        return; /* not known yet, or not that node's */
+    a->seen_us = now;
+    avd_room_broadcast(cr->room, frame, (size_t)n, 1, 0, NULL);
+    atomic_fetch_add(&avd_stats.relayed_frames, (unsigned long long)cr->room->nlisteners);
+}
+
 /* A roster is complete: the node's avatars it does not name have left. */
 static void on_roster(avd_cluster_room *cr, json_t *av, uint32_t slot, uint64_t now)
 {
@@ -629,6 +666,8 @@ static void on_message(avd_cluster_room *cr, const char *text, size_t len)
                                        json_is_integer(t) ? (uint64_t)json_integer_value(t) : now);
     } else if (strcmp(type, "roster") == 0) {
         on_roster(cr, json_object_get(m, "av"), k, now);
+    } else if (strcmp(type, "voice") == 0) {
+        on_voice(cr, json_object_get(m, "f"), k, now);
     }
     json_decref(m);
 }

@@ -63,5 +63,9 @@ void avd_cluster_speaking(avd_room *r, const avd_avatar *a, uint64_t time);
 void avd_cluster_event(avd_room *r, const avp_event *ev);
 /* Publishes the events queued since the last flush. */
 void avd_cluster_flush(avd_room *r);
+/* A local speaker's relay frame (0x82, PROTOCOL.md), for the room's
+ * listeners on the other nodes: they get it as they get events, in order
+ * (one Redis connection publishes, one channel per room). */
+void avd_cluster_voice(avd_room *r, const uint8_t *frame, size_t len);
 
 #endif

@@ -1,6 +1,7 @@
 /* session: the avatar.v1 protocol on one WebSocket (see session.h). */
 #include "session.h"
 #include "clock.h"
+#include "cluster.h"
 #include "inputs.h"
 #include "log.h"
 #include "metrics.h"
@@ -480,6 +481,7 @@ static void relay_audio(avd_session *s, const avp_audio *a, uint64_t stamp)
                     .time = stamp, .seq = a->seq, .opus = a->opus, .opus_len = a->opus_len};
     avp_error e;
     if (buf && avp_relay_encode(&rl, buf, size, &e) == size) {
+        avd_cluster_voice(s->room, buf, size); /* the room's listeners on other nodes */
         int n = 0;
         for (avd_session *m = s->room->listeners; m; m = m->lnext)
             if (m != s && avd_session_listens(m)) {
@@ -559,7 +561,8 @@ static void on_audio_frame(avd_session *s, const uint8_t *buf, size_t len)
     s->avatar->last_audio_mono_us = mono;
     if (!s->avatar->speaking && !eot)
         broadcast_speaking(s, 1, stamp);
-    if (s->room->voice_relay && s->room->nlisteners > (s->role & AVP_ROLE_LISTENER ? 1 : 0))
+    if (s->room->voice_relay &&
+        (s->room->cl || s->room->nlisteners > (s->role & AVP_ROLE_LISTENER ? 1 : 0)))
         relay_audio(s, &a, stamp);
     avd_workers_audio(s->srv->workers, s->speaker, a.opus, a.opus_len, stamp, now, duration_us,
                       a.seq, eot);

@@ -6,6 +6,8 @@
  * printed (p50/p99); a late joiner on b gets a's avatar in `welcome`; Redis
  * killed for 2 s and restarted: a's room goes on meanwhile and the flow to b
  * resumes; node a killed: its avatar leaves on b within the presence timeout.
+ * Node b's listener also hears a's speakers: every relay frame, in order;
+ * max_speakers_per_room counts the remote avatars.
  * Skips (77) without redis-server, and fails so under CI=true. */
 #include "av_test.h"
 #include "daemon_harness.h"
@@ -20,7 +22,8 @@
 #include <fcntl.h>
 
 #define PRESENCE_TTL_S 2
-#define MAX_SPEAKERS 5 /* limits.max_speakers_per_room: counts the room's avatars on every node */
+#define MAX_SPEAKERS 21 /* limits.max_speakers_per_room: counts the room's avatars on every node */
+#define NVOICES 20      /* speakers whose voices b's listener must hear, none lost */
 
 static wsc_world world;
 static daemon_proc node_a, node_b;
@@ -283,6 +286,41 @@ static void compare_streams(const wsc_client *la, const wsc_client *lb, const ui
 
 typedef struct left_want { wsc_client *c; char needle[64]; int found; } left_want;
 
+/* The sequence numbers of `avatar`'s relay frames c received, in order. */
+static int relay_seqs(const wsc_client *c, uint32_t avatar, uint32_t *out, int max)
+{
+    int n = 0;
+    for (int i = 0; i < c->nmsgs && n < max; i++) {
+        const wsc_msg *m = &c->msgs[i];
+        avp_relay r;
+        avp_error e;
+        if (m->binary && m->len && m->data[0] == AVP_FRAME_RELAY &&
+            avp_relay_decode(m->data, m->len, &r, &e) == 0 && r.avatar == avatar)
+            out[n++] = r.seq;
+    }
+    return n;
+}
+
+/* Node b's listener hears node a's speakers as node a's does: every relay
+ * frame, in the same order (issue 23, item 17). */
+static void compare_voices(const wsc_client *la, const wsc_client *lb, const uint32_t *ids, int nsp)
+{
+    static uint32_t sa[8192], sb[8192];
+    int same = 0, total = 0, heard = 0;
+    for (int s = 0; s < nsp; s++) {
+        int na = relay_seqs(la, ids[s], sa, 8192), nb = relay_seqs(lb, ids[s], sb, 8192);
+        total += na;
+        heard += nb;
+        same += na > 0 && na == nb && memcmp(sa, sb, (size_t)na * sizeof *sa) == 0;
+    }
+    CHECK(same == nsp && total > 100 * nsp,
+          "node b's listener hears node a's %d speakers: %d relay frames of %d, all in order for "
+          "%d speakers", nsp, heard, total, same);
+    printf("cluster voices: %d speakers on node a, %d relay frames heard on a, %d on b, in the "
+           "same order for %d\n", nsp, total, heard, same);
+}
+
+
 /* The index of b's `left` for the avatar, or -1. */
 static int has_left(void *ud)
 {
@@ -325,25 +363,55 @@ static void test_cluster(void)
     }
     CHECK(joined == NSP, "node b's listener is told node a's %d speakers joined (%d)", NSP, joined);
 
-    /* max_speakers_per_room counts the remote avatars: with a's 4, node b
-     * takes one more speaker (5) and refuses the next (configs/README.md). */
+
+    /* 8 s of speech: the same events on both nodes. */
+    talk(spp, NSP, 0, 400);
+    wsc_wait(&world, 1.0, NULL, NULL);
+    compare_streams(&la, &lb, ids, NSP, 0, "cluster");
+    compare_voices(&la, &lb, ids, NSP);
+
+    /* 20 speakers on a: node b's listener hears every one of their frames. */
+    static wsc_client more[NVOICES - NSP];
+    wsc_client *v20[NVOICES];
+    uint32_t id20[NVOICES];
+    for (int s = 0; s < NVOICES; s++) {
+        if (s < NSP) {
+            v20[s] = &sp[s];
+            id20[s] = ids[s];
+            continue;
+        }
+        char name[16];
+        snprintf(name, sizeof name, "v%02d", s);
+        connect_to(&more[s - NSP], &node_a, "speaker", name);
+        json_t *w = welcome_of(&more[s - NSP]);
+        id20[s] = (uint32_t)json_integer_value(json_object_get(w, "avatar_id"));
+        json_decref(w);
+        v20[s] = &more[s - NSP];
+    }
+    wsc_wait(&world, 1.0, NULL, NULL); /* b learns of them (their joins come first anyway) */
+    talk(v20, NVOICES, 1000, 250);
+    wsc_wait(&world, 1.0, NULL, NULL);
+    compare_voices(&la, &lb, id20, NVOICES);
+    /* max_speakers_per_room counts the remote avatars: with a's 20, node b
+     * takes one more speaker (21) and refuses the next (configs/README.md). */
     wsc_client eve, fay;
     connect_to(&eve, &node_b, "speaker", "eve");
     json_t *we = welcome_of(&eve);
     connect_to(&fay, &node_b, "speaker", "fay");
     wsc_wait(&world, 3, is_closed, &fay);
     CHECK(we && fay.closed && fay.close_code == 4000 + AVP_ERR_ROOM_FULL,
-          "node b: a 5th speaker of the room joins, a 6th is room_full (close %d)", fay.close_code);
+          "node b: a 21st speaker of the room joins, a 22nd is room_full (close %d)", fay.close_code);
     json_decref(we);
     wsc_close(&eve);
     wsc_wait(&world, 0.5, NULL, NULL);
     wsc_client_free(&eve);
     wsc_client_free(&fay);
+    for (int s = 0; s < NVOICES - NSP; s++)
+        wsc_close(&more[s]);
+    wsc_wait(&world, 2.2, NULL, NULL); /* their leaving reaches b, and a's presence (each second) */
+    for (int s = 0; s < NVOICES - NSP; s++)
+        wsc_client_free(&more[s]);
 
-    /* 8 s of speech: the same events on both nodes. */
-    talk(spp, NSP, 0, 400);
-    wsc_wait(&world, 1.0, NULL, NULL);
-    compare_streams(&la, &lb, ids, NSP, 0, "cluster");
     CHECK(daemon_metric(node_b.port, "avatar_cluster_remote_avatars") == NSP,
           "node b's /metrics counts %d remote avatars", NSP);
     CHECK(daemon_metric(node_b.port, "avatar_cluster_received_total") > 0,

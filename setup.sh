@@ -63,8 +63,9 @@ start)
     ;;
 test)
     # browser; the cluster test's own redis-server; the tests' real speech (also
-    # for keyword spotting); systemd-analyze for the installed unit
-    install_deps chromium redis-server pocketsphinx-testdata espeak-ng systemd
+    # for keyword spotting); systemd-analyze for the installed unit; the JSON
+    # Schema test (tests/unit/test_schema.py)
+    install_deps chromium redis-server pocketsphinx-testdata espeak-ng systemd python3-jsonschema
     npm_deps client-web tests/browser
     build
     exec meson test -C build --print-errorlogs "${@:2}"

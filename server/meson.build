@@ -29,6 +29,7 @@ avatar_exe = executable('avatar', avatar_cli_sources,
   dependencies : [libavatar_dep, avproto_dep, libuv_dep, lws_dep, jansson_dep, m_dep, dl_dep])
 
 avatard_sources = files(
+  'admission.c',
   'avatard.c',
   'cluster.c',
   'config.c',
@@ -46,6 +47,7 @@ avatard_sources = files(
   'room.c',
   'server.c',
   'session.c',
+  'spotter.c',
   'worker.c',
   'write_first.c',
 )

@@ -21,12 +21,17 @@ typedef struct avd_hist {
     atomic_ullong sum_ns;
 } avd_hist;
 
+#define AVD_REFUSAL_KINDS_MAX 8 /* admission.h's reasons */
+
 typedef struct avd_metrics {
     atomic_llong connections, speakers, listeners, rooms;  /* gauges */
+    atomic_llong sockets;            /* gauge: accepted sockets, HTTP or WebSocket (admission.h) */
+    atomic_ullong refused_by[AVD_REFUSAL_KINDS_MAX]; /* by avd_refusal */
     atomic_ullong connections_total, connections_refused;
     atomic_ullong audio_frames_in, bad_frames, events_out, decisions;
     atomic_ullong queue_drops, coalesced, merged_frames, batched_texts, slow_disconnects, relayed_frames;
     atomic_ullong keywords;          /* keyword messages sent (issue 10) */
+    atomic_ullong keyword_audio_dropped; /* packets a lagging spotter skipped (spotter.h) */
     atomic_ullong errors_sent, rate_limited;
     atomic_ullong writable_renewed;  /* WRITEABLE asks that got no callback for a second */
     atomic_ullong reloads_ok, reloads_failed;          /* SIGHUP (reload.c) */

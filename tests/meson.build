@@ -123,11 +123,19 @@ integration_tests = {
   'atomic_writes' : [libavatar_dep, sndfile_dep],
   'cli_generate' : [jansson_dep],
   'loadtest' : [jansson_dep, m_dep],
+  'loadtest_refused' : [jansson_dep],
+  'daemon_admission' : [],
+  'daemon_gauges' : [avproto_dep, lws_dep],
+  'daemon_clock_step' : [avproto_dep, lws_dep],
+  'daemon_conformance' : [avproto_dep, lws_dep],
   'cluster' : [libavatar_dep, avproto_dep, lws_dep, opus_dep, jansson_dep],
   'daemon_keywords' : [libavatar_dep, avproto_dep, lws_dep, jansson_dep, m_dep],
   'daemon_inputs' : [libavatar_dep, avproto_dep, lws_dep, jansson_dep, m_dep],
   'cli_keywords' : [jansson_dep],
 }
+# An LD_PRELOAD library that steps a process's wall clock (test_daemon_clock_step).
+clock_step_lib = shared_module('clock_step', 'integration' / 'clock_step.c', name_prefix : '')
+test_env.set('AVATAR_CLOCK_STEP_LIB', clock_step_lib.full_path())
 foreach name, extra_deps : integration_tests
   exe = executable('test_' + name, 'integration' / 'test_' + name + '.c',
     include_directories : [test_inc, config_inc],
@@ -136,7 +144,7 @@ foreach name, extra_deps : integration_tests
   # make their timing checks flaky on a 2-core machine.
   test(name, exe, suite : 'integration', env : test_env, timeout : 300,
     is_parallel : false,
-    depends : [avatar_exe, avatard_exe, default_controller, speech])
+    depends : [avatar_exe, avatard_exe, default_controller, speech, clock_step_lib])
 endforeach
 # `meson install` into a DESTDIR and the installed daemon run from there
 # (tests/install/test_install.py; systemd-analyze verify of the unit).
@@ -150,6 +158,13 @@ python3 = import('python').find_installation()
 test('proto_vectors_current', python3,
   args : [proto_vector_gen, '--check', proto_vectors],
   suite : 'unit')
+# The JSON Schema beside PROTOCOL.md agrees with the vectors and with the
+# manifest the build serves (python3-jsonschema).
+test('schema', python3,
+  args : [files('unit' / 'test_schema.py'),
+          meson.project_source_root() / 'proto' / 'schema' / 'avatar.v1.schema.json',
+          proto_vectors, default_library_dir / 'manifest.json'],
+  suite : 'unit', depends : [default_library])
 node = find_program('node', required : false)
 if node.found()
   test('proto_js', node,
@@ -169,7 +184,7 @@ browser_speaker = executable('browser_speaker', 'browser' / 'speaker.c',
   include_directories : [test_inc, config_inc, include_directories('integration')],
   dependencies : [libavatar_dep, avproto_dep, lws_dep, opus_dep])
 if node.found()
-  foreach name : ['view', 'microphone']
+  foreach name : ['view', 'microphone', 'hear']
     test('browser_' + name, node, args : [files('browser' / 'test_' + name + '.mjs')],
       suite : 'browser', env : test_env, timeout : 180, is_parallel : false,
       depends : [avatard_exe, default_controller, browser_speaker, speech])

@@ -97,11 +97,13 @@ function waitOutput(child, re, ms, what) {
 }
 
 // port 0: any free port; a given port: a restart where the page expects it.
-export async function startDaemon(port = 0) {
+// `extra`: more top-level config keys (configs/README.md).
+export async function startDaemon(port = 0, extra = {}) {
   const config = join(TMP, `avatard-${process.pid}.json`);
   writeFileSync(config, JSON.stringify({
     port: 0, web_root: join(SOURCE, 'client-web'),
     rooms: { lobby: { controller: env.AVATAR_FIXTURE_CONTROLLER, model: env.AVATAR_FIXTURE_MODEL } },
+    ...extra,
   }));
   await playwright(); // skip before starting anything when the browser side is missing
   const child = spawnOwned(join(env.AVATAR_BIN, 'avatard'), ['--config', config, '--port', String(port)],

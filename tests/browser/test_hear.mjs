@@ -8,11 +8,13 @@
 // the same port: the page says it is retrying, reconnects by itself with
 // backoff, is welcomed again and hears a new speaker.
 //
-// Not asserted: that the decoded voice is scheduled in Web Audio
-// (stats().played). Here, headless Chromium rendering the stage in software
-// GL on two loaded cores decodes about 40 packets a second of the 50 that
-// come, so every decoded packet is already past its play time and hear.js
-// drops it as late (reported in issue 23's note; client-web's to fix).
+// The decoded voice is scheduled in Web Audio (stats().played). Headless
+// Chromium rendering the stage in software GL on two loaded cores decodes
+// slower than real time (about 40 packets a second of the 50 that come), so
+// with the default 150 ms playout delay every decoded packet is already past
+// its play time and hear.js drops it as late, as it should; the daemon here
+// runs with a 2 s look-ahead (the playout delay), which the decoder's lag
+// stays inside for the first seconds.
 import test from 'node:test';
 import assert from 'node:assert/strict';
 import { launch, speechWav, startDaemon, startSpeaker, until, watchErrors } from './harness.mjs';
@@ -33,7 +35,8 @@ function countDecoded() {
 }
 
 test('voices are decoded, mute stops one, and the page reconnects after a daemon restart', async () => {
-  let daemon = await startDaemon();
+  const LOOK_AHEAD = { look_ahead_ms: 2000 };
+  let daemon = await startDaemon(0, LOOK_AHEAD);
   const port = daemon.port;
   const browser = await launch(['--autoplay-policy=no-user-gesture-required'], 'hear');
   let speaker;
@@ -55,6 +58,8 @@ test('voices are decoded, mute stops one, and the page reconnects after a daemon
     await page.click('#sound');
     assert.equal(await page.locator('#sound').textContent(), 'Sound on');
     await until(async () => (await decoded(page)) >= 25, 15000, 'relayed voice packets decoded');
+    await until(() => page.evaluate(() => avatarClient.stats().played > 10), 10000,
+      'decoded voice scheduled in Web Audio at its server time');
 
     // Mute: Bea's checkbox stops her voice; unmuting brings it back.
     const mute = page.locator('.mute input').first();
@@ -82,7 +87,7 @@ test('voices are decoded, mute stops one, and the page reconnects after a daemon
     await until(() => page.evaluate(() => /retrying/.test(avatarClient.state())), 10000,
       'the page saying it retries');
     assert.equal(await page.evaluate(() => avatarClient.joined()), false);
-    daemon = await startDaemon(port);
+    daemon = await startDaemon(port, LOOK_AHEAD);
     await until(() => page.evaluate(() => avatarClient.joined() &&
       /joined lobby as listener/.test(avatarClient.state())), 40000, 'rejoined after the restart');
     speaker = await startSpeaker(port, 'Cal', wav, 20);

@@ -257,7 +257,9 @@ int av_synth_render(const av_library *lib, const char *dir, const av_play *plays
             memcpy(out->motion + f * out->nchannels,
                    clips[c].motion + (size_t)k * clips[c].nchannels,
                    (size_t)out->nchannels * sizeof(double));
-        if (from > 0)
+        int continues = p > 0 && lib->segments[plays[p - 1].segment].clip == c &&
+                        plays[p].first_frame == plays[p - 1].last_frame + 1;
+        if (from > 0 && !continues) /* frame-continuous plays have no jump to hide */
             blend_in(out, from, f, AV_SYNTH_BLEND_S);
     }
     out->nframes = (int)f;

@@ -66,7 +66,9 @@ void av_synth_variety(const av_play *plays, int nplays, double step, double wind
  * Across each transition the pose held at the switch is blended into the
  * new play over AV_SYNTH_BLEND_S, as the web client shows it (angles
  * interpolated by their shortest difference), so the file is what a viewer
- * sees and its hand speed has no one-frame jumps the client never shows. */
+ * sees and its hand speed has no one-frame jumps the client never shows. A
+ * play that continues the previous one frame by frame in the same clip (a
+ * natural successor, a DP continuation) has no jump and is not blended. */
 #define AV_SYNTH_BLEND_S 0.2 /* client-web/js/figures.js BLEND_S */
 int av_synth_render(const av_library *lib, const char *library_dir, const av_play *plays,
                     int nplays, av_bvh *out, av_error *err);

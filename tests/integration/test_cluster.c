@@ -7,7 +7,9 @@
  * killed for 2 s and restarted: a's room goes on meanwhile and the flow to b
  * resumes; node a killed: its avatar leaves on b within the presence timeout.
  * Node b's listener also hears a's speakers: every relay frame, in order;
- * max_speakers_per_room counts the remote avatars.
+ * max_speakers_per_room counts the remote avatars. Remote events wait in node
+ * b's flush lanes like local ones: node a's event messages, published again
+ * a millisecond apart, wait for their lane turns in a room of 160 listeners.
  * Skips (77) without redis-server, and fails so under CI=true. */
 #include "av_test.h"
 #include "speech_fixture.h"
@@ -48,14 +50,25 @@ static int free_port(void)
     return port;
 }
 
-/* 1 when redis answers PING on its port. */
-static int redis_ping(void)
+/* A connection to the test's redis-server, or -1. */
+static int redis_connect(void)
 {
     int fd = socket(AF_INET, SOCK_STREAM, 0);
     struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((uint16_t)redis_port)};
     inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+    if (connect(fd, (struct sockaddr *)&a, sizeof a) != 0) {
+        close(fd);
+        return -1;
+    }
+    return fd;
+}
+
+/* 1 when redis answers PING on its port. */
+static int redis_ping(void)
+{
+    int fd = redis_connect();
     char buf[64] = "";
-    int ok = connect(fd, (struct sockaddr *)&a, sizeof a) == 0 && write(fd, "PING\r\n", 6) == 6;
+    int ok = fd >= 0 && write(fd, "PING\r\n", 6) == 6;
     struct pollfd p = {fd, POLLIN, 0};
     ok = ok && poll(&p, 1, 1000) == 1 && read(fd, buf, sizeof buf - 1) > 0 && !strncmp(buf, "+PONG", 5);
     close(fd);
@@ -129,11 +142,13 @@ static int start_node(daemon_proc *d, const char *name)
     snprintf(path, sizeof path, "%s/%s.json", dir, name);
     snprintf(text, sizeof text,
              "{\"port\": 0, \"workers\": 1, \"look_ahead_ms\": 150,"
-             " \"limits\": {\"max_speakers_per_room\": %d},"
-             " \"rooms\": {\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"}},"
+             " \"limits\": {\"max_speakers_per_room\": %d, \"connections_per_ip\": 1000},"
+             " \"rooms\": {\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"},"
+             " \"hall\": {\"controller\": \"%s\", \"model\": \"%s\", \"voice_relay\": false}},"
              " \"cluster\": {\"enabled\": true, \"redis\": \"redis://127.0.0.1:%d\","
              " \"node\": \"%s\", \"presence_ttl_s\": %d}}",
              MAX_SPEAKERS, daemon_fixture("AVATAR_FIXTURE_CONTROLLER"),
+             daemon_fixture("AVATAR_FIXTURE_MODEL"), daemon_fixture("AVATAR_FIXTURE_CONTROLLER"),
              daemon_fixture("AVATAR_FIXTURE_MODEL"), redis_port, name, PRESENCE_TTL_S);
     av_test_write(path, text);
     const char *args[] = {"--config", path, NULL};
@@ -154,17 +169,24 @@ static int wait_connected(const daemon_proc *d, long want, double secs)
 
 /* ==== Clients ==== */
 
-static void connect_to(wsc_client *c, const daemon_proc *d, const char *role, const char *avatar)
+static void connect_in(wsc_client *c, const daemon_proc *d, const char *room, const char *role,
+                       const char *avatar)
 {
     world.port = d->port;
     wsc_connect(&world, c, NULL);
     char msg[256];
     if (avatar)
-        snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"%s\","
-                 "\"avatar\":\"%s\"}", role, avatar);
+        snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"%s\",\"role\":\"%s\","
+                 "\"avatar\":\"%s\"}", room, role, avatar);
     else
-        snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"%s\"}", role);
+        snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"%s\",\"role\":\"%s\"}",
+                 room, role);
     wsc_send_text(c, msg);
+}
+
+static void connect_to(wsc_client *c, const daemon_proc *d, const char *role, const char *avatar)
+{
+    connect_in(c, d, "lobby", role, avatar);
 }
 
 typedef struct want { wsc_client *c; const char *needle; int from; } want;
@@ -336,6 +358,276 @@ static int has_left(void *ud)
     return w->found >= 0;
 }
 
+/* ==== Remote events in the flush lanes ==== */
+
+/* Room "hall" (no voice relay): node a's speakers, node b's listeners. With
+ * 160 listeners node b's batch is 4.8 ms (30 us a listener, server.c) and its
+ * 8 lanes take turns 0.6 ms apart. Node a publishes a few event messages a
+ * second, too far apart to share a batch (its room is idle in between, and an
+ * idle room's lanes all flush at once), so the test records them off Redis and
+ * publishes them again a millisecond apart, as a busy node would. Through the
+ * lanes, a lane's events then wait for its turn, up to the batch: node b's
+ * avatar_event_batch_wait_seconds counts waits over a millisecond. Sent on
+ * arrival instead (every lane at once), an event waits only while its message
+ * is read, microseconds. (Counting frames would not tell the two apart: a
+ * listener's send queue merges events frames that wait in it, session.c.) */
+#define HALL_LISTENERS 160
+#define HALL_SPEAKERS 12
+#define HALL_CHANNEL "avatar:room:hall"
+#define LANE_WAIT_S "0.001" /* a histogram bound (metrics.c): over a lane step */
+#define LANE_WAITS 8        /* at least so many of them: a lane cycle's turns */
+#define PUBLISHES 300
+#define PUBLISH_GAP_US 1000 /* under a lane step: every lane has events at each turn */
+#define MAXMSGS 512
+
+/* Reads what fd has until it stays quiet for `quiet` seconds (at most 5 s);
+ * returns the bytes, NUL-terminated (malloc'd), *len their count. */
+static char *read_quiet(int fd, double quiet, size_t *len)
+{
+    size_t cap = 1 << 16, n = 0;
+    char *buf = malloc(cap);
+    double end = wsc_now() + 5;
+    struct pollfd p = {fd, POLLIN, 0};
+    while (wsc_now() < end && poll(&p, 1, (int)(quiet * 1000)) == 1) {
+        if (cap - n < 4096)
+            buf = realloc(buf, cap *= 2);
+        ssize_t k = read(fd, buf + n, cap - n - 1);
+        if (k <= 0)
+            break;
+        n += (size_t)k;
+    }
+    buf[n] = '\0';
+    *len = n;
+    return buf;
+}
+
+/* The payloads of node a's "ev" messages among a subscriber's RESP replies
+ * (["message", channel, payload] arrays), with "s" (sent) set to `now_us`;
+ * returns how many (malloc'd strings in out). */
+static int node_a_events(const char *resp, size_t len, uint64_t now_us, char **out, int max)
+{
+    int n = 0;
+    for (const char *p = resp; p < resp + len && n < max; ) {
+        const char *m = strstr(p, "$7\r\nmessage\r\n");
+        if (!m)
+            break;
+        const char *b = strchr(m + 13, '\r');          /* past the channel's $len */
+        const char *c = b ? strchr(b + 2, '\r') : NULL; /* past the channel */
+        if (!c || c[2] != '$')
+            break;
+        size_t plen = strtoul(c + 3, NULL, 10);
+        const char *payload = strchr(c + 3, '\n') + 1;
+        if (payload + plen > resp + len)
+            break;
+        json_t *j = json_loadb(payload, plen, 0, NULL);
+        const char *type = json_string_value(json_object_get(j, "t"));
+        const char *node = json_string_value(json_object_get(j, "n"));
+        if (type && node && !strcmp(type, "ev") && !strcmp(node, "a")) {
+            json_object_set_new(j, "s", json_integer((json_int_t)now_us));
+            out[n++] = json_dumps(j, JSON_COMPACT);
+        }
+        json_decref(j);
+        p = payload + plen;
+    }
+    return n;
+}
+
+/* PUBLISHes n messages on one connection, one every PUBLISH_GAP_US, as a
+ * busy node would: the nmsgs in turn, again from the first when they run
+ * out. Returns how many Redis took. */
+static int publish_paced(char **msgs, int nmsgs, int n)
+{
+    int fd = redis_connect(), took = 0;
+    char head[128];
+    for (int i = 0; fd >= 0 && nmsgs > 0 && i < n; i++) {
+        const char *msg = msgs[i % nmsgs];
+        size_t len = strlen(msg);
+        int h = snprintf(head, sizeof head, "*3\r\n$7\r\nPUBLISH\r\n$%zu\r\n%s\r\n$%zu\r\n",
+                         strlen(HALL_CHANNEL), HALL_CHANNEL, len);
+        if (write(fd, head, (size_t)h) != h || write(fd, msg, len) != (ssize_t)len ||
+            write(fd, "\r\n", 2) != 2)
+            break;
+        usleep(PUBLISH_GAP_US);
+    }
+    if (fd >= 0) {
+        size_t got;
+        char *replies = read_quiet(fd, 0.3, &got);
+        for (char *p = replies; (p = strchr(p, ':')); p++)
+            took++;
+        free(replies);
+        close(fd);
+    }
+    return took;
+}
+
+/* A figure from a /metrics text, or -1. */
+static long metric_in(const char *text, const char *name)
+{
+    char key[160];
+    snprintf(key, sizeof key, "\n%s ", name);
+    const char *p = strstr(text, key);
+    return p ? atol(p + strlen(key)) : -1;
+}
+
+typedef struct lane_waits { long n, longer; } lane_waits;
+
+/* Node d's batch waits so far: how many, and how many over LANE_WAIT_S. */
+static lane_waits batch_waits(const daemon_proc *d)
+{
+    static char buf[1 << 17];
+    if (http_get(d->port, "/metrics", buf, sizeof buf) != 200)
+        return (lane_waits){-1, -1};
+    long n = metric_in(buf, "avatar_event_batch_wait_seconds_count");
+    long under = metric_in(buf, "avatar_event_batch_wait_seconds_bucket{le=\"" LANE_WAIT_S "\"}");
+    return (lane_waits){n, n - under};
+}
+
+/* The events node a published again: (avatar, start time) pairs. */
+typedef struct burst { int n; uint32_t avatar[MAXEV]; uint64_t start[MAXEV]; } burst;
+
+static int in_burst(const burst *b, const avp_event *ev)
+{
+    for (int i = 0; i < b->n; i++)
+        if (b->avatar[i] == ev->avatar && b->start[i] == ev->start_time)
+            return 1;
+    return 0;
+}
+
+/* Adds a message's events; returns how many it has. */
+static int burst_add(burst *b, const char *msg)
+{
+    json_t *j = json_loads(msg, 0, NULL), *e;
+    size_t i;
+    json_array_foreach(json_object_get(j, "e"), i, e)
+        if (b->n < MAXEV) {
+            b->avatar[b->n] = (uint32_t)json_integer_value(json_array_get(e, 0));
+            b->start[b->n++] = (uint64_t)json_integer_value(json_array_get(e, 4));
+        }
+    int n = (int)json_array_size(json_object_get(j, "e"));
+    json_decref(j);
+    return n;
+}
+
+/* The events frames c got from message `from` on with events of the burst,
+ * and how many of the burst's events they held. */
+static int burst_frames(const wsc_client *c, int from, const burst *b, int *events)
+{
+    static avp_event ev[AVP_EVENTS_MAX];
+    int n = 0;
+    *events = 0;
+    for (int i = from; i < c->nmsgs; i++) {
+        size_t k;
+        avp_error e;
+        if (!c->msgs[i].binary || c->msgs[i].data[0] != AVP_FRAME_EVENTS ||
+            avp_events_decode(c->msgs[i].data, c->msgs[i].len, ev, AVP_EVENTS_MAX, &k, &e) != 0)
+            continue;
+        int mine = 0;
+        for (size_t j = 0; j < k; j++)
+            mine += in_burst(b, &ev[j]);
+        n += mine > 0;
+        *events += mine;
+    }
+    return n;
+}
+
+/* How many of the listeners got every event of the PUBLISHES (*sent of
+ * them), and in how few and how many frames (*fmin, *fmax); frees msgs. */
+static int burst_delivered(const wsc_client *ls, const int *from, char **msgs, int nmsgs,
+                           int *sent, int *fmin, int *fmax)
+{
+    static burst b;
+    int per_msg[MAXMSGS], all = 0;
+    b.n = 0;
+    *sent = 0;
+    *fmin = 1 << 30;
+    *fmax = 0;
+    for (int i = 0; i < nmsgs; i++) {
+        per_msg[i] = burst_add(&b, msgs[i]);
+        free(msgs[i]);
+    }
+    for (int i = 0; nmsgs && i < PUBLISHES; i++)
+        *sent += per_msg[i % nmsgs];
+    for (int i = 0; i < HALL_LISTENERS; i++) {
+        int k, f = burst_frames(&ls[i], from[i], &b, &k);
+        all += k == *sent;
+        *fmin = f < *fmin ? f : *fmin;
+        *fmax = f > *fmax ? f : *fmax;
+    }
+    return all;
+}
+
+/* Remote events go through node b's flush lanes like local ones (issue 23,
+ * item 17): node a's messages, published again 1 ms apart, wait for their
+ * lane turns on node b (its batch-wait histogram), and every listener gets
+ * every event once. */
+static void test_remote_lanes(void)
+{
+    static wsc_client ls[HALL_LISTENERS], sp[HALL_SPEAKERS];
+    wsc_client *spp[HALL_SPEAKERS];
+    int welcomed = 0;
+    for (int i = 0; i < HALL_LISTENERS; i++) {
+        connect_in(&ls[i], &node_b, "hall", "listener", NULL);
+        if (i % 20 == 19)
+            wsc_wait(&world, 0.05, NULL, NULL);
+    }
+    for (int i = 0; i < HALL_LISTENERS; i++)
+        welcomed += wait_text(&ls[i], "\"welcome\"", 0, 5) >= 0;
+    CHECK(welcomed == HALL_LISTENERS, "node b welcomes %d listeners to hall (%d)", HALL_LISTENERS,
+          welcomed);
+    int sub = redis_connect();
+    const char cmd[] = "*2\r\n$9\r\nSUBSCRIBE\r\n$16\r\n" HALL_CHANNEL "\r\n";
+    CHECK(sub >= 0 && write(sub, cmd, sizeof cmd - 1) == (ssize_t)sizeof cmd - 1,
+          "the test subscribes to %s", HALL_CHANNEL);
+    for (int s = 0; s < HALL_SPEAKERS; s++) {
+        char name[16];
+        snprintf(name, sizeof name, "h%02d", s);
+        connect_in(&sp[s], &node_a, "hall", "speaker", name);
+        json_decref(welcome_of(&sp[s]));
+        spp[s] = &sp[s];
+    }
+    wsc_wait(&world, 1.0, NULL, NULL); /* b learns of them */
+    talk(spp, HALL_SPEAKERS, 2000, 200);
+    wsc_wait(&world, 1.0, NULL, NULL); /* node b's room is idle again */
+
+    size_t len;
+    char *resp = read_quiet(sub, 0.2, &len);
+    static char *msgs[MAXMSGS];
+    int nmsgs = node_a_events(resp, len, (uint64_t)time(NULL) * 1000000u, msgs, MAXMSGS);
+    free(resp);
+    wsc_wait(&world, 0.5, NULL, NULL); /* the listeners take what the first time sent them */
+    int from[HALL_LISTENERS];
+    for (int i = 0; i < HALL_LISTENERS; i++)
+        from[i] = ls[i].nmsgs;
+    lane_waits w0 = batch_waits(&node_b);
+    int took = publish_paced(msgs, nmsgs, PUBLISHES);
+    wsc_wait(&world, 1.0, NULL, NULL);
+    lane_waits w1 = batch_waits(&node_b);
+    long n = w1.n - w0.n, longer = w1.longer - w0.longer;
+
+    int fmin, fmax, sent, all = burst_delivered(ls, from, msgs, nmsgs, &sent, &fmin, &fmax);
+    printf("cluster lanes: node a's %d event messages published again, %d of them 1 ms apart "
+           "(%d events); each of node b's %d listeners got them in %d-%d frames; node b's batch "
+           "waits meanwhile: %ld, %ld over %s s\n", nmsgs, PUBLISHES, sent, HALL_LISTENERS,
+           fmin, fmax, n, longer, LANE_WAIT_S);
+    CHECK(nmsgs >= 5 && took == PUBLISHES, "node a's %d event messages are published again (%d "
+          "of %d)", nmsgs, took, PUBLISHES);
+    CHECK(all == HALL_LISTENERS, "all %d listeners of node b got the %d events (%d did)",
+          HALL_LISTENERS, sent, all);
+    CHECK(longer >= LANE_WAITS, "remote events waited for their lane turns on node b: %ld of %ld "
+          "batch waits over %s s", longer, n, LANE_WAIT_S);
+
+    close(sub);
+    for (int s = 0; s < HALL_SPEAKERS; s++)
+        wsc_close(&sp[s]);
+    for (int i = 0; i < HALL_LISTENERS; i++)
+        wsc_close(&ls[i]);
+    wsc_wait(&world, 0.5, NULL, NULL);
+    for (int s = 0; s < HALL_SPEAKERS; s++)
+        wsc_client_free(&sp[s]);
+    for (int i = 0; i < HALL_LISTENERS; i++)
+        wsc_client_free(&ls[i]);
+}
+
 #define NSP 4
 
 static void test_cluster(void)
@@ -395,6 +687,7 @@ static void test_cluster(void)
     talk(v20, NVOICES, 1000, 250);
     wsc_wait(&world, 1.0, NULL, NULL);
     compare_voices(&la, &lb, id20, NVOICES);
+    test_remote_lanes();
     /* max_speakers_per_room counts the remote avatars: with a's 20, node b
      * takes one more speaker (21) and refuses the next (configs/README.md). */
     wsc_client eve, fay;

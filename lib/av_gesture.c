@@ -1,5 +1,6 @@
 /* av_gesture: one speaker's online gesture controller (see av_gesture.h). */
 #include "av_gesture.h"
+#include "av_loop_guard.h"
 #include "av_prosody.h"
 
 #include <float.h>
@@ -44,6 +45,7 @@ struct av_gesture {
     int commit_seg;              /* play the clip through this segment first; -1: free */
     /* style: the blend of the value tables, NULL = neutral */
     double *mix, *mix_buf;
+    av_loop_guard loops;         /* the segments entered lately */
 };
 
 /* ==== Prosody → syllables ==== */
@@ -167,7 +169,25 @@ static void push_known_steps(av_gesture *g)
     }
 }
 
-/* The belief at stream time t: the latest one, carried forward by T. */
+/* b ← b^β / Σ b^β (av_gesture.h: AV_BELIEF_SHARPNESS says why). Scaled by the
+ * largest share first, so no power underflows to an all-zero belief. */
+static void sharpen(double *b, int K, double beta)
+{
+    if (beta == 1)
+        return;
+    double top = 0, z = 0;
+    for (int j = 0; j < K; j++)
+        top = b[j] > top ? b[j] : top;
+    if (!(top > 0))
+        return;
+    for (int j = 0; j < K; j++)
+        z += b[j] = pow(b[j] / top, beta);
+    for (int j = 0; j < K; j++)
+        b[j] /= z;
+}
+
+/* The belief the policy acts on at stream time t: the latest one, carried
+ * forward by T, then sharpened. */
 static const double *predict(av_gesture *g, double t)
 {
     long m = (long)floor(t / g->dt) - (g->next_step - 1);
@@ -184,6 +204,7 @@ static const double *predict(av_gesture *g, double t)
         }
         memcpy(g->pred, g->tmp, (size_t)g->K * sizeof *g->pred);
     }
+    sharpen(g->pred, g->K, g->opt.belief_sharpness);
     return g->pred;
 }
 
@@ -230,9 +251,10 @@ static entry best_entry(const av_gesture *g, int a, int k, const double *alpha)
     return best;
 }
 
-static av_gesture_event make_event(const av_gesture *g, double start, double now, int speaking,
+static av_gesture_event make_event(av_gesture *g, double start, double now, int speaking,
                                    unsigned flags)
 {
+    av_loop_guard_enter(&g->loops, g->seg); /* every entry into a segment is an event */
     int first = g->lib->segments[g->seg].first;
     return (av_gesture_event){g->seg, g->piece_from - first, start, now, speaking,
                               flags | (speaking ? AV_GESTURE_EV_SPEAKING : 0), -1, -1};
@@ -316,7 +338,10 @@ static int next_decision(av_gesture *g, double now, int speaking, av_gesture_eve
     if (!follow_commit(g, start, now, speaking, out, &emitted)) {
         const double *alpha = predict(g, start);
         int a = g->seg, k = g->k;
-        av_decision d = av_policy_decide_mix(&g->ctl->policy, a, k, alpha, g->mix);
+        int banned[AV_LOOP_MAX_PERIOD];
+        int nbanned = g->opt.loop_guard ? av_loop_guard_banned(&g->loops, banned) : 0;
+        av_decision d = av_policy_decide_avoiding(&g->ctl->policy, a, k, alpha, g->mix, banned,
+                                                  nbanned);
         if (d.segment < 0) /* cannot happen with a valid controller; stay put */
             d = (av_decision){a, 0, 0, 0};
         if (serve_label(g, a, k, alpha, d.value, start, now, speaking, out)) {
@@ -559,6 +584,7 @@ int av_gesture_switch(av_gesture *g, const av_model *m, const av_controller *c,
     free(g->mix_buf);
     g->mix_buf = mix;
     g->mix = toned ? mix : NULL;
+    av_loop_guard_reset(&g->loops); /* segment ids of another library */
     g->nlabel = 0;      /* labels and commitments name the old controller's gestures */
     g->commit_seg = -1;
     g->model = m;

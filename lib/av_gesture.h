@@ -45,9 +45,23 @@ typedef struct av_gesture_options {
     double keyword_cost;    /* C_sem of a keyword label (default 20; requests: infinite) */
     double keyword_expiry_s;/* a keyword not served this long after its word is dropped
                              * (default 1.5) */
+    double belief_sharpness;/* β: the policy acts on α^β / Σ α^β (default
+                             * AV_BELIEF_SHARPNESS; 1 = the belief as filtered, the paper's) */
+    int loop_guard;         /* 1: no cycle of up to 6 segments is entered a third time in a
+                             * row (av_loop_guard.h; default); 0: the paper's policy */
 } av_gesture_options;
 
-#define AV_GESTURE_OPTIONS_DEFAULT {0.15, 1, 16000, 0.3, 20.0, 1.5}
+/* The filtered belief over a few states is diffuse (its largest share is
+ * often under one half); the expected value Σ α Q of such a belief favours
+ * segments that hedge between the states, which is neither fast nor slow
+ * motion, so the hands stop following the speech. Sharpening towards the
+ * most likely state (β → ∞ is the POMDP "most likely state" heuristic)
+ * makes the policy commit; a finite β keeps the second-best state's say
+ * when the two are close, which the MLS extreme loses (it loops: one
+ * segment dozens of times). lib/README.md §6 gives the measured effect. */
+#define AV_BELIEF_SHARPNESS 8.0
+
+#define AV_GESTURE_OPTIONS_DEFAULT {0.15, 1, 16000, 0.3, 20.0, 1.5, AV_BELIEF_SHARPNESS, 1}
 
 /* Where a label comes from (av_gesture_request). */
 #define AV_GESTURE_SRC_KEYWORD 1u

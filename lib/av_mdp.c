@@ -716,8 +716,16 @@ double av_policy_value(const av_policy *pol, int b, int k, const double *alpha,
                   pol->ntables, K);
 }
 
-av_decision av_policy_decide_mix(const av_policy *pol, int a, int k, const double *alpha,
-                                 const double *mix)
+static int avoided(int b, const int *avoid, int navoid)
+{
+    for (int i = 0; i < navoid; i++)
+        if (avoid[i] == b)
+            return 1;
+    return 0;
+}
+
+av_decision av_policy_decide_avoiding(const av_policy *pol, int a, int k, const double *alpha,
+                                      const double *mix, const int *avoid, int navoid)
 {
     long r = (long)a * E + k;
     av_decision best = {.segment = -1, .value = DBL_MAX};
@@ -725,11 +733,21 @@ av_decision av_policy_decide_mix(const av_policy *pol, int a, int k, const doubl
         best = (av_decision){a, 1, k + 1, av_policy_value(pol, a, k, alpha, mix)};
     for (int64_t c = pol->row_start[r]; c < pol->row_start[r + 1]; c++) {
         int b = pol->cand[c];
+        if (avoided(b, avoid, navoid))
+            continue;
         double v = pol->cand_S[c] + av_policy_value(pol, b, -1, alpha, mix);
         if (v < best.value)
             best = (av_decision){b, 0, 0, v};
     }
+    if (best.segment < 0 && navoid > 0)
+        return av_policy_decide_avoiding(pol, a, k, alpha, mix, NULL, 0);
     return best;
+}
+
+av_decision av_policy_decide_mix(const av_policy *pol, int a, int k, const double *alpha,
+                                 const double *mix)
+{
+    return av_policy_decide_avoiding(pol, a, k, alpha, mix, NULL, 0);
 }
 
 av_decision av_policy_decide(const av_policy *pol, int a, int k, const double *alpha)

@@ -91,6 +91,11 @@ av_decision av_policy_start(const av_policy *pol, const double *alpha);
 av_decision av_policy_decide_mix(const av_policy *pol, int a, int k, const double *alpha,
                                  const double *mix);
 av_decision av_policy_start_mix(const av_policy *pol, const double *alpha, const double *mix);
+/* av_policy_decide_mix without switching into any of the navoid segments in
+ * avoid (continuing is always allowed); when every choice is avoided, the
+ * choice av_policy_decide_mix makes. */
+av_decision av_policy_decide_avoiding(const av_policy *pol, int a, int k, const double *alpha,
+                                      const double *mix, const int *avoid, int navoid);
 
 /* α · V for the value of switching into b (without S), or, when k >= 0, of
  * continuing b after its end point k, on the blend mix (NULL = neutral). */

@@ -37,6 +37,7 @@ lib_sources = files(
   'av_coupling.c',
   'av_variety.c',
   'av_gesture.c',
+  'av_loop_guard.c',
   'av_synth.c',
   'av_resample.c',
   'av_audio_file.c',

@@ -84,6 +84,9 @@ test('gesture_due', executable('test_gesture_due', 'unit' / 'test_gesture_due.c'
 test('gesture_listens', executable('test_gesture_listens', 'unit' / 'test_gesture_listens.c',
     include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
   suite : 'unit', env : test_env, depends : [default_controller])
+test('loop_guard', executable('test_loop_guard', 'unit' / 'test_loop_guard.c',
+    include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
+  suite : 'unit', env : test_env, depends : [default_controller])
 # A server part that is pure computation: the queue behind a room's flush lanes.
 test('event_lanes', executable('test_event_lanes',
     ['unit' / 'test_event_lanes.c', meson.project_source_root() / 'server' / 'event_lanes.c'],

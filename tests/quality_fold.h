@@ -24,11 +24,11 @@
 
 #include <math.h>
 
-enum { QF_REAL, QF_OFFLINE, QF_ONLINE, QF_ONLINE_PAPER_T, QF_BLIND, QF_RANDOM, QF_GENERATED,
-       QF_NROWS };
+enum { QF_REAL, QF_OFFLINE, QF_ONLINE, QF_ONLINE_UNSHARP, QF_ONLINE_PAPER_T, QF_BLIND,
+       QF_RANDOM, QF_GENERATED, QF_NROWS };
 static const char *const qf_row_names[QF_NROWS] = {
-    "real motion", "offline (DP)", "online (MDP)", "online, paper T", "prosody-blind",
-    "random, same S", "generated lib"};
+    "real motion", "offline (DP)", "online (MDP)", "online, beta 1", "online, paper T",
+    "prosody-blind", "random, same S", "generated lib"};
 
 typedef struct qf_row {
     int done;
@@ -320,13 +320,16 @@ static inline int qf_fig4(qf_fold *f, const qf_take *test, const char *dir, av_e
     return rc;
 }
 
-static inline int qf_online(const qf_fold *f, const av_model *m, const av_controller *ctl,
-                     const av_library *lib, const char *libdir, const qf_take *test,
-                     const av_motion_stats *real, qf_row *row, av_error *err)
+/* The online controller on the test speech; beta: its belief sharpness. */
+static inline int qf_online_beta(const qf_fold *f, const av_model *m, const av_controller *ctl,
+                                 const av_library *lib, const char *libdir, const qf_take *test,
+                                 const av_motion_stats *real, double beta, qf_row *row,
+                                 av_error *err)
 {
     av_play *p;
     int np;
     av_gesture_options go = AV_GESTURE_OPTIONS_DEFAULT;
+    go.belief_sharpness = beta;
     av_synth_online_opts o = {.look_ahead_s = QF_LOOK_AHEAD, .gesture = &go};
     if (av_synth_online_ex(m, ctl, lib, test->pcm, test->n, QF_RATE, &o, &p, &np, NULL, NULL,
                            err) != 0)
@@ -334,6 +337,14 @@ static inline int qf_online(const qf_fold *f, const av_model *m, const av_contro
     int rc = qf_measure_plays(lib, libdir, p, np, f->m.grid.dt, test, real, row, err);
     free(p);
     return rc;
+}
+
+static inline int qf_online(const qf_fold *f, const av_model *m, const av_controller *ctl,
+                            const av_library *lib, const char *libdir, const qf_take *test,
+                            const av_motion_stats *real, qf_row *row, av_error *err)
+{
+    double beta = getenv("QF_BETA") ? atof(getenv("QF_BETA")) : AV_BELIEF_SHARPNESS; /* tuning */
+    return qf_online_beta(f, m, ctl, lib, libdir, test, real, beta, row, err);
 }
 
 static inline int qf_run(const qf_take *train, int ntrain, const qf_take *test, uint64_t seed,
@@ -368,6 +379,9 @@ static inline int qf_run(const qf_take *train, int ntrain, const qf_take *test, 
     }
     if (rc == 0)
         rc = qf_online(&f, &f.m, &f.ctl, &f.lib, f.libdir, test, &real, &out->row[QF_ONLINE], &err);
+    if (rc == 0)
+        rc = qf_online_beta(&f, &f.m, &f.ctl, &f.lib, f.libdir, test, &real, 1,
+                            &out->row[QF_ONLINE_UNSHARP], &err);
     if (rc == 0) {
         av_model_set_transitions(&f.m, AV_T_CRF_SOFTMAX);
         rc = qf_online(&f, &f.m, &f.ctl_paper, &f.lib, f.libdir, test, &real,

@@ -7,6 +7,7 @@
  * Per fold the model is K = 4, C = 3, W = 4 (the default's settings) and the
  * controller is built for that library. Rows, each on the held-out speech:
  *   real motion · offline (DP over γ) · online (the daemon's controller) ·
+ *   online on the belief as filtered (β = 1: no sharpening, av_gesture.h) ·
  *   online with the paper's T (row-softmax of λ, av_model.h) · online with
  *   the prosody-blind CRF (window 0: transitions alone) · random with the
  *   same smoothness cost (no speech; next choice ∝ exp(−S)) · the generated
@@ -95,11 +96,15 @@ int main(void)
         snprintf(name, sizeof name, "ZEGGS fold %d: train %.3s, test %.3s (mean of %d seeds)",
                  f + 1, zeggs[f] + 15, zeggs[1 - f] + 15, NSEEDS);
         run_fold(name, &z[f], 1, &z[1 - f]);
+        if (getenv("QF_NO_MIRROR")) /* for tuning by hand: the plain folds alone */
+            continue;
         qf_take both[2] = {z[f], zm[f]};
         snprintf(name, sizeof name, "ZEGGS fold %d with the mirror of %.3s as augmentation",
                  f + 1, zeggs[f] + 15);
         run_fold(name, both, 2, &z[1 - f]);
     }
+    if (getenv("QF_NO_MIRROR"))
+        return 0;
     int q = beat.motion.nframes * 3 / 4;
     qf_take btrain, btest;
     qf_cut(&beat, 0, q, &btrain);

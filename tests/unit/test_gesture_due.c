@@ -10,7 +10,7 @@
 #include "gesture_fixture.h"
 
 #define TICK_S 0.005
-#define END_S 12.0
+#define END_S 20.0
 #define MAXEV 512
 
 /* Whether the packet starting at t is audio, and where talk spurts end. */

@@ -30,7 +30,7 @@ int main(void)
     av_gesture_event ek[256], em[256];
     int nk = 0, nm = 0, at = -1, same_belief = 1;
     double end_before = 0;
-    for (int chunk = 0; chunk < 400; chunk++) {
+    for (int chunk = 0; chunk < 600; chunk++) {
         double t = chunk * 0.02;
         voice(pcm, t);
         av_gesture_feed_pcm(kept, pcm, 320, t, &err);

@@ -10,18 +10,20 @@
  *    train on one take, animate the other take's speech, compare with its
  *    real motion. Asserted are the issue-19 targets these folds meet today,
  *    with a margin; the bench prints the whole table and the targets not met.
- *    - the online controller follows the speech on fold 1: coupling
- *      r >= 0.25 and >= 1.5 null-sd above the null's mean; the prosody-blind
- *      model and random selection with the same smoothness cost do not
- *      (r < online − 0.2);
- *    - offline (DP) >= online on both folds;
+ *    On both folds:
+ *    - the online controller follows the speech: coupling r >= 0.25 and
+ *      >= 1.5 null-sd above the null's mean; the prosody-blind model does
+ *      not (r < online − 0.2);
+ *    - offline (DP) >= online;
  *    - the embedded default's library (generated humanoid) with the fold's
- *      model follows unseen speech on fold 2: r >= 0.25;
- *    - hand-speed Hellinger to the real held-out motion <= 0.25 online on
- *      fold 1;
- *    - the CRF beats the remapped HMM at >= 4 of 5 windows on both folds;
- *    - no loop of up to 6 segments repeats more than 6 times in a row online
- *      (the interruption stutter repeated one segment 37 times). */
+ *      model follows unseen speech: r >= 0.25;
+ *    - hand-speed Hellinger to the real held-out motion <= 0.25 online;
+ *    - no cycle of up to 6 segments repeats more than twice in a row online
+ *      (av_loop_guard.h; without it a 4-cycle repeated 3 times on fold 2);
+ *    - the CRF beats the remapped HMM at >= 4 of 5 windows.
+ *    On fold 2 also: online r >= 0.40, and random selection with the same
+ *    smoothness cost stays below online − 0.2; the sharpened belief
+ *    (AV_BELIEF_SHARPNESS) beats the belief as filtered (β = 1) by 0.2. */
 #include "quality_fold.h"
 #include "av_hmm.h"
 #include "av_library.h"
@@ -53,28 +55,33 @@ static double heldout_loglik(const double *y, int ntrain, int ntest, int K)
 static void check_fold(const char *name, const qf_result *r, int fold)
 {
     const qf_row *on = &r->row[QF_ONLINE], *off = &r->row[QF_OFFLINE];
-    printf("%s: online r %.3f (z %.2f), offline %.3f, blind %.3f, random %.3f, generated %.3f, "
-           "Hellinger %.3f, loop %dx%d\n", name, on->c.r, on->c.z, off->c.r,
-           r->row[QF_BLIND].c.r, r->row[QF_RANDOM].c.r, r->row[QF_GENERATED].c.r, on->hellinger,
-           on->v.loop_repeats, on->v.loop_period);
+    const qf_row *blind = &r->row[QF_BLIND], *rnd = &r->row[QF_RANDOM];
+    const qf_row *gen = &r->row[QF_GENERATED], *soft = &r->row[QF_ONLINE_UNSHARP];
+    printf("%s: online r %.3f (z %.2f), beta 1 %.3f, offline %.3f, blind %.3f, random %.3f, "
+           "generated %.3f, Hellinger %.3f, loop %dx%d\n", name, on->c.r, on->c.z, soft->c.r,
+           off->c.r, blind->c.r, rnd->c.r, gen->c.r, on->hellinger, on->v.loop_repeats,
+           on->v.loop_period);
     CHECK(off->c.r >= on->c.r, "%s: offline %.3f >= online %.3f", name, off->c.r, on->c.r);
     int ahead = 0;
     for (int w = 0; w < 5; w++)
         ahead += r->fig4.crf[w] > r->fig4.hmm[w];
     CHECK(ahead >= 4, "%s: CRF ahead of the remapped HMM at %d of 5 windows", name, ahead);
-    CHECK(on->v.loop_repeats <= 6, "%s: a loop of %d segments repeated %d times", name,
+    CHECK(on->v.loop_repeats <= 2, "%s: a loop of %d segments repeated %d times", name,
           on->v.loop_period, on->v.loop_repeats);
-    if (fold == 1) {
-        CHECK(on->c.r >= 0.25 && on->c.r - on->c.null_mean >= 1.5 * on->c.null_sd,
-              "%s: online coupling r %.3f (null %.3f +- %.3f)", name, on->c.r, on->c.null_mean,
-              on->c.null_sd);
-        CHECK(r->row[QF_BLIND].c.r < on->c.r - 0.2 && r->row[QF_RANDOM].c.r < on->c.r - 0.2,
-              "%s: without prosody it does not follow: blind %.3f, random %.3f", name,
-              r->row[QF_BLIND].c.r, r->row[QF_RANDOM].c.r);
-        CHECK(on->hellinger <= 0.25, "%s: Hellinger %.3f", name, on->hellinger);
-    } else {
-        CHECK(r->row[QF_GENERATED].c.r >= 0.25, "%s: the embedded default's library follows "
-              "unseen speech: r %.3f", name, r->row[QF_GENERATED].c.r);
+    CHECK(on->c.r >= 0.25 && on->c.r - on->c.null_mean >= 1.5 * on->c.null_sd,
+          "%s: online coupling r %.3f (null %.3f +- %.3f)", name, on->c.r, on->c.null_mean,
+          on->c.null_sd);
+    CHECK(blind->c.r < on->c.r - 0.2, "%s: without prosody it does not follow: blind %.3f",
+          name, blind->c.r);
+    CHECK(on->hellinger <= 0.25, "%s: Hellinger %.3f", name, on->hellinger);
+    CHECK(gen->c.r >= 0.25, "%s: the embedded default's library follows unseen speech: r %.3f",
+          name, gen->c.r);
+    if (fold == 2) {
+        CHECK(on->c.r >= 0.40, "%s: online coupling r %.3f", name, on->c.r);
+        CHECK(rnd->c.r < on->c.r - 0.2, "%s: random selection does not follow: %.3f", name,
+              rnd->c.r);
+        CHECK(soft->c.r < on->c.r - 0.2, "%s: the sharpened belief follows, the filtered one "
+              "does not: beta 1 %.3f", name, soft->c.r);
     }
 }
 

@@ -255,7 +255,7 @@ int main(void)
     talk(&S, 2.0);
     install(ctl2, ctl_path);
     kill(daemon_.pid, SIGHUP);
-    talk(&S, 3.0);
+    talk(&S, 5.0); /* long enough for three decisions of the new library's longer segments */
     CHECK(wait_reloads("ok", 1), "the reload succeeds");
     int i2 = wait_text(&L, 1, "\"welcome\"", 3);
     json_t *w2 = welcome_at(&L, i2);
@@ -296,7 +296,7 @@ int main(void)
     int mark = L.nmsgs;
     kill(daemon_.pid, SIGHUP);
     CHECK(wait_reloads("failed", 1), "/metrics counts the failed reload");
-    talk(&S, 3.0); /* two events: a segment can play on for a second or two */
+    talk(&S, 5.0); /* two events: a segment can play on for a few seconds */
     CHECK(strstr(daemon_log(), "reload failed") && strstr(log_buf, "room.avc"),
           "the error is logged, naming the file");
     evstat e = events_in(&L, mark, L.nmsgs, alice);
@@ -311,7 +311,7 @@ int main(void)
     CHECK(wait_reloads("failed", 2), "a config that is not JSON is refused");
     CHECK(strstr(daemon_log(), "avatard.json"), "its error names the config file");
     mark = L.nmsgs;
-    talk(&S, 2.5); /* a segment can play on for a second or two */
+    talk(&S, 4.0); /* a segment can play on for a few seconds */
     CHECK(events_in(&L, mark, L.nmsgs, alice).n >= 1 && !L.closed && !S.closed,
           "the old config runs on");
 

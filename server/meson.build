@@ -1,36 +1,11 @@
-# server/: the daemon (avatard) and the command-line tool (avatar).
-avatar_cli_sources = files(
-  'avatar.c',
-  'cli.c',
-  'cmd_library.c',
-  'cmd_controller.c',
-  'cmd_synth.c',
-  'cmd_eval.c',
-  'cmd_token.c',
-  'cmd_prosody.c',
-  'cmd_render.c',
-  'cmd_model.c',
-  'cmd_loadtest.c',
-  'cmd_keywords.c',
-  'fd_limit.c',
-  'poll_modify.c',
-  'write_first.c',
-)
-
-# poll_modify.c's uv_poll_start() must be the one libwebsockets' libuv
-# plugin (a shared object) binds to: exported from the executable.
-poll_modify_link_args = ['-Wl,--export-dynamic-symbol=uv_poll_start']
-dl_dep = dependency('dl')
-
-avatar_exe = executable('avatar', avatar_cli_sources,
-  include_directories : config_inc,
-  install : true,
-  link_args : poll_modify_link_args,
-  dependencies : [libavatar_dep, avproto_dep, libuv_dep, lws_dep, jansson_dep, m_dep, dl_dep])
-
-avatard_sources = files(
+# server/: the daemon (avatard) and, in cli/, the command-line tool (avatar).
+#
+# The daemon's code is one internal static library, libavd, that avatard
+# (avatard.c is only its main), `avatar loadtest` (the socket seam, the
+# open-file limit) and the tests link: each file is compiled once, and no
+# test compiles a server/ file by path.
+avd_sources = files(
   'admission.c',
-  'avatard.c',
   'cluster.c',
   'config.c',
   'event_lanes.c',
@@ -51,10 +26,27 @@ avatard_sources = files(
   'worker.c',
   'write_first.c',
 )
+avd_inc = include_directories('.')
+avd_ext_deps = [libavatar_dep, avproto_dep, libuv_dep, lws_dep, opus_dep, sndfile_dep,
+                jansson_dep, thread_dep, hiredis_dep, dependency('dl'), systemd_dep, m_dep]
+libavd = static_library('avd', avd_sources,
+  include_directories : [config_inc, avd_inc],
+  dependencies : avd_ext_deps)
+avd_dep = declare_dependency(link_with : libavd, include_directories : [config_inc, avd_inc],
+  dependencies : avd_ext_deps)
 
-avatard_exe = executable('avatard', avatard_sources,
-  include_directories : config_inc,
+# poll_modify.c's uv_poll_start() must be the one libwebsockets' libuv
+# plugin (a shared object) binds to: exported from the executable.
+poll_modify_link_args = ['-Wl,--export-dynamic-symbol=uv_poll_start']
+
+avatard_exe = executable('avatard', 'avatard.c',
   install : true,
   link_args : poll_modify_link_args,
-  dependencies : [libavatar_dep, avproto_dep, libuv_dep, lws_dep, opus_dep, sndfile_dep,
-                  jansson_dep, thread_dep, hiredis_dep, dl_dep, systemd_dep])
+  dependencies : [avd_dep])
+
+subdir('cli')
+# Declared here, not in cli/, so that both programs are in build/server/.
+avatar_exe = executable('avatar', 'cli' / 'avatar.c',
+  install : true,
+  link_args : poll_modify_link_args,
+  dependencies : [avatar_cli_dep])

@@ -85,22 +85,21 @@ test('gesture_listens', executable('test_gesture_listens', 'unit' / 'test_gestur
     include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
   suite : 'unit', env : test_env, depends : [default_controller])
 # A server part that is pure computation: the queue behind a room's flush lanes.
-test('event_lanes', executable('test_event_lanes',
-    ['unit' / 'test_event_lanes.c', meson.project_source_root() / 'server' / 'event_lanes.c'],
-    include_directories : [test_inc, config_inc, include_directories('../server')],
-    dependencies : [libavatar_dep, avproto_dep]),
+test('event_lanes', executable('test_event_lanes', 'unit' / 'test_event_lanes.c',
+    include_directories : [test_inc], dependencies : [avd_dep]),
   suite : 'unit', env : test_env)
-# server/poll_modify.c and write_first.c on real sockets, each also with
+# server/'s poll_modify and write_first on real sockets, each also with
 # itself turned off (every request then goes to epoll as libuv would).
-poll_sources = [meson.project_source_root() / 'server' / 'poll_modify.c',
-                meson.project_source_root() / 'server' / 'write_first.c']
 foreach name, off_var : {'poll_modify' : 'AVATAR_POLL_MODIFY', 'write_first' : 'AVATAR_WRITE_FIRST'}
-  exe = executable('test_' + name, ['unit' / 'test_' + name + '.c'] + poll_sources,
-    include_directories : [test_inc, config_inc, include_directories('../server')],
-    dependencies : [libuv_dep, dependency('dl')])
+  exe = executable('test_' + name, 'unit' / 'test_' + name + '.c',
+    include_directories : [test_inc], dependencies : [avd_dep])
   test(name, exe, suite : 'unit', env : test_env)
   test(name + '_off', exe, suite : 'unit', env : environment({off_var : '0'}))
 endforeach
+# The tool's command tree: every group's --help lists every sub-command it runs.
+test('cli_commands', executable('test_cli_commands', 'unit' / 'test_cli_commands.c',
+    include_directories : [test_inc], dependencies : [avatar_cli_dep]),
+  suite : 'unit', env : test_env, depends : [avatar_exe])
 test('semantic', executable('test_semantic',
     'unit' / 'test_semantic.c',
     include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),

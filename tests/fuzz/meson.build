@@ -8,13 +8,12 @@ fuzz_harnesses = {
   'textgrid' : [[], []],
   'rttm' : [[], []],
   'prosody_opus' : [[], []],
-  'config' : [[meson.project_source_root() / 'server' / 'config.c',
-               meson.project_source_root() / 'server' / 'log.c'], [avproto_dep]],
+  'config' : [[], [avd_dep]],
 }
 fuzz_exes = []
 foreach name, spec : fuzz_harnesses
   fuzz_exes += executable('fuzz_' + name, ['fuzz_' + name + '.c'] + spec[0],
-    include_directories : [test_inc, config_inc, include_directories('../../server')],
+    include_directories : [test_inc, config_inc],
     dependencies : [libavatar_dep] + spec[1],
     link_args : ['-fsanitize=fuzzer'])
 endforeach

@@ -141,7 +141,7 @@ static int add_tones(av_controller *ctl, const av_library *lib, const av_model *
     return rc;
 }
 
-static int controller_build(int argc, char **argv)
+int cmd_controller_build(int argc, char **argv)
 {
     static const struct option longopts[] = {
         {"output", required_argument, 0, 'o'}, {"model", required_argument, 0, 'm'},
@@ -269,7 +269,7 @@ static int controller_build(int argc, char **argv)
 
 /* ==== controller tones ==== */
 
-static int controller_tones(int argc, char **argv)
+int cmd_controller_tones(int argc, char **argv)
 {
     static const struct option longopts[] = {
         {"output", required_argument, 0, 'o'}, {"model", required_argument, 0, 'm'},
@@ -346,7 +346,7 @@ static json_t *name_list(const av_controller *ctl, int tones)
     return a;
 }
 
-static int controller_info(int argc, char **argv)
+int cmd_controller_info(int argc, char **argv)
 {
     static const struct option longopts[] = {
         {"json", no_argument, 0, 'j'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
@@ -400,18 +400,4 @@ static int controller_info(int argc, char **argv)
     json_decref(o);
     av_controller_free(&ctl);
     return CLI_OK;
-}
-
-/* ==== Dispatch ==== */
-
-static const cli_subcommand CONTROLLER_SUBS[] = {
-    {"build", controller_build, "build a controller for a library under a model"},
-    {"tones", controller_tones, "fit tones from styled motion into a tone file"},
-    {"info", controller_info, "describe a controller"},
-};
-
-int cmd_controller(int argc, char **argv)
-{
-    return cli_dispatch("controller", CONTROLLER_SUBS,
-                        (int)(sizeof CONTROLLER_SUBS / sizeof *CONTROLLER_SUBS), argc, argv);
 }

@@ -111,7 +111,7 @@ static int load_norm(const char *path, av_norm *norm)
     return -1;
 }
 
-static int library_build(int argc, char **argv)
+int cmd_library_build(int argc, char **argv)
 {
     static const struct option longopts[] = {
         {"output", required_argument, 0, 'o'},
@@ -317,7 +317,7 @@ static int json_options(int argc, char **argv, const char *cmd, void (*usage)(FI
     return -1;
 }
 
-static int library_info(int argc, char **argv)
+int cmd_library_info(int argc, char **argv)
 {
     const char *cmd = "library info";
     int json, rc = json_options(argc, argv, cmd, info_usage, &json);
@@ -377,7 +377,7 @@ static void generate_usage(FILE *out)
         AV_GEN_DEFAULT_SEED, AV_GEN_DEFAULT_MINUTES);
 }
 
-static int library_generate(int argc, char **argv)
+int cmd_library_generate(int argc, char **argv)
 {
     static const struct option longopts[] = {
         {"preset", required_argument, 0, 'p'},
@@ -469,7 +469,7 @@ static void compare_usage(FILE *out)
         "  -h, --help  this text\n", AV_COMPARE_BINS);
 }
 
-static int library_compare(int argc, char **argv)
+int cmd_library_compare(int argc, char **argv)
 {
     const char *cmd = "library compare";
     int json, rc = json_options(argc, argv, cmd, compare_usage, &json);
@@ -514,19 +514,4 @@ static int library_compare(int argc, char **argv)
     av_library_free(&lib[0]);
     av_library_free(&lib[1]);
     return CLI_OK;
-}
-
-/* ==== Dispatch ==== */
-
-static const cli_subcommand LIBRARY_SUBS[] = {
-    {"build", library_build, "build a library from BVH clips"},
-    {"info", library_info, "describe a library"},
-    {"generate", library_generate, "author a library in code (humanoid, tentacles; no mocap)"},
-    {"compare", library_compare, "parameter coverage of one library by another"},
-};
-
-int cmd_library(int argc, char **argv)
-{
-    return cli_dispatch("library", LIBRARY_SUBS, (int)(sizeof LIBRARY_SUBS / sizeof *LIBRARY_SUBS),
-                        argc, argv);
 }

@@ -25,34 +25,6 @@ void cli_progress(void *label, int done, int total, const char *what)
     fflush(stderr);
 }
 
-/* ==== Command groups ==== */
-
-static void group_usage(FILE *out, const char *group, const cli_subcommand *subs, int n)
-{
-    fprintf(out, "usage: avatar %s SUBCOMMAND ...\n\nSubcommands:\n", group);
-    for (int i = 0; i < n; i++)
-        fprintf(out, "  %-9s %s\n", subs[i].name, subs[i].summary);
-    fprintf(out, "\n'avatar %s SUBCOMMAND --help' documents each.\n", group);
-}
-
-int cli_dispatch(const char *group, const cli_subcommand *subs, int nsubs, int argc, char **argv)
-{
-    if (argc < 2) {
-        group_usage(stderr, group, subs, nsubs);
-        return CLI_USAGE;
-    }
-    if (strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "--help") == 0) {
-        group_usage(stdout, group, subs, nsubs);
-        return CLI_OK;
-    }
-    for (int i = 0; i < nsubs; i++)
-        if (strcmp(argv[1], subs[i].name) == 0)
-            return subs[i].run(argc - 1, argv + 1);
-    fprintf(stderr, "avatar %s: unknown subcommand '%s'\n\n", group, argv[1]);
-    group_usage(stderr, group, subs, nsubs);
-    return CLI_USAGE;
-}
-
 int cli_usage_error(const char *cmd, const char *fmt, ...)
 {
     va_list ap;

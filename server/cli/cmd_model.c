@@ -390,7 +390,7 @@ static int train_run(const train_args *a, const pair_list *pairs)
     return CLI_OK;
 }
 
-static int model_train(int argc, char **argv)
+int cmd_model_train(int argc, char **argv)
 {
     train_args a = {.K = -1, .C = -1, .W = -1, .restarts = DEFAULT_RESTARTS,
                     .eval_windows = 5, .holdout = NAN, .step = NAN, .ridge = DEFAULT_RIDGE,
@@ -570,7 +570,7 @@ static int eval_run(const char *model_path, const pair_list *given, double holdo
     return rc;
 }
 
-static int model_eval(int argc, char **argv)
+int cmd_model_eval(int argc, char **argv)
 {
     static const struct option longopts[] = {
         {"json", no_argument, 0, 'j'}, {"manifest", required_argument, 0, 'M'},
@@ -676,7 +676,7 @@ static void print_info_text(const av_model *m)
                m->sources[i].path, (unsigned long long)m->sources[i].bytes);
 }
 
-static int model_info(int argc, char **argv)
+int cmd_model_info(int argc, char **argv)
 {
     static const struct option longopts[] = {
         {"json", no_argument, 0, 'j'}, {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
@@ -715,18 +715,4 @@ static int model_info(int argc, char **argv)
     }
     av_model_free(&m);
     return CLI_OK;
-}
-
-/* ==== Dispatch ==== */
-
-static const cli_subcommand MODEL_SUBS[] = {
-    {"train", model_train, "train the inference layer on (motion, speech) pairs"},
-    {"eval", model_eval, "held-out log-likelihood: CRF vs remapped HMM, W = 1..5 (Fig. 4)"},
-    {"info", model_info, "describe a model file"},
-};
-
-int cmd_model(int argc, char **argv)
-{
-    return cli_dispatch("model", MODEL_SUBS, (int)(sizeof MODEL_SUBS / sizeof *MODEL_SUBS), argc,
-                        argv);
 }

@@ -38,7 +38,7 @@ static void usage(FILE *out)
 
 /* ==== coupling ==== */
 
-static int eval_coupling(int argc, char **argv)
+int cmd_eval_coupling(int argc, char **argv)
 {
     const char *cmd = "eval coupling";
     static const struct option opts[] = {
@@ -84,14 +84,4 @@ static int eval_coupling(int argc, char **argv)
                res.frames, res.null_mean, res.null_sd, res.null_shifts, res.z);
     }
     return CLI_OK;
-}
-
-static const cli_subcommand EVAL_SUBS[] = {
-    {"coupling", eval_coupling, "hand speed against loudness: r, its circular-shift null, z"},
-};
-
-int cmd_eval(int argc, char **argv)
-{
-    return cli_dispatch("eval", EVAL_SUBS, (int)(sizeof EVAL_SUBS / sizeof *EVAL_SUBS), argc,
-                        argv);
 }

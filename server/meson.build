@@ -16,7 +16,6 @@ avd_sources = files(
   'keywords.c',
   'log.c',
   'metrics.c',
-  'poll_modify.c',
   'reload.c',
   'resources.c',
   'room.c',
@@ -24,9 +23,11 @@ avd_sources = files(
   'session.c',
   'spotter.c',
   'worker.c',
-  'write_first.c',
+  'net' / 'poll_modify.c',
+  'net' / 'socket_events.c',
+  'net' / 'write_first.c',
 )
-avd_inc = include_directories('.')
+avd_inc = include_directories('.', 'net')
 avd_ext_deps = [libavatar_dep, avproto_dep, libuv_dep, lws_dep, opus_dep, sndfile_dep,
                 jansson_dep, thread_dep, hiredis_dep, dependency('dl'), systemd_dep, m_dep]
 libavd = static_library('avd', avd_sources,
@@ -35,8 +36,8 @@ libavd = static_library('avd', avd_sources,
 avd_dep = declare_dependency(link_with : libavd, include_directories : [config_inc, avd_inc],
   dependencies : avd_ext_deps)
 
-# poll_modify.c's uv_poll_start() must be the one libwebsockets' libuv
-# plugin (a shared object) binds to: exported from the executable.
+# net/socket_events.c's uv_poll_start() must be the one libwebsockets'
+# libuv plugin (a shared object) binds to: exported from the executable.
 poll_modify_link_args = ['-Wl,--export-dynamic-symbol=uv_poll_start']
 
 avatard_exe = executable('avatard', 'avatard.c',

@@ -1,8 +1,7 @@
 /* metrics: Prometheus text rendering of the daemon's figures (see metrics.h). */
 #include "metrics.h"
 #include "admission.h"
-#include "poll_modify.h"
-#include "write_first.h"
+#include "socket_events.h"
 
 #include <stdarg.h>
 #include <stdio.h>
@@ -139,12 +138,19 @@ char *avd_metrics_render(size_t *len)
     metric(&o, "avatar_keyword_audio_dropped_total", "counter", "audio packets the keyword spotters skipped for lagging over 2 s behind (spotting runs below the controllers)", (long long)atomic_load(&m->keyword_audio_dropped));
     metric(&o, "avatar_errors_sent_total", "counter", "error messages sent", (long long)atomic_load(&m->errors_sent));
     metric(&o, "avatar_writable_renewed_total", "counter", "asks for a WRITEABLE callback renewed after a second without one", (long long)atomic_load(&m->writable_renewed));
-    avd_poll_modify_stats pm = avd_poll_modify_get_stats(); /* both: loop thread */
-    metric(&o, "avatar_poll_changes_in_place_total", "counter", "socket event-mask changes made with one epoll_ctl (poll_modify.c)", (long long)pm.modified);
+    avd_sockev_state seam = avd_sockev_get_state();
+    put(&o, "# HELP avatar_socket_seam which parts of the socket-event seam (server/net/socket_events.h) are on (1) or off (0, with the reason)\n"
+        "# TYPE avatar_socket_seam gauge\n"
+        "avatar_socket_seam{part=\"poll_modify\",off_reason=\"%s\"} %d\n"
+        "avatar_socket_seam{part=\"write_first\",off_reason=\"%s\"} %d\n",
+        seam.poll_modify_off ? seam.poll_modify_off : "", seam.poll_modify,
+        seam.write_first_off ? seam.write_first_off : "", seam.write_first);
+    avd_sockev_stats pm = avd_sockev_get_stats(), wf = pm; /* loop thread */
+    metric(&o, "avatar_poll_changes_in_place_total", "counter", "socket event-mask changes made with one epoll_ctl (server/net/poll_modify.c)", (long long)pm.modified);
     metric(&o, "avatar_poll_changes_unneeded_total", "counter", "socket event-mask changes asked for that changed nothing (no syscall)", (long long)pm.unchanged);
     metric(&o, "avatar_poll_changes_libuv_total", "counter", "socket event-mask changes left to libuv's uv_poll_start", (long long)pm.passed);
-    avd_write_first_stats wf = avd_write_first_get_stats();
-    metric(&o, "avatar_write_first_presumed_total", "counter", "requests for POLLOUT answered by one poll() per loop turn instead of epoll_ctl (write_first.c)", (long long)wf.presumed);
+    metric(&o, "avatar_poll_changes_foreign_total", "counter", "socket event-mask changes for sockets the seam does not own (hiredis's): libuv's", (long long)pm.foreign);
+    metric(&o, "avatar_write_first_presumed_total", "counter", "requests for POLLOUT answered by one poll() per loop turn instead of epoll_ctl (server/net/write_first.c)", (long long)wf.presumed);
     metric(&o, "avatar_write_first_writable_total", "counter", "... of them writable at once: the writable callback in the same turn", (long long)wf.writable);
     metric(&o, "avatar_write_first_not_writable_total", "counter", "... of them with a full socket: given to epoll", (long long)wf.not_writable);
     metric(&o, "avatar_write_first_forgotten_total", "counter", "... of them withdrawn, stopped or closed before their turn", (long long)wf.forgotten);

@@ -3,7 +3,7 @@
 #include "clock.h"
 #include "cluster.h"
 #include "fd_limit.h"
-#include "write_first.h"
+#include "socket_events.h"
 #include "http.h"
 #include "log.h"
 #include "metrics.h"
@@ -34,11 +34,13 @@ static int first_callback(struct lws *wsi, enum lws_callback_reasons reason, voi
     switch (reason) {
     case LWS_CALLBACK_FILTER_NETWORK_CONNECTION: /* wsi: the listener */
         return avd_admission_accept(srv, user);
-    case LWS_CALLBACK_WSI_CREATE:
+    case LWS_CALLBACK_WSI_CREATE: /* its socket is the seam's (socket_events.h) */
         avd_admission_socket(srv, 1);
+        avd_sockev_own(wsi);
         return 0;
     case LWS_CALLBACK_WSI_DESTROY:
         avd_admission_socket(srv, -1);
+        avd_sockev_disown(wsi);
         return 0;
     case LWS_CALLBACK_HTTP_CONFIRM_UPGRADE:
         return avd_admission_upgrade(wsi);
@@ -235,7 +237,7 @@ static void send_telemetry(avd_session *s, const avd_result *r)
 /* ==== Paced room flushes ==== */
 
 /* A frame to one listener costs the loop about 10-15 us (a send, with the
- * receiving side's TCP work on loopback; lws; POLLOUT from write_first.c's
+ * receiving side's TCP work on loopback; lws; POLLOUT from write_first's
  * poll()); 30 us of wait per listener keeps a big room's sending under half
  * the loop thread (45% with 1,000 listeners, 100 speakers: issue 9). */
 #define BATCH_US_PER_LISTENER 30u
@@ -398,7 +400,7 @@ static void finish_shutdown(uv_timer_t *t)
     uv_close((uv_handle_t *)&srv->shutdown_timer, close_cb);
     avd_workers_stop(srv->workers);
     srv->workers = NULL;
-    avd_write_first_stop(); /* the sessions' last frames wait for epoll's POLLOUT */
+    avd_sockev_stop(); /* the sessions' last frames wait for epoll's POLLOUT */
     /* First of the two destroys a foreign-loop context needs: inside the loop. */
     lws_context_destroy(srv->lws);
     avd_cluster_stop(srv->cluster);
@@ -535,7 +537,10 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
                             cfg->listen, cfg->port);
     }
     srv->port = lws_get_vhost_listen_port(srv->vhost);
-    avd_write_first_start(&srv->loop); /* off (-1) is fine: POLLOUT from epoll then */
+    avd_sockev_start(&srv->loop);
+    char seam[320];
+    avd_sockev_describe(seam, sizeof seam);
+    avd_info("socket seam (server/net): %s", seam);
     srv->workers = avd_workers_start(cfg->workers, &srv->loop, on_results, srv);
     uv_signal_init(&srv->loop, &srv->sigint);
     uv_signal_init(&srv->loop, &srv->sigterm);

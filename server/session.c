@@ -181,7 +181,7 @@ static void check_backlog(avd_session *s)
 /* Asks lws for a WRITEABLE callback unless one is already asked for. Every
  * lws_callback_on_writable() is a uv_poll_start(): under libuv 1.44 alone
  * an epoll DEL at once and an ADD on the next loop turn even when nothing
- * changes (poll_modify.c makes it one MOD, or nothing; write_first.c no
+ * changes (net/poll_modify.c makes it one MOD, or nothing; net/write_first.c no
  * epoll_ctl at all while the socket can take data). A room's "speaking" and
  * "joined" messages to 1,000 listeners made 60 epoll_ctl calls per frame
  * sent. The request stands until the callback (lws keeps POLLOUT on when it

@@ -18,7 +18,7 @@
  */
 #include "cli.h"
 #include "fd_limit.h"
-#include "write_first.h"
+#include "socket_events.h"
 #include "av_audio_file.h"
 #include "av_config.h"
 #include "av_opus.h"
@@ -764,6 +764,7 @@ static int lt_callback(struct lws *wsi, enum lws_callback_reasons reason, void *
         }
         break;
     case LWS_CALLBACK_WSI_DESTROY:
+        avd_sockev_disown(wsi);
         /* lws frees the wsi now, whatever happened before: never touch it again */
         if (c && c->wsi == wsi) {
             if (c->state == LT_CONNECTING) { /* closed with no answer lws could report */
@@ -848,7 +849,10 @@ static void conn_start(lt_run *r, lt_conn *c)
                           .client = "avatar-loadtest/" AV_VERSION,
                           .batch = 1}; /* as the web client: waiting messages in one frame */
     queue_msg(c, &m);
-    if (!lws_client_connect_via_info(&ci) && c->state != LT_CLOSED) {
+    struct lws *wsi = lws_client_connect_via_info(&ci);
+    if (wsi) /* its socket's later event changes go through the seam (socket_events.h) */
+        avd_sockev_own(wsi);
+    else if (c->state != LT_CLOSED) {
         note_error(r, "%s %d: cannot connect to %s:%d", c->is_speaker ? "speaker" : "listener",
                    c->index, r->host, r->port);
         c->state = LT_CLOSED;
@@ -1007,7 +1011,7 @@ static void run_finish_in_loop(lt_run *r)
 {
     uv_timer_stop(&r->tick);
     uv_close((uv_handle_t *)&r->tick, on_tick_closed);
-    avd_write_first_stop();
+    avd_sockev_stop();
     if (r->ctx_live) {
         r->ctx_live = 0;
         lws_context_destroy(r->ctx);
@@ -1073,7 +1077,7 @@ static int run_setup(lt_run *r, int nspeakers, int nlisteners)
     if (uv_loop_init(&r->loop) != 0)
         return -1;
     r->loop_live = 1;
-    avd_write_first_start(&r->loop); /* our POLLOUT requests too: one per packet */
+    avd_sockev_start(&r->loop); /* our POLLOUT requests too: one per packet */
     uv_timer_init(&r->loop, &r->tick);
     r->tick.data = r;
     void *loops[1] = {&r->loop};

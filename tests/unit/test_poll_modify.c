@@ -1,13 +1,15 @@
-/* test_poll_modify: server/poll_modify.c's uv_poll_start() against real
- * epoll on a socketpair: changes are made in place (or, with
- * AVATAR_POLL_MODIFY=0, all left to libuv) and either way a poll handle
- * hears exactly the events it asks for: POLLOUT only while it asks for
- * it, POLLIN when data comes, none for a mask narrowed after epoll
- * reported it, and stop/start and close behave as libuv's own.
+/* test_poll_modify: server/net/'s uv_poll_start() against real epoll on
+ * a socketpair: changes are made in place (or, with AVATAR_POLL_MODIFY=0,
+ * all left to libuv) and either way a poll handle hears exactly the events
+ * it asks for: POLLOUT only while it asks for it, POLLIN when data comes,
+ * none for a mask narrowed after epoll reported it, and stop/start and
+ * close behave as libuv's own. A socket the seam does not own (as
+ * hiredis's) is never changed in place, and the seam says why it is off.
  */
 #include "av_test.h"
 #include "poll_probe.h"
 #include "poll_modify.h"
+#include "socket_events.h"
 
 #include <sys/epoll.h>
 #include <sys/socket.h>
@@ -144,6 +146,54 @@ static void test_narrow_in_batch(uv_loop_t *loop)
     uv_run(loop, UV_RUN_DEFAULT);
 }
 
+/* A foreign library's callback of its own (the seam also knows lws's
+ * handles by their callback). */
+static void foreign_cb(uv_poll_t *h, int status, int events)
+{
+    count_cb(h, status, events);
+}
+
+/* A handle whose data is no owner of the seam's: every change goes to
+ * libuv (counted as foreign), none in place, and it still hears POLLOUT. */
+static void test_foreign(uv_loop_t *loop)
+{
+    probe p = {0};
+    open_probe(loop, &p);
+    avd_sockev_disown(&p); /* as a hiredis socket: never registered */
+    CHECK(!avd_sockev_owned(&p.h), "a disowned handle is not the seam's");
+    avd_poll_modify_stats s0 = avd_poll_modify_get_stats();
+    CHECK(uv_poll_start(&p.h, UV_READABLE, foreign_cb) == 0, "uv_poll_start");
+    uv_run(loop, UV_RUN_NOWAIT);
+    for (int i = 0; i < 50; i++) {
+        CHECK(uv_poll_start(&p.h, UV_READABLE | UV_WRITABLE, foreign_cb) == 0, "uv_poll_start");
+        uv_run(loop, UV_RUN_NOWAIT);
+        CHECK(uv_poll_start(&p.h, UV_READABLE, foreign_cb) == 0, "uv_poll_start");
+        uv_run(loop, UV_RUN_NOWAIT);
+    }
+    avd_poll_modify_stats s1 = avd_poll_modify_get_stats();
+    CHECK(s1.modified == s0.modified && s1.unchanged == s0.unchanged && s1.passed == s0.passed,
+          "a foreign socket is not touched (%lu in place)", s1.modified - s0.modified);
+    CHECK(s1.foreign - s0.foreign == 101, "every call for it went to libuv (%lu)",
+          s1.foreign - s0.foreign);
+    CHECK(p.writable == 50, "libuv delivered POLLOUT each time it was asked (%d)", p.writable);
+    uv_close((uv_handle_t *)&p.h, closed_cb);
+    uv_run(loop, UV_RUN_DEFAULT);
+}
+
+/* The seam says which part is on, and why one is off. */
+static void test_describe(int expect_on)
+{
+    char line[320];
+    avd_sockev_describe(line, sizeof line);
+    avd_sockev_state st = avd_sockev_get_state();
+    CHECK(st.poll_modify == expect_on, "state: poll_modify %d", st.poll_modify);
+    if (expect_on)
+        CHECK(strstr(line, "poll_modify on") != NULL, "'%s'", line);
+    else
+        CHECK(strstr(line, "poll_modify off (AVATAR_POLL_MODIFY=0)") != NULL &&
+                  strstr(line, "write_first off (poll_modify is off") != NULL, "'%s'", line);
+}
+
 int main(void)
 {
     uv_loop_t loop;
@@ -161,6 +211,8 @@ int main(void)
     } else {
         CHECK(st.modified == 0 && st.passed >= 1000, "off: every call to libuv (%lu in place, %lu)", st.modified, st.passed);
     }
+    test_foreign(&loop);
+    test_describe(expect_on);
     CHECK(uv_loop_close(&loop) == 0, "the loop closes: no handle left behind");
     printf("poll_modify (%s): %lu in place, %lu to libuv\n", expect_on ? "on" : "off",
            st.modified, st.passed);

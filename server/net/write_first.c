@@ -207,10 +207,17 @@ static void on_check(uv_check_t *c)
         free_books();
 }
 
-static int enabled(void)
+const char *avd_write_first_off_reason(void)
 {
     const char *env = getenv("AVATAR_WRITE_FIRST");
-    return (!env || strcmp(env, "0") != 0) && avd_poll_modify_enabled();
+    if (env && strcmp(env, "0") == 0)
+        return "AVATAR_WRITE_FIRST=0";
+    return avd_poll_modify_enabled() ? NULL : "poll_modify is off, and it needs poll_modify";
+}
+
+static int enabled(void)
+{
+    return avd_write_first_off_reason() == NULL;
 }
 
 int avd_write_first_start(uv_loop_t *loop)

@@ -1,4 +1,5 @@
-/* poll_modify: uv_poll_start() with an in-place EPOLL_CTL_MOD (see poll_modify.h).
+/* poll_modify: uv_poll_start() with an in-place EPOLL_CTL_MOD (see poll_modify.h),
+ * for the sockets socket_events.h owns.
  *
  * What "registered as it stands" means, from libuv's unix/linux sources
  * (1.44): a watcher `w` is in the epoll set with exactly `w->events`, and
@@ -14,7 +15,6 @@
  * would have. A failed MOD falls back to libuv's function.
  */
 #include "poll_modify.h"
-#include "write_first.h"
 
 #include <dlfcn.h>
 #include <poll.h>
@@ -56,15 +56,34 @@ __attribute__((constructor)) static void find_libuv_poll_start(void)
 #define TESTED_MAJOR 1
 #define TESTED_MINOR 44
 
+static const char *off_reason;
+
+static void decide(void)
+{
+    static char why[96];
+    const char *env = getenv("AVATAR_POLL_MODIFY");
+    unsigned v = uv_version();
+    if (env && strcmp(env, "0") == 0) {
+        off_reason = "AVATAR_POLL_MODIFY=0";
+    } else if ((v >> 16) != TESTED_MAJOR || ((v >> 8) & 0xff) != TESTED_MINOR) {
+        snprintf(why, sizeof why, "libuv %s, not the %d.%d its use of libuv's fields was checked "
+                 "against", uv_version_string(), TESTED_MAJOR, TESTED_MINOR);
+        off_reason = why;
+    }
+    enabled = off_reason == NULL;
+}
+
 int avd_poll_modify_enabled(void)
 {
-    if (enabled < 0) {
-        const char *env = getenv("AVATAR_POLL_MODIFY");
-        unsigned v = uv_version();
-        enabled = (!env || strcmp(env, "0") != 0) && (v >> 16) == TESTED_MAJOR &&
-                  ((v >> 8) & 0xff) == TESTED_MINOR;
-    }
+    if (enabled < 0)
+        decide();
     return enabled;
+}
+
+const char *avd_poll_modify_off_reason(void)
+{
+    avd_poll_modify_enabled();
+    return off_reason;
 }
 
 avd_poll_modify_stats avd_poll_modify_get_stats(void)
@@ -134,22 +153,25 @@ static int changeable_in_place(const uv_poll_t *h, unsigned mask)
     return mask && avd_poll_modify_enabled() && registered_as_is(h);
 }
 
+/* A socket the seam does not own (hiredis's, any other library's): libuv's
+ * uv_poll_start, as if we were not here. */
+int avd_poll_libuv_start(uv_poll_t *h, int events, uv_poll_cb cb)
+{
+    stats.foreign++;
+    return libuv_poll_start(h, events, cb);
+}
+
+/* Only POLLOUT added to a socket registered for reading as it stands: a
+ * request write_first.c may answer without epoll. */
+int avd_poll_adds_pollout(const uv_poll_t *h, int events)
+{
+    unsigned mask = epoll_mask(events);
+    return (mask & POLLOUT) && changeable_in_place(h, mask) &&
+           h->io_watcher.events == (mask & ~(unsigned)POLLOUT);
+}
+
 int avd_poll_start_epoll(uv_poll_t *h, int events, uv_poll_cb cb)
 {
     unsigned mask = epoll_mask(events);
     return start_epoll(h, mask, changeable_in_place(h, mask), events, cb);
-}
-
-/* A request that only adds POLLOUT to a socket registered for reading may
- * be answered without epoll (write_first.c); anything else voids a request
- * of the handle's that is still waiting there. */
-int uv_poll_start(uv_poll_t *h, int events, uv_poll_cb cb)
-{
-    unsigned mask = epoll_mask(events);
-    int as_is = changeable_in_place(h, mask);
-    if (as_is && (mask & POLLOUT) && h->io_watcher.events == (mask & ~(unsigned)POLLOUT) &&
-        avd_write_first_take(h, events, cb))
-        return 0;
-    avd_write_first_forget(h);
-    return start_epoll(h, mask, as_is, events, cb);
 }

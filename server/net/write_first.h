@@ -29,7 +29,9 @@
  * avd_write_first_stop() gives the waiting requests to epoll
  * (a closing session still sends its close frame) and closes the handles.
  * AVATAR_WRITE_FIRST=0 in the environment leaves it off, for comparisons;
- * it is also off whenever poll_modify is. Loop thread only.
+ * it is also off whenever poll_modify is. Part of server/net/'s seam
+ * (socket_events.h): it only ever sees the sockets the seam owns, since
+ * requests reach it through poll_modify.c's uv_poll_start. Loop thread only.
  */
 #ifndef AVD_WRITE_FIRST_H
 #define AVD_WRITE_FIRST_H
@@ -51,6 +53,8 @@ int avd_write_first_start(uv_loop_t *loop);
  * called from a writable callback write_first dispatched. */
 void avd_write_first_stop(void);
 avd_write_first_stats avd_write_first_get_stats(void);
+/* Why it would be off (static text), NULL when it can start. */
+const char *avd_write_first_off_reason(void);
 
 /* For poll_modify.c: takes the request to add POLLOUT to h (registered
  * with epoll as it stands, without POLLOUT; `events` the uv events asked

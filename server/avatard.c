@@ -4,12 +4,14 @@
  * gesture controller per speaker, and broadcasts the chosen motion segments
  * to every client in the room; serves the web client, the rooms' libraries,
  * /healthz and /metrics on the same port. This file is only the command line:
- * the configuration is config.c, the loop and shutdown server.c.
+ * the configuration is config.c, the loop and shutdown server.c, SIGHUP
+ * reloading reload.c (plugged into the server here).
  */
 #include "av_config.h"
 #include "config.h"
 #include "installed.h"
 #include "log.h"
+#include "reload.h"
 #include "server.h"
 
 #include <getopt.h>
@@ -150,6 +152,7 @@ int main(int argc, char **argv)
     }
     srv.read_config = read_config;
     srv.read_config_ud = &src;
+    avd_reload_init(&srv);
     if (!cfg.auth_enabled && strcmp(cfg.listen, "127.0.0.1") != 0 &&
         strcmp(cfg.listen, "localhost") != 0 && strcmp(cfg.listen, "::1") != 0)
         avd_warn("authentication is off on %s, which is not a loopback address: anyone who "

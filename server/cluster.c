@@ -72,7 +72,7 @@ struct avd_cluster {
     cl_node *nodes;
     int nnodes, capnodes;
     double usage_wall, usage_cpu;
-    void (*events_fn)(void *ud);  /* schedules the rooms' lane flushes (server.c) */
+    void (*events_fn)(void *ud);  /* schedules the rooms' lane flushes (dispatch.h) */
     void *events_ud;
 };
 
@@ -323,8 +323,8 @@ static void drop_node(avd_cluster *c, uint32_t slot, int forget_state)
     for (int i = 0; i < c->nrooms; i++) {
         avd_cluster_room *cr = c->rooms[i];
         avd_room *r = cr->room;
-        for (int k = r->navatars - 1; k >= 0; k--) {
-            avd_avatar *a = r->avatars[k];
+        for (int k = avd_room_navatars(r) - 1; k >= 0; k--) {
+            avd_avatar *a = avd_room_avatar(r, k);
             if (a->owner || slot_of(a->id) != slot)
                 continue;
             if (forget_state)
@@ -415,49 +415,46 @@ static void write_state(avd_cluster_room *cr, const avd_avatar *a)
 static void publish_roster(avd_cluster_room *cr)
 {
     json_t *m = header(cr->c, "roster"), *av = json_array();
-    for (int i = 0; i < cr->room->navatars; i++)
-        if (cr->room->avatars[i]->owner)
-            json_array_append_new(av, avatar_json(cr->room->avatars[i]));
+    for (int i = 0; i < avd_room_navatars(cr->room); i++)
+        if (avd_room_avatar(cr->room, i)->owner)
+            json_array_append_new(av, avatar_json(avd_room_avatar(cr->room, i)));
     json_object_set_new(m, "av", av);
     publish(cr, m);
 }
 
-void avd_cluster_joined(avd_room *r, const avd_avatar *a)
+static void on_joined(void *ud, const avd_avatar *a)
 {
-    if (!r->cl)
-        return;
-    json_t *m = header(r->cl->c, "join");
+    avd_cluster_room *cr = ud;
+    json_t *m = header(cr->c, "join");
     json_object_set_new(m, "a", avatar_json(a));
-    publish(r->cl, m);
-    write_state(r->cl, a);
+    publish(cr, m);
+    write_state(cr, a);
 }
 
-void avd_cluster_left(avd_room *r, const avd_avatar *a)
+static void on_left(void *ud, const avd_avatar *a)
 {
-    if (!r->cl)
-        return;
-    json_t *m = header(r->cl->c, "left");
+    avd_cluster_room *cr = ud;
+    json_t *m = header(cr->c, "left");
     json_object_set_new(m, "a", json_integer(a->id));
-    publish(r->cl, m);
-    cmdf(r->cl->c, NULL, NULL, "HDEL %s %u", r->cl->hash, a->id);
+    publish(cr, m);
+    cmdf(cr->c, NULL, NULL, "HDEL %s %u", cr->hash, a->id);
 }
 
-void avd_cluster_speaking(avd_room *r, const avd_avatar *a, uint64_t time)
+static void on_speaking(void *ud, const avd_avatar *a, uint64_t time)
 {
-    if (!r->cl)
-        return;
-    json_t *m = header(r->cl->c, "spk");
+    avd_cluster_room *cr = ud;
+    json_t *m = header(cr->c, "spk");
     json_object_set_new(m, "a", json_integer(a->id));
     json_object_set_new(m, "on", json_boolean(a->speaking));
     json_object_set_new(m, "time", json_integer((json_int_t)time));
-    publish(r->cl, m);
-    write_state(r->cl, a);
+    publish(cr, m);
+    write_state(cr, a);
 }
 
-void avd_cluster_event(avd_room *r, const avp_event *ev)
+static void on_event(void *ud, const avp_event *ev)
 {
-    avd_cluster_room *cr = r->cl;
-    if (!cr || !cr->c->pub_up)
+    avd_cluster_room *cr = ud;
+    if (!cr->c->pub_up)
         return; /* down: nothing to keep, the state is rewritten when it is back */
     if (cr->nout == cr->capout) {
         int cap = cr->capout ? cr->capout * 2 : 64;
@@ -470,10 +467,10 @@ void avd_cluster_event(avd_room *r, const avp_event *ev)
     cr->out[cr->nout++] = *ev;
 }
 
-void avd_cluster_flush(avd_room *r)
+static void on_flush(void *ud)
 {
-    avd_cluster_room *cr = r->cl;
-    if (!cr || !cr->nout)
+    avd_cluster_room *cr = ud;
+    if (!cr->nout)
         return;
     json_t *m = header(cr->c, "ev"), *e = json_array();
     for (int i = 0; i < cr->nout; i++) {
@@ -490,17 +487,17 @@ void avd_cluster_flush(avd_room *r)
         int later = 0;
         for (int k = i + 1; k < cr->nout && !later; k++)
             later = cr->out[k].avatar == cr->out[i].avatar;
-        avd_avatar *a = later ? NULL : avd_room_avatar_by_id(r, cr->out[i].avatar);
+        avd_avatar *a = later ? NULL : avd_room_avatar_by_id(cr->room, cr->out[i].avatar);
         if (a)
             write_state(cr, a);
     }
     cr->nout = 0;
 }
 
-void avd_cluster_voice(avd_room *r, const uint8_t *frame, size_t len)
+static void on_voice_out(void *ud, const uint8_t *frame, size_t len)
 {
-    avd_cluster_room *cr = r->cl;
-    if (!cr || !cr->c->pub_up || len > AVP_RELAY_HEADER + AVP_OPUS_MAX)
+    avd_cluster_room *cr = ud;
+    if (!cr->c->pub_up || len > AVP_RELAY_HEADER + AVP_OPUS_MAX)
         return; /* down: voice is live, nothing to keep */
     char b64[((AVP_RELAY_HEADER + AVP_OPUS_MAX + 2) / 3) * 4 + 4];
     if (lws_b64_encode_string((const char *)frame, (int)len, b64, (int)sizeof b64) < 0)
@@ -574,7 +571,7 @@ static void on_events(avd_cluster_room *cr, json_t *e, uint32_t slot, uint64_t n
                         .flags = (uint16_t)f[5]};
         avd_room_event(cr->room, a, &ev);
     }
-    if (!cr->room->lanes.n)
+    if (!avd_room_events_waiting(cr->room))
         return;
     if (cr->c->events_fn) /* the room's lanes take their turns, as for local events */
         cr->c->events_fn(cr->c->events_ud);
@@ -608,7 +605,7 @@ static void on_voice(avd_cluster_room *cr, json_t *f, uint32_t slot, uint64_t no
         return; /* not known yet, or not that node's */
     a->seen_us = now;
     avd_room_broadcast(cr->room, frame, (size_t)n, 1, 0, NULL);
-    atomic_fetch_add(&avd_stats.relayed_frames, (unsigned long long)cr->room->nlisteners);
+    atomic_fetch_add(&avd_stats.relayed_frames, (unsigned long long)avd_room_nlisteners(cr->room));
 }
 
 /* A roster is complete: the node's avatars it does not name have left. */
@@ -619,8 +616,8 @@ static void on_roster(avd_cluster_room *cr, json_t *av, uint32_t slot, uint64_t 
     json_array_foreach(av, i, v)
         apply_avatar(cr, slot, v, now);
     avd_room *r = cr->room;
-    for (int k = r->navatars - 1; k >= 0; k--) {
-        avd_avatar *a = r->avatars[k];
+    for (int k = avd_room_navatars(r) - 1; k >= 0; k--) {
+        avd_avatar *a = avd_room_avatar(r, k);
         if (a->owner || slot_of(a->id) != slot || a->seen_us == now)
             continue;
         avd_room_announce_left(r, a);
@@ -829,8 +826,8 @@ static void expire_remote(avd_cluster *c, uint64_t now)
         return;
     for (int i = 0; i < c->nrooms; i++) {
         avd_room *r = c->rooms[i]->room;
-        for (int k = r->navatars - 1; k >= 0; k--) {
-            avd_avatar *a = r->avatars[k];
+        for (int k = avd_room_navatars(r) - 1; k >= 0; k--) {
+            avd_avatar *a = avd_room_avatar(r, k);
             if (!a->owner && now - a->seen_us > ttl) {
                 avd_room_announce_left(r, a);
                 remote_gone();
@@ -841,8 +838,8 @@ static void expire_remote(avd_cluster *c, uint64_t now)
 
 static int has_local(const avd_room *r)
 {
-    for (int i = 0; i < r->navatars; i++)
-        if (r->avatars[i]->owner)
+    for (int i = 0; i < avd_room_navatars(r); i++)
+        if (avd_room_avatar(r, i)->owner)
             return 1;
     return 0;
 }
@@ -866,9 +863,9 @@ static void on_pub_up(avd_cluster *c)
     write_presence(c);
     for (int i = 0; i < c->nrooms; i++) {
         avd_room *r = c->rooms[i]->room;
-        for (int k = 0; k < r->navatars; k++)
-            if (r->avatars[k]->owner)
-                write_state(c->rooms[i], r->avatars[k]);
+        for (int k = 0; k < avd_room_navatars(r); k++)
+            if (avd_room_avatar(r, k)->owner)
+                write_state(c->rooms[i], avd_room_avatar(r, k));
     }
 }
 
@@ -878,8 +875,8 @@ static void on_both_up(avd_cluster *c)
     uint64_t now = avd_now_us();
     for (int i = 0; i < c->nrooms; i++) {
         avd_room *r = c->rooms[i]->room;
-        for (int k = 0; k < r->navatars; k++)
-            r->avatars[k]->seen_us = now; /* frozen meanwhile: a fresh grace period */
+        for (int k = 0; k < avd_room_navatars(r); k++)
+            avd_room_avatar(r, k)->seen_us = now; /* frozen meanwhile: a fresh grace period */
         read_room_state(c, c->rooms[i]);
         if (has_local(r))
             publish_roster(c->rooms[i]);
@@ -938,8 +935,10 @@ int avd_cluster_attach(avd_cluster *c, avd_room *r)
     snprintf(cr->channel, sizeof cr->channel, "avatar:room:%s", r->name);
     snprintf(cr->hash, sizeof cr->hash, "avatar:state:%s", r->name);
     c->rooms[c->nrooms++] = cr;
-    r->cl = cr;
-    r->id_high = c->slot << AVD_CLUSTER_LOCAL_BITS;
+    static const avd_room_hooks hooks = {.joined = on_joined, .left = on_left,
+                                         .speaking = on_speaking, .event = on_event,
+                                         .flush = on_flush, .voice = on_voice_out};
+    avd_room_set_hooks(r, &hooks, cr, c->slot << AVD_CLUSTER_LOCAL_BITS);
     subscribe_room(c, cr);
     if (c->sub_up)
         read_room_state(c, cr);
@@ -967,7 +966,7 @@ void avd_cluster_stop(avd_cluster *c)
     uv_close((uv_handle_t *)&c->retry, NULL);
     uv_close((uv_handle_t *)&c->tick, NULL);
     for (int i = 0; i < c->nrooms; i++)
-        c->rooms[i]->room->cl = NULL;
+        avd_room_clear_hooks(c->rooms[i]->room, c->rooms[i]);
     if (c->sub) {
         redisAsyncContext *s = c->sub;
         if (!c->sub_up)
@@ -992,8 +991,7 @@ void avd_cluster_free(avd_cluster *c)
     if (!c)
         return;
     for (int i = 0; i < c->nrooms; i++) {
-        if (c->rooms[i]->room->cl == c->rooms[i])
-            c->rooms[i]->room->cl = NULL;
+        avd_room_clear_hooks(c->rooms[i]->room, c->rooms[i]);
         free(c->rooms[i]->out);
         free(c->rooms[i]);
     }

@@ -26,7 +26,7 @@
  * (clock.h): nodes on several machines need NTP-synced clocks.
  *
  * Everything here runs on the loop thread. With no cluster config none of it
- * runs: rooms have cl == NULL and every hook returns at once.
+ * runs: rooms have no hooks.
  */
 #ifndef AVD_CLUSTER_H
 #define AVD_CLUSTER_H
@@ -38,8 +38,7 @@
 #include "room.h"
 
 /* An avatar id: node id (10 bits) << 22 | the node's own counter (22 bits). */
-#define AVD_CLUSTER_LOCAL_BITS 22
-#define AVD_CLUSTER_LOCAL_MASK ((1u << AVD_CLUSTER_LOCAL_BITS) - 1u)
+#define AVD_CLUSTER_LOCAL_BITS AVD_ROOM_LOCAL_BITS
 
 typedef struct avd_cluster avd_cluster;
 
@@ -47,7 +46,7 @@ typedef struct avd_cluster avd_cluster;
 avd_cluster *avd_cluster_start(uv_loop_t *loop, const avd_cluster_config *cfg, av_error *err);
 /* Remote events are queued in their room's flush lanes like local ones;
  * `fn` is then called (on the loop) to send them on the lanes' schedule
- * (server.c). Without it they go out at once. */
+ * (dispatch.h, run by server.c). Without it they go out at once. */
 void avd_cluster_on_events(avd_cluster *c, void (*fn)(void *ud), void *ud);
 /* Shares a room with the cluster: subscribes to it and reads its state. */
 int avd_cluster_attach(avd_cluster *c, avd_room *r);
@@ -56,16 +55,8 @@ void avd_cluster_stop(avd_cluster *c);
 /* After the loop has ended. */
 void avd_cluster_free(avd_cluster *c);
 
-/* Hooks from room.c for local avatars; no-ops for rooms not in a cluster. */
-void avd_cluster_joined(avd_room *r, const avd_avatar *a);
-void avd_cluster_left(avd_room *r, const avd_avatar *a);
-void avd_cluster_speaking(avd_room *r, const avd_avatar *a, uint64_t time);
-void avd_cluster_event(avd_room *r, const avp_event *ev);
-/* Publishes the events queued since the last flush. */
-void avd_cluster_flush(avd_room *r);
-/* A local speaker's relay frame (0x82, PROTOCOL.md), for the room's
- * listeners on the other nodes: they get it as they get events, in order
- * (one Redis connection publishes, one channel per room). */
-void avd_cluster_voice(avd_room *r, const uint8_t *frame, size_t len);
+/* A room's local avatars reach the cluster through the room's hooks
+ * (room.h, avd_room_set_hooks), which attach sets: nothing here is called
+ * by room.c, and nothing here reads a room's members. */
 
 #endif

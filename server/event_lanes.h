@@ -1,7 +1,7 @@
 /* event_lanes: a room's gesture events on their way to its listeners.
  *
  * A big room's listeners are dealt into AVD_LANES lanes that the server
- * flushes in turn (server.c), so that sending to a thousand listeners is
+ * flushes in turn (dispatch.c), so that sending to a thousand listeners is
  * spread over the batch period instead of stalling the loop in one burst.
  * This is the queue behind that: events are pushed once, each lane has a
  * cursor (the first event it has not been sent), and an event every lane

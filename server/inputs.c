@@ -1,54 +1,64 @@
 /* inputs: `style` and `gesture` from speakers (see inputs.h). */
 #include "inputs.h"
-#include "session.h"
-#include "server.h"
 
+#include <stdarg.h>
+#include <stdio.h>
 #include <stdlib.h>
 
-static int speaker_only(avd_session *s, const char *what)
+static void tell(const avd_inputs_from *f, avp_code code, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+static void tell(const avd_inputs_from *f, avp_code code, const char *fmt, ...)
 {
-    if (s->avatar && s->speaker)
+    char msg[sizeof ((avp_error *)0)->msg];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    f->error(f->ud, code, msg);
+}
+
+static int speaker_only(const avd_inputs_from *f, const char *what)
+{
+    if (f->speaker)
         return 1;
-    avd_session_error(s, AVP_ERR_NOT_SPEAKER, "%s from a session that joined as %s", what,
-                      avp_role_name(s->role));
+    tell(f, AVP_ERR_NOT_SPEAKER, "%s from a session that joined as %s", what,
+         avp_role_name(f->role));
     return 0;
 }
 
 /* Unknown tones are told (one error each) and ignored; the rest apply. */
-void avd_inputs_style(avd_session *s, const avp_style *st)
+void avd_inputs_style(const avd_inputs_from *f, const avp_style *st)
 {
-    if (!speaker_only(s, "style"))
+    if (!speaker_only(f, "style"))
         return;
-    const av_controller *ctl = &s->room->res->ctl;
     const char *names[AVP_STYLES_MAX];
     double w[AVP_STYLES_MAX];
     int n = 0;
     for (size_t i = 0; i < st->count && i < AVP_STYLES_MAX; i++) {
-        if (av_controller_tone_find(ctl, st->weights[i].name) < 0) {
-            avd_session_error(s, AVP_ERR_UNKNOWN_STYLE, "room '%s' has no tone '%s'%s",
-                              s->room->name, st->weights[i].name,
-                              av_controller_tone_count(ctl) ? " (see welcome.styles)"
-                                                            : ": its controller has none");
+        if (av_controller_tone_find(f->ctl, st->weights[i].name) < 0) {
+            tell(f, AVP_ERR_UNKNOWN_STYLE, "room '%s' has no tone '%s'%s", f->room,
+                 st->weights[i].name,
+                 av_controller_tone_count(f->ctl) ? " (see welcome.styles)"
+                                                  : ": its controller has none");
             continue;
         }
         names[n] = st->weights[i].name;
         w[n++] = st->weights[i].weight;
     }
-    avd_workers_style(s->srv->workers, s->speaker, names, w, n);
+    avd_workers_style(f->workers, f->speaker, names, w, n);
 }
 
-void avd_inputs_gesture(avd_session *s, const avp_gesture *g)
+void avd_inputs_gesture(const avd_inputs_from *f, const avp_gesture *g)
 {
-    if (!speaker_only(s, "gesture"))
+    if (!speaker_only(f, "gesture"))
         return;
-    if (av_controller_gesture_find(&s->room->res->ctl, g->name) < 0) {
-        avd_session_error(s, AVP_ERR_UNKNOWN_GESTURE, "room '%s' has no gesture '%s'%s",
-                          s->room->name, g->name,
-                          av_controller_gesture_count(&s->room->res->ctl)
-                              ? " (see welcome.gestures)" : ": its controller has none");
+    if (av_controller_gesture_find(f->ctl, g->name) < 0) {
+        tell(f, AVP_ERR_UNKNOWN_GESTURE, "room '%s' has no gesture '%s'%s", f->room, g->name,
+             av_controller_gesture_count(f->ctl) ? " (see welcome.gestures)"
+                                                 : ": its controller has none");
         return;
     }
-    avd_workers_request(s->srv->workers, s->speaker, g->name);
+    avd_workers_request(f->workers, f->speaker, g->name);
 }
 
 const char **avd_inputs_names(const av_controller *ctl, size_t *nstyles, size_t *ngestures)

@@ -15,10 +15,23 @@
 #include "av_controller.h"
 #include "av_proto_msg.h"
 
-struct avd_session;
+#include "worker.h"
 
-void avd_inputs_style(struct avd_session *s, const avp_style *st);
-void avd_inputs_gesture(struct avd_session *s, const avp_gesture *g);
+/* Who sent a style or gesture, and where it goes: the room's controller
+ * (names are checked against it), the speaker's worker handle (NULL: the
+ * sender is not a speaker), and how to tell the sender an error. */
+typedef struct avd_inputs_from {
+    const av_controller *ctl;
+    const char *room;
+    avp_role role;
+    avd_workers *workers;
+    avd_speaker *speaker;
+    void (*error)(void *ud, avp_code code, const char *msg);
+    void *ud;
+} avd_inputs_from;
+
+void avd_inputs_style(const avd_inputs_from *f, const avp_style *st);
+void avd_inputs_gesture(const avd_inputs_from *f, const avp_gesture *g);
 
 /* The controller's tone and gesture names for welcome.styles / .gestures:
  * one malloc'd array (free it) of nstyles then ngestures pointers into ctl. */

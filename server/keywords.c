@@ -4,9 +4,6 @@
 #include "av_proto_msg.h"
 #include "log.h"
 #include "metrics.h"
-#include "room.h"
-#include "session.h"
-#include "worker.h"
 
 #include <opus.h>
 #include <stdlib.h>
@@ -135,26 +132,6 @@ int avd_keywords_gestures(const avd_room_keywords *k, int word, const av_control
             out[n++] = g;
     }
     return n;
-}
-
-/* ==== The message (loop thread) ==== */
-
-void avd_keywords_send(avd_session *s, const avd_result *r)
-{
-    const avd_room_keywords *k = s->room->keywords;
-    if (!k || r->word < 0 || r->word >= k->n)
-        return;
-    avp_msg m = {.type = AVP_MSG_KEYWORD};
-    m.keyword = (avp_keyword){.avatar = s->avatar->id, .word = k->names[r->word],
-                              .time = r->start_us, .end_time = r->word_end_us};
-    avp_error e;
-    char *text = avp_msg_dump(&m, &e);
-    if (text)
-        avd_room_broadcast_text(s->room, text, NULL);
-    else
-        avd_error("keyword message for room '%s': %s", s->room->name, e.msg);
-    free(text);
-    atomic_fetch_add(&avd_stats.keywords, 1);
 }
 
 /* ==== One speaker's spotter (worker thread) ==== */

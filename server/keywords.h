@@ -1,8 +1,10 @@
-/* keywords: a room's spoken keywords in the daemon (issue 10).
+/* keywords: a room's spoken keywords in the daemon (issue 10), the worker
+ * side of spotting.
  *
- * Three places, one file. The loop thread builds a room's spotter set from
- * its config (avd_keywords_room_new) and, when a worker reports a spotted
- * keyword, broadcasts the `keyword` message to the room (avd_keywords_send).
+ * The loop thread builds a room's spotter set from its config
+ * (avd_keywords_room_new); when a worker reports a spotted keyword, the
+ * room side (room.h, avd_room_announce_keyword) broadcasts the `keyword`
+ * message.
  * A spotter thread (spotter.h) owns each speaker's spotter (avd_kws): its
  * own Opus decoder at 16 kHz (the gesture controller's decoder keeps its PCM
  * to itself) and a PocketSphinx decoder, created there so loading the
@@ -24,8 +26,6 @@
 #include "config.h"
 
 struct av_keywords_set;
-struct avd_result;
-struct avd_session;
 
 /* A room's keywords, read-only once built, shared by its speakers' spotters.
  * Word i of `set` is words[i]: a copy of the config's, so the set outlives
@@ -50,8 +50,6 @@ void avd_keywords_room_free(avd_room_keywords *k);
 int avd_keywords_gestures(const avd_room_keywords *k, int word, const av_controller *ctl,
                           int *out, int max);
 
-/* Loop thread: the `keyword` message for an AVD_R_KEYWORD result, to the room. */
-void avd_keywords_send(struct avd_session *speaker, const struct avd_result *r);
 
 /* ==== One speaker's spotter (a spotter thread, spotter.h) ==== */
 

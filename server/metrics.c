@@ -1,6 +1,6 @@
 /* metrics: Prometheus text rendering of the daemon's figures (see metrics.h). */
 #include "metrics.h"
-#include "admission.h"
+#include "refusal.h"
 #include "socket_events.h"
 
 #include <stdarg.h>

@@ -104,9 +104,10 @@ static void switch_room(avd_server *srv, avd_room *room, avd_resources *res)
                   res->library_dir);
     room->res = res;
     int speakers = 0;
-    for (avd_session *m = room->members; m; m = m->next)
-        if (m->speaker) {
-            avd_workers_switch(srv->workers, m->speaker, res);
+    for (int i = 0; i < srv->host.nsessions; i++) /* rare: a walk over all is fine */
+        if (srv->sessions[i]->room == room && srv->sessions[i]->speaker) {
+            avd_session *m = srv->sessions[i];
+            avd_workers_switch(srv->host.workers, m->speaker, res);
             speakers++;
         }
     if (lib_changed) {
@@ -116,9 +117,9 @@ static void switch_room(avd_server *srv, avd_room *room, avd_resources *res)
         for (int i = 0; i < room->navatars; i++)
             room->avatars[i]->has_state = 0;
         avd_room_drop_pending(room);
-        for (avd_session *m = room->listeners; m; m = m->lnext)
-            if (avd_session_listens(m))
-                avd_session_welcome(m);
+        for (int i = 0; i < srv->host.nsessions; i++)
+            if (srv->sessions[i]->room == room && avd_session_listens(srv->sessions[i]))
+                avd_session_welcome(srv->sessions[i]);
     }
     avd_info("room '%s': now on controller %s (library %s%s); %d speakers switch at their "
              "next decision", room->name, res->controller_path, res->library_dir,
@@ -245,7 +246,7 @@ static void keep_restart_settings(const avd_config *was, avd_config *now)
 
 static void apply(avd_server *srv, job *j)
 {
-    keep_restart_settings(srv->cfg, j->cfg);
+    keep_restart_settings(srv->host.cfg, j->cfg);
     for (int i = 0; i < j->n; i++)
         if (j->fresh[i])
             avd_resources_adopt(j->fresh[i]);
@@ -254,13 +255,14 @@ static void apply(avd_server *srv, job *j)
     apply_default(srv, j);
     retire_missing(srv, j->cfg);
     avd_config *old = srv->reloaded_cfg;
-    srv->cfg = srv->reloaded_cfg = j->cfg;
+    srv->host.cfg = srv->reloaded_cfg = j->cfg;
+    srv->adm.cfg = srv->host.cfg;
     j->cfg = NULL;
     if (old) {
         avd_config_free(old);
         free(old);
     }
-    avd_log_set_level(srv->cfg->log_level);
+    avd_log_set_level(srv->host.cfg->log_level);
 }
 
 static void after_work(uv_work_t *req, int status)
@@ -268,7 +270,7 @@ static void after_work(uv_work_t *req, int status)
     job *j = req->data;
     avd_server *srv = j->srv;
     srv->reloading = 0;
-    if (status == 0 && !srv->stopping) {
+    if (status == 0 && !srv->host.stopping) {
         if (j->ok) {
             apply(srv, j);
             atomic_fetch_add(&avd_stats.reloads_ok, 1);
@@ -287,7 +289,7 @@ static void on_sighup(uv_signal_t *h, int signum)
 {
     (void)signum;
     avd_server *srv = h->data;
-    if (srv->stopping)
+    if (srv->host.stopping)
         return;
     if (!srv->read_config) {
         avd_warn("SIGHUP: this server was started without a config reader; nothing to reload");
@@ -317,28 +319,23 @@ static void on_sighup(uv_signal_t *h, int signum)
     }
 }
 
-void avd_reload_init(avd_server *srv)
-{
-    uv_signal_init(&srv->loop, &srv->sighup);
-    srv->sighup.data = srv;
-    uv_signal_start(&srv->sighup, on_sighup, SIGHUP);
-}
-
 static void closed(uv_handle_t *h) { (void)h; }
 
-void avd_reload_stop(avd_server *srv)
+static void stop(avd_server *srv)
 {
     uv_signal_stop(&srv->sighup);
     uv_close((uv_handle_t *)&srv->sighup, closed);
 }
 
-int avd_reload_stale(const avd_room *r, const avd_resources *res)
+void avd_reload_init(avd_server *srv)
 {
-    if (!res || res == r->res || strcmp(res->library_hash, r->res->library_hash) == 0)
-        return 0;
-    atomic_fetch_add(&avd_stats.stale_events, 1);
-    return 1;
+    srv->on_housekeeping = avd_reload_housekeeping;
+    srv->on_stopping = stop;
+    uv_signal_init(&srv->loop, &srv->sighup);
+    srv->sighup.data = srv;
+    uv_signal_start(&srv->sighup, on_sighup, SIGHUP);
 }
+
 
 void avd_reload_housekeeping(avd_server *srv)
 {

@@ -21,13 +21,11 @@
 
 #include "server.h"
 
-/* Starts handling SIGHUP on the server's loop; stop before closing the loop. */
+/* Starts handling SIGHUP on the started server's loop, and plugs into its
+ * housekeeping and shutdown (server.h: on_housekeeping, on_stopping). */
 void avd_reload_init(avd_server *srv);
-void avd_reload_stop(avd_server *srv);
-/* 1 if an event decided with res must not go out in room r any more (its
- * library was replaced there); counts it. */
-int avd_reload_stale(const avd_room *r, const avd_resources *res);
-/* Frees retired rooms that have emptied (from the housekeeping timer). */
+/* Frees retired rooms that have emptied (the server's housekeeping, through
+ * on_housekeeping). */
 void avd_reload_housekeeping(avd_server *srv);
 
 #endif

@@ -1,10 +1,8 @@
 /* room: members, avatars and broadcast (see room.h). */
 #include "room.h"
 #include "clock.h"
-#include "cluster.h"
+#include "log.h"
 #include "metrics.h"
-#include "session.h"
-#include "worker.h"
 
 #include "av_proto_msg.h"
 
@@ -51,52 +49,67 @@ void avd_room_free(avd_room *r)
 
 /* ==== Members and avatars ==== */
 
-void avd_room_join(avd_room *r, avd_session *s)
+void avd_room_set_hooks(avd_room *r, const avd_room_hooks *hooks, void *ud, uint32_t id_high)
 {
-    s->room = r;
-    s->prev = NULL;
-    s->next = r->members;
+    r->hooks = hooks;
+    r->hooks_ud = ud;
+    r->id_high = id_high;
+}
+
+void avd_room_clear_hooks(avd_room *r, const void *ud)
+{
+    if (r->hooks_ud == ud) {
+        r->hooks = NULL;
+        r->hooks_ud = NULL;
+    }
+}
+
+#define HOOK(r, name, ...) \
+    do { \
+        if ((r)->hooks && (r)->hooks->name) \
+            (r)->hooks->name((r)->hooks_ud, __VA_ARGS__); \
+    } while (0)
+
+void avd_room_join(avd_room *r, avd_member *m)
+{
+    m->prev = NULL;
+    m->next = r->members;
     if (r->members)
-        r->members->prev = s;
-    r->members = s;
+        r->members->prev = m;
+    r->members = m;
     r->nmembers++;
-    if (s->role & AVP_ROLE_LISTENER) {
-        s->lane = (int)(r->lanes_dealt++ % AVD_LANES);
-        r->ntelemetry += s->telemetry != 0;
-        if (s->telemetry)
-            avd_workers_telemetry_listeners(1);
-        s->lprev = NULL;
-        s->lnext = r->listeners;
+    if (m->listener) {
+        m->lane = (int)(r->lanes_dealt++ % AVD_LANES);
+        r->ntelemetry += m->telemetry != 0;
+        m->lprev = NULL;
+        m->lnext = r->listeners;
         if (r->listeners)
-            r->listeners->lprev = s;
-        r->listeners = s;
+            r->listeners->lprev = m;
+        r->listeners = m;
         r->nlisteners++;
     }
 }
 
-void avd_room_leave(avd_room *r, avd_session *s)
+void avd_room_leave(avd_room *r, avd_member *m)
 {
-    if (s->prev)
-        s->prev->next = s->next;
-    else if (r->members == s)
-        r->members = s->next;
-    if (s->next)
-        s->next->prev = s->prev;
-    s->prev = s->next = NULL;
-    if (s->role & AVP_ROLE_LISTENER) {
-        if (s->lprev)
-            s->lprev->lnext = s->lnext;
-        else if (r->listeners == s)
-            r->listeners = s->lnext;
-        if (s->lnext)
-            s->lnext->lprev = s->lprev;
-        s->lprev = s->lnext = NULL;
+    if (m->prev)
+        m->prev->next = m->next;
+    else if (r->members == m)
+        r->members = m->next;
+    if (m->next)
+        m->next->prev = m->prev;
+    m->prev = m->next = NULL;
+    if (m->listener) {
+        if (m->lprev)
+            m->lprev->lnext = m->lnext;
+        else if (r->listeners == m)
+            r->listeners = m->lnext;
+        if (m->lnext)
+            m->lnext->lprev = m->lprev;
+        m->lprev = m->lnext = NULL;
         r->nlisteners--;
-        r->ntelemetry -= s->telemetry != 0;
-        if (s->telemetry)
-            avd_workers_telemetry_listeners(-1);
+        r->ntelemetry -= m->telemetry != 0;
     }
-    s->room = NULL;
     r->nmembers--;
 }
 
@@ -132,7 +145,7 @@ avd_avatar *avd_room_add_avatar(avd_room *r, const char *name, avd_session *owne
     static uint32_t next_id = 1; /* unique in the daemon run (PROTOCOL.md) */
     uint32_t id = next_id++;
     /* In a cluster the node's bits make it unique among the nodes too. */
-    a->id = r->id_high ? r->id_high | (id & AVD_CLUSTER_LOCAL_MASK) : id;
+    a->id = r->id_high ? r->id_high | (id & AVD_ROOM_LOCAL_MASK) : id;
     snprintf(a->name, sizeof a->name, "%s", name);
     a->owner = owner;
     r->avatars[r->navatars++] = a;
@@ -151,7 +164,7 @@ void avd_room_remove_avatar(avd_room *r, avd_avatar *a)
     free(a);
 }
 
-static void broadcast_msg(avd_room *r, const avp_msg *m, const avd_session *except)
+static void broadcast_msg(avd_room *r, const avp_msg *m, const avd_member *except)
 {
     avp_error e;
     char *text = avp_msg_dump(m, &e);
@@ -160,7 +173,7 @@ static void broadcast_msg(avd_room *r, const avp_msg *m, const avd_session *exce
     free(text);
 }
 
-void avd_room_announce_joined(avd_room *r, avd_avatar *a, const avd_session *except)
+void avd_room_announce_joined(avd_room *r, avd_avatar *a, const avd_member *except)
 {
     avp_msg m = {.type = AVP_MSG_JOINED};
     m.joined.avatar = (avp_avatar){.id = a->id, .name = a->name, .speaking = a->speaking,
@@ -168,13 +181,13 @@ void avd_room_announce_joined(avd_room *r, avd_avatar *a, const avd_session *exc
                                    .frame = a->frame, .start_time = a->start_us};
     broadcast_msg(r, &m, except);
     if (a->owner)
-        avd_cluster_joined(r, a);
+        HOOK(r, joined, a);
 }
 
 void avd_room_announce_left(avd_room *r, avd_avatar *a)
 {
     if (a->owner)
-        avd_cluster_left(r, a);
+        HOOK(r, left, a);
     avp_msg m = {.type = AVP_MSG_LEFT};
     m.left.avatar = a->id;
     avd_room_remove_avatar(r, a);
@@ -188,15 +201,42 @@ void avd_room_announce_speaking(avd_room *r, avd_avatar *a, int speaking, uint64
     m.speaking = (avp_speaking){.avatar = a->id, .speaking = speaking, .time = time};
     broadcast_msg(r, &m, NULL);
     if (a->owner)
-        avd_cluster_speaking(r, a, time);
+        HOOK(r, speaking, a, time);
+}
+
+void avd_room_announce_keyword(avd_room *r, const avd_avatar *a, int word, uint64_t start_us,
+                               uint64_t end_us)
+{
+    const avd_room_keywords *k = r->keywords;
+    if (!k || word < 0 || word >= k->n)
+        return;
+    avp_msg m = {.type = AVP_MSG_KEYWORD};
+    m.keyword = (avp_keyword){.avatar = a->id, .word = k->names[word], .time = start_us,
+                              .end_time = end_us};
+    avp_error e;
+    char *text = avp_msg_dump(&m, &e);
+    if (text)
+        avd_room_broadcast_text(r, text, NULL);
+    else
+        avd_error("keyword message for room '%s': %s", r->name, e.msg);
+    free(text);
+    atomic_fetch_add(&avd_stats.keywords, 1);
 }
 
 /* ==== Events ==== */
 
+int avd_room_stale(const avd_room *r, const avd_resources *res)
+{
+    if (!res || res == r->res || strcmp(res->library_hash, r->res->library_hash) == 0)
+        return 0;
+    atomic_fetch_add(&avd_stats.stale_events, 1);
+    return 1;
+}
+
 void avd_room_event(avd_room *r, avd_avatar *a, const avp_event *ev)
 {
     if (a->owner)
-        avd_cluster_event(r, ev);
+        HOOK(r, event, ev);
     a->has_state = 1;
     a->segment = ev->segment;
     a->frame = ev->frame;
@@ -224,15 +264,14 @@ static uint8_t *encode_events(const avp_event *ev, int n, size_t *len)
  * or with `hold` only queues it for them (their lane turn writes it);
  * returns how many. */
 static int broadcast_to(avd_room *r, unsigned lanes, const void *data, size_t len, int binary,
-                        int is_events, const avd_session *except, int hold)
+                        int is_events, const avd_member *except, int hold)
 {
     int n = 0;
-    for (avd_session *s = r->listeners; s; s = s->lnext)
-        if ((lanes >> s->lane & 1) && s != except && avd_session_listens(s)) {
-            if (hold)
-                avd_session_queue(s, data, len, binary, is_events);
-            else
-                avd_session_send(s, data, len, binary, is_events);
+    for (avd_member *m = r->listeners; m; m = m->lnext)
+        if ((lanes >> m->lane & 1) && m != except && m->ops->listens(m)) {
+            m->ops->queue(m, data, len, binary, is_events);
+            if (!hold)
+                m->ops->kick(m);
             n++;
         }
     return n;
@@ -268,9 +307,9 @@ static void release_text(avd_room *r, unsigned lanes, unsigned sent)
     r->text_lanes &= ~lanes;
     if (!kick)
         return;
-    for (avd_session *s = r->listeners; s; s = s->lnext)
-        if (kick >> s->lane & 1)
-            avd_session_kick(s);
+    for (avd_member *m = r->listeners; m; m = m->lnext)
+        if (kick >> m->lane & 1)
+            m->ops->kick(m);
 }
 
 /* Lanes at the same cursor (all of them, after a pause) are sent together:
@@ -292,7 +331,8 @@ void avd_room_flush_lanes(avd_room *r, unsigned lanes)
         lanes &= ~group;
     }
     release_text(r, due, sent);
-    avd_cluster_flush(r);
+    if (r->hooks && r->hooks->flush)
+        r->hooks->flush(r->hooks_ud);
 }
 
 void avd_room_drop_pending(avd_room *r)
@@ -325,19 +365,37 @@ uint8_t *avd_room_snapshot(const avd_room *r, size_t *len)
 
 /* ==== Broadcast ==== */
 
-void avd_room_broadcast(avd_room *r, const void *data, size_t len, int binary, int is_events,
-                        const avd_session *except)
+int avd_room_broadcast(avd_room *r, const void *data, size_t len, int binary, int is_events,
+                       const avd_member *except)
 {
-    broadcast_to(r, ALL_LANES, data, len, binary, is_events, except, 0);
+    return broadcast_to(r, ALL_LANES, data, len, binary, is_events, except, 0);
 }
 
-/* While the room has events on their way (its lanes take turns, server.c),
+void avd_room_broadcast_telemetry(avd_room *r, const void *data, size_t len)
+{
+    if (!r->ntelemetry)
+        return; /* nobody asked: not a walk over a thousand listeners each time */
+    for (avd_member *m = r->listeners; m; m = m->lnext)
+        if (m->telemetry && m->ops->listens(m)) {
+            m->ops->queue(m, data, len, 1, 0);
+            m->ops->kick(m);
+        }
+}
+
+void avd_room_relay_voice(avd_room *r, const uint8_t *frame, size_t len, const avd_member *except)
+{
+    HOOK(r, voice, frame, len); /* the room's listeners on other nodes */
+    int n = avd_room_broadcast(r, frame, len, 1, 0, except);
+    atomic_fetch_add(&avd_stats.relayed_frames, (unsigned long long)n);
+}
+
+/* While the room has events on their way (its lanes take turns, dispatch.c),
  * an announcement waits in each listener's queue for the listener's lane
  * turn and goes out with that lane's events frame, joined with any other
  * announcement since (hello.batch): a burst of joins or talk spurts then
  * costs a listener one write per turn, not one per message, and never
  * stalls the loop with a thousand writes at once. Otherwise it is sent now. */
-void avd_room_broadcast_text(avd_room *r, const char *text, const avd_session *except)
+void avd_room_broadcast_text(avd_room *r, const char *text, const avd_member *except)
 {
     int hold = avd_room_pending(r);
     broadcast_to(r, ALL_LANES, text, strlen(text), 0, 0, except, hold);

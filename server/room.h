@@ -2,8 +2,11 @@
  *
  * A room has one controller (its resources), the sessions in it (listeners
  * and speakers, in one list), and one avatar per speaker with its current
- * segment, so a late joiner's `welcome` carries the whole room. Everything
- * here runs on the loop thread and is owned by it.
+ * segment, so a late joiner's `welcome` carries the whole room. Its
+ * members are reached only through the member interface (member.h), and
+ * the cluster only through the room's hooks, so a room works, and is
+ * tested, on its own (tests/unit/test_room.c). Everything here runs on the
+ * loop thread and is owned by it.
  */
 #ifndef AVD_ROOM_H
 #define AVD_ROOM_H
@@ -13,9 +16,15 @@
 #include "av_proto.h"
 #include "event_lanes.h"
 #include "keywords.h"
+#include "member.h"
 #include "resources.h"
 
 typedef struct avd_session avd_session;
+
+/* An avatar id in a room shared by nodes (cluster.h): the node's id above
+ * AVD_ROOM_LOCAL_BITS, the node's own counter below. */
+#define AVD_ROOM_LOCAL_BITS 22
+#define AVD_ROOM_LOCAL_MASK ((1u << AVD_ROOM_LOCAL_BITS) - 1u)
 
 typedef struct avd_avatar {
     uint32_t id;
@@ -29,7 +38,16 @@ typedef struct avd_avatar {
     uint64_t seen_us;         /* remote avatars: last word from their node */
 } avd_avatar;
 
-struct avd_cluster_room;
+/* What a room tells whoever shares it beyond this daemon (cluster.c) about
+ * its local avatars; every hook is given the ud it was set with. */
+typedef struct avd_room_hooks {
+    void (*joined)(void *ud, const avd_avatar *a);
+    void (*left)(void *ud, const avd_avatar *a);
+    void (*speaking)(void *ud, const avd_avatar *a, uint64_t time);
+    void (*event)(void *ud, const avp_event *ev);
+    void (*flush)(void *ud);                /* after the room's lanes were sent */
+    void (*voice)(void *ud, const uint8_t *frame, size_t len); /* a relay frame (0x82) */
+} avd_room_hooks;
 
 typedef struct avd_room {
     char *name;
@@ -39,32 +57,49 @@ typedef struct avd_room {
     int created;              /* created on first join (default_room), not from the config */
     int retired;              /* gone from the config on a reload: no joins, freed when empty */
     avd_room_keywords *keywords; /* spotted in its voices (NULL: none) */
-    avd_session *members;     /* doubly linked through avd_session.prev/next */
+    avd_member *members;      /* doubly linked through avd_member.prev/next */
     int nmembers;
-    avd_session *listeners;   /* the members that receive the room (lprev/lnext): */
+    avd_member *listeners;    /* the members that receive the room (lprev/lnext): */
     int nlisteners;           /* broadcasts walk these only, never the speakers */
     int ntelemetry;           /* listeners that asked for telemetry */
     avd_avatar **avatars;
     int navatars, cap;
     /* Events decided and not yet sent to every lane: the listeners are dealt
      * into AVD_LANES lanes as they join, and the server flushes one lane at a
-     * time, spread over the batch period (server.c, event_lanes.h). */
+     * time, spread over the batch period (dispatch.c, event_lanes.h). */
     avd_lanes lanes;
     int next_lane;            /* the lane the server flushes next, */
     uint64_t next_lane_us;    /* and when (avd_mono_us) */
     unsigned lanes_dealt;     /* listeners given a lane so far */
     unsigned text_lanes;      /* lanes whose listeners have announcements queued, to be
                                * written at their next turn (a bit per lane) */
-    /* cluster mode (cluster.h): NULL without it */
-    struct avd_cluster_room *cl;
+    /* shared beyond this daemon (cluster.h): hooks NULL without it */
+    const avd_room_hooks *hooks;
+    void *hooks_ud;
     uint32_t id_high;         /* the node's bits in every avatar id made here */
 } avd_room;
 
 avd_room *avd_room_new(const char *name, avd_resources *res, int voice_relay);
 void avd_room_free(avd_room *r);
 
-void avd_room_join(avd_room *r, avd_session *s);
-void avd_room_leave(avd_room *r, avd_session *s);
+/* Shares the room beyond this daemon: hooks for its local avatars, and
+ * id_high, the node's bits in every avatar id made here from now on. */
+void avd_room_set_hooks(avd_room *r, const avd_room_hooks *hooks, void *ud, uint32_t id_high);
+/* The hooks set with ud go (ids keep their node's bits). */
+void avd_room_clear_hooks(avd_room *r, const void *ud);
+/* Whether anyone beyond this daemon hears the room (voice is relayed then). */
+static inline int avd_room_shared(const avd_room *r) { return r->hooks != NULL; }
+
+/* The room's avatars (0 .. navatars-1; removing one moves the last into
+ * its place), its listener count, and whether events wait for lanes. */
+static inline int avd_room_navatars(const avd_room *r) { return r->navatars; }
+static inline avd_avatar *avd_room_avatar(const avd_room *r, int i) { return r->avatars[i]; }
+static inline int avd_room_nlisteners(const avd_room *r) { return r->nlisteners; }
+static inline int avd_room_events_waiting(const avd_room *r) { return r->lanes.n != 0; }
+
+/* m->listener and m->telemetry are read here: set them before. */
+void avd_room_join(avd_room *r, avd_member *m);
+void avd_room_leave(avd_room *r, avd_member *m);
 avd_avatar *avd_room_add_avatar(avd_room *r, const char *name, avd_session *owner);
 void avd_room_remove_avatar(avd_room *r, avd_avatar *a);
 avd_avatar *avd_room_find_avatar(avd_room *r, const char *name);
@@ -73,10 +108,17 @@ avd_avatar *avd_room_avatar_by_id(avd_room *r, uint32_t id);
 /* An avatar's joined/left/speaking, told to the room's listeners (and, for
  * a local avatar in cluster mode, to the other nodes). joined skips `except`;
  * left also removes and frees the avatar. */
-void avd_room_announce_joined(avd_room *r, avd_avatar *a, const avd_session *except);
+void avd_room_announce_joined(avd_room *r, avd_avatar *a, const avd_member *except);
 void avd_room_announce_left(avd_room *r, avd_avatar *a);
 void avd_room_announce_speaking(avd_room *r, avd_avatar *a, int speaking, uint64_t time);
+/* Keyword spotting's room side: a's word `word` (of r->keywords), spotted
+ * from start_us to end_us on the server clock, as a `keyword` message. */
+void avd_room_announce_keyword(avd_room *r, const avd_avatar *a, int word, uint64_t start_us,
+                               uint64_t end_us);
 
+/* 1 if an event decided with res must not go out in the room any more
+ * (a reload replaced its library here); counts it. */
+int avd_room_stale(const avd_room *r, const avd_resources *res);
 /* Queues an event for the room's next flush and records it as the avatar's state. */
 void avd_room_event(avd_room *r, avd_avatar *a, const avp_event *ev);
 /* Sends the listeners of the lanes in `lanes` (a bit per lane) the queued
@@ -92,10 +134,15 @@ void avd_room_drop_pending(avd_room *r);
 /* The latest event of every avatar, as one encoded events frame (malloc'd). */
 uint8_t *avd_room_snapshot(const avd_room *r, size_t *len);
 
-/* Sends bytes to every listening member but `except`. */
-void avd_room_broadcast(avd_room *r, const void *data, size_t len, int binary, int is_events,
-                        const avd_session *except);
+/* Sends bytes to every listening member but `except`; how many. */
+int avd_room_broadcast(avd_room *r, const void *data, size_t len, int binary, int is_events,
+                       const avd_member *except);
 /* Same for a JSON text message. */
-void avd_room_broadcast_text(avd_room *r, const char *text, const avd_session *except);
+void avd_room_broadcast_text(avd_room *r, const char *text, const avd_member *except);
+/* A telemetry frame, to the listeners that asked for telemetry. */
+void avd_room_broadcast_telemetry(avd_room *r, const void *data, size_t len);
+/* A local speaker's relay frame (0x82): to every listener but `except`
+ * (the speaker), and beyond this daemon (hooks->voice). */
+void avd_room_relay_voice(avd_room *r, const uint8_t *frame, size_t len, const avd_member *except);
 
 #endif

@@ -2,15 +2,14 @@
 #include "server.h"
 #include "clock.h"
 #include "cluster.h"
+#include "dispatch.h"
 #include "fd_limit.h"
 #include "socket_events.h"
 #include "http.h"
 #include "log.h"
 #include "metrics.h"
-#include "reload.h"
 #include "session.h"
 
-#include "av_gesture.h"
 #include "av_proto_msg.h"
 
 #include <signal.h>
@@ -33,19 +32,19 @@ static int first_callback(struct lws *wsi, enum lws_callback_reasons reason, voi
     avd_server *srv = lws_context_user(lws_get_context(wsi));
     switch (reason) {
     case LWS_CALLBACK_FILTER_NETWORK_CONNECTION: /* wsi: the listener */
-        return avd_admission_accept(srv, user);
+        return avd_admission_accept(&srv->adm, user);
     case LWS_CALLBACK_WSI_CREATE: /* its socket is the seam's (socket_events.h) */
-        avd_admission_socket(srv, 1);
+        avd_admission_socket(&srv->adm, 1);
         avd_sockev_own(wsi);
         return 0;
     case LWS_CALLBACK_WSI_DESTROY:
-        avd_admission_socket(srv, -1);
+        avd_admission_socket(&srv->adm, -1);
         avd_sockev_disown(wsi);
         return 0;
     case LWS_CALLBACK_HTTP_CONFIRM_UPGRADE:
-        return avd_admission_upgrade(wsi);
+        return avd_admission_upgrade(&srv->adm, wsi);
     case LWS_CALLBACK_FILTER_HTTP_CONNECTION:
-        return avd_admission_http(wsi);
+        return avd_admission_http(&srv->adm, wsi);
     default:
         return lws_callback_http_dummy(wsi, reason, user, in, len);
     }
@@ -78,23 +77,24 @@ avd_room *avd_server_add_room(avd_server *srv, const char *name, avd_resources *
     return r;
 }
 
-avd_room *avd_server_room(avd_server *srv, const char *name)
+static avd_room *host_room(avd_host *h, const char *name)
 {
+    avd_server *srv = (avd_server *)h;
     for (int i = 0; i < srv->nrooms; i++)
         if (strcmp(srv->rooms[i]->name, name) == 0)
             return srv->rooms[i]->retired ? NULL : srv->rooms[i];
-    if (!srv->cfg->create_rooms || !srv->default_res)
+    if (!srv->host.cfg->create_rooms || !srv->default_res)
         return NULL;
     srv->default_res->refs++;
-    avd_room *r = avd_server_add_room(srv, name, srv->default_res, srv->cfg->default_room.voice_relay);
+    avd_room *r = avd_server_add_room(srv, name, srv->default_res, srv->host.cfg->default_room.voice_relay);
     if (!r) {
         avd_resources_put(srv->default_res);
         return NULL;
     }
     av_error err;
     err.msg[0] = 0;
-    r->keywords = avd_keywords_room_new(&srv->cfg->default_room, name, &r->res->ctl, &err);
-    if (!r->keywords && srv->cfg->default_room.nkeywords && err.msg[0])
+    r->keywords = avd_keywords_room_new(&srv->host.cfg->default_room, name, &r->res->ctl, &err);
+    if (!r->keywords && srv->host.cfg->default_room.nkeywords && err.msg[0])
         avd_warn("%s", err.msg); /* checked at start: the room goes on without */
     free(r->library_url);
     r->library_url = strdup("/library/_default/");
@@ -105,7 +105,7 @@ avd_room *avd_server_room(avd_server *srv, const char *name)
 
 static int load_rooms(avd_server *srv, av_error *err)
 {
-    const avd_config *cfg = srv->cfg;
+    const avd_config *cfg = srv->host.cfg;
     for (int i = 0; i < cfg->nrooms; i++) {
         avd_resources *res = avd_resources_get(&cfg->rooms[i], err);
         if (!res)
@@ -134,42 +134,23 @@ static int load_rooms(avd_server *srv, av_error *err)
     return 0;
 }
 
-/* ==== Sessions and speaker keys ==== */
+/* ==== The sessions' host (host.h) ==== */
 
-uint32_t avd_server_register(avd_server *srv, avd_session *s)
+static uint32_t host_register_key(avd_host *h, avd_session *s)
 {
-    uint32_t key = ++srv->next_key;
-    if (!key)
-        key = ++srv->next_key;
-    s->key = key;
-    avd_session **b = &srv->by_key[key % AVD_KEY_BUCKETS];
-    s->map_next = *b;
-    *b = s;
-    return key;
+    return avd_dispatch_register(&((avd_server *)h)->dispatch, s);
 }
 
-void avd_server_unregister(avd_server *srv, avd_session *s)
+static void host_unregister_key(avd_host *h, avd_session *s)
 {
-    for (avd_session **p = &srv->by_key[s->key % AVD_KEY_BUCKETS]; *p; p = &(*p)->map_next)
-        if (*p == s) {
-            *p = s->map_next;
-            break;
-        }
-    s->key = 0;
+    avd_dispatch_unregister(&((avd_server *)h)->dispatch, s);
 }
 
-static avd_session *by_key(avd_server *srv, uint32_t key)
+static void host_opened(avd_host *h, avd_session *s)
 {
-    for (avd_session *s = srv->by_key[key % AVD_KEY_BUCKETS]; s; s = s->map_next)
-        if (s->key == key)
-            return s;
-    return NULL;
-}
-
-void avd_server_session_opened(avd_server *srv, avd_session *s)
-{
+    avd_server *srv = (avd_server *)h;
     snprintf(s->id, sizeof s->id, "s%llu", ++srv->session_serial);
-    if (srv->nsessions == srv->capsessions) {
+    if (srv->host.nsessions == srv->capsessions) {
         int cap = srv->capsessions ? srv->capsessions * 2 : 256;
         avd_session **a = realloc(srv->sessions, (size_t)cap * sizeof *a);
         if (!a) {
@@ -179,167 +160,52 @@ void avd_server_session_opened(avd_server *srv, avd_session *s)
         srv->sessions = a;
         srv->capsessions = cap;
     }
-    s->all_index = srv->nsessions;
-    srv->sessions[srv->nsessions++] = s;
+    s->all_index = srv->host.nsessions;
+    srv->sessions[srv->host.nsessions++] = s;
     atomic_fetch_add(&avd_stats.connections, 1);
     atomic_fetch_add(&avd_stats.connections_total, 1);
 }
 
-void avd_server_session_closed(avd_server *srv, avd_session *s)
+static void host_closed(avd_host *h, avd_session *s)
 {
+    avd_server *srv = (avd_server *)h;
     int i = s->all_index;
-    if (i >= 0 && i < srv->nsessions && srv->sessions[i] == s) {
-        srv->sessions[i] = srv->sessions[--srv->nsessions];
+    if (i >= 0 && i < srv->host.nsessions && srv->sessions[i] == s) {
+        srv->sessions[i] = srv->sessions[--srv->host.nsessions];
         srv->sessions[i]->all_index = i;
         atomic_fetch_sub(&avd_stats.connections, 1);
     }
 }
 
-/* A fixed table hashed by address: one slot per address per second. Two
- * addresses sharing a slot share its budget; with 256 slots that is rare,
- * and it errs on the side of refusing, never of letting a flood through. */
-uint32_t avd_server_rate_ip(avd_server *srv, const char *ip)
-{
-    uint32_t h = 2166136261u;
-    for (const char *p = ip; *p; p++)
-        h = (h ^ (uint8_t)*p) * 16777619u;
-    uint64_t second = avd_mono_us() / 1000000u;
-    __typeof__(srv->ip_rate[0]) *slot = &srv->ip_rate[h % 256];
-    if (slot->second != second || strcmp(slot->ip, ip) != 0) {
-        slot->second = second;
-        slot->count = 0;
-        snprintf(slot->ip, sizeof slot->ip, "%s", ip);
-    }
-    return ++slot->count;
-}
-
-/* ==== Worker results → clients ==== */
-
-static void send_telemetry(avd_session *s, const avd_result *r)
-{
-    if (!s->room->ntelemetry)
-        return; /* nobody asked: not a walk over a thousand listeners each time */
-    avp_telemetry t = {.flags = (uint8_t)((r->pitch > 0 ? AVP_TELEMETRY_VOICED : 0) |
-                                          (r->speaking ? AVP_TELEMETRY_SPEAKING : 0)),
-                       .nstates = (uint16_t)r->nstates, .avatar = s->avatar->id,
-                       .time = r->time_us, .pitch = r->pitch, .intensity = r->intensity};
-    memcpy(t.belief, r->belief, (size_t)r->nstates * sizeof(float));
-    size_t size = avp_telemetry_size((size_t)r->nstates);
-    uint8_t buf[AVP_TELEMETRY_HEADER + 4 * AVP_STATES_MAX];
-    avp_error e;
-    if (avp_telemetry_encode(&t, buf, sizeof buf, &e) != size)
-        return;
-    for (avd_session *m = s->room->listeners; m; m = m->lnext)
-        if (m->telemetry && avd_session_listens(m))
-            avd_session_send(m, buf, size, 1, 0);
-}
-
-/* ==== Paced room flushes ==== */
-
-/* A frame to one listener costs the loop about 10-15 us (a send, with the
- * receiving side's TCP work on loopback; lws; POLLOUT from write_first's
- * poll()); 30 us of wait per listener keeps a big room's sending under half
- * the loop thread (45% with 1,000 listeners, 100 speakers: issue 9). */
-#define BATCH_US_PER_LISTENER 30u
-
-/* How long a room's events may wait to share a frame: nothing for a small
- * room, up to event_batch_ms for a big one, so the frames a room costs per
- * second stay near 1 / 30 us whatever its size. */
-static uint64_t batch_us(const avd_server *srv, const avd_room *r)
-{
-    uint64_t cap = (uint64_t)srv->cfg->event_batch_ms * 1000u;
-    uint64_t us = (uint64_t)r->nlisteners * BATCH_US_PER_LISTENER;
-    return us < cap ? us : cap;
-}
+/* ==== Worker results → clients, paced (dispatch.h) ==== */
 
 static void on_flush_timer(uv_timer_t *t);
 
-/* Flushes the lanes that are due: a room's lanes take turns, one every
- * batch / AVD_LANES, so each lane is sent a frame once per batch and
- * the room's sending is spread evenly. A room idle for a whole period
- * flushes every lane at once: its first event after a pause goes out now. */
-static void flush_room_lanes(avd_server *srv, avd_room *r, uint64_t now)
+/* Flushes every room's due lanes; arms the timer for the next one. */
+static void flush_rooms(avd_server *srv)
 {
-    uint64_t step = batch_us(srv, r) / AVD_LANES;
-    unsigned due = 0;
-    for (int n = 0; n < AVD_LANES && now >= r->next_lane_us &&
-                    (avd_lanes_waiting(&r->lanes, due) || (r->text_lanes & ~due));
-         n++) {
-        due |= 1u << r->next_lane;
-        r->next_lane = (r->next_lane + 1) % AVD_LANES;
-        r->next_lane_us += step;
-    }
-    if (due)
-        avd_room_flush_lanes(r, due);
-    if (now >= r->next_lane_us)
-        r->next_lane_us = now + step; /* behind by a period (idle): the turns start again */
-}
-
-/* Flushes every room's due lanes; arms the timer for the next one. `now` is
- * avd_mono_us(). */
-static void flush_rooms(avd_server *srv, uint64_t now)
-{
-    uint64_t next = UINT64_MAX;
-    for (int i = 0; i < srv->nrooms; i++) {
-        avd_room *r = srv->rooms[i];
-        if (!avd_room_pending(r))
-            continue;
-        flush_room_lanes(srv, r, now);
-        if (avd_room_pending(r) && r->next_lane_us < next)
-            next = r->next_lane_us;
-    }
-    if (next != UINT64_MAX && !srv->stopping)
+    uint64_t now = avd_mono_us();
+    uint64_t next = avd_dispatch_flush(srv->rooms, srv->nrooms, srv->host.cfg->event_batch_ms, now);
+    if (next != UINT64_MAX && !srv->host.stopping)
         uv_timer_start(&srv->flush_timer, on_flush_timer, (next - now + 999) / 1000, 0);
 }
 
 static void on_flush_timer(uv_timer_t *t)
 {
-    flush_rooms(t->data, avd_mono_us());
+    flush_rooms(t->data);
 }
 
 /* Remote events (cluster.c) wait in the lanes like local ones. */
 static void on_remote_events(void *ud)
 {
-    flush_rooms(ud, avd_mono_us());
+    flush_rooms(ud);
 }
-
-/* Why a segment was entered: av_gesture's event flags are the protocol's bits. */
-#define EVENT_WHY (AVP_EVENT_INTERRUPT | AVP_EVENT_KEYWORD | AVP_EVENT_REQUESTED)
-_Static_assert(AV_GESTURE_EV_INTERRUPT == AVP_EVENT_INTERRUPT &&
-               AV_GESTURE_EV_KEYWORD == AVP_EVENT_KEYWORD &&
-               AV_GESTURE_EV_REQUESTED == AVP_EVENT_REQUESTED, "event flags differ");
 
 static void on_results(void *ud, avd_result *list)
 {
     avd_server *srv = ud;
-    uint64_t now = avd_now_us();
-    for (avd_result *r = list; r; r = r->next) {
-        avd_session *s = by_key(srv, r->key);
-        if (!s || !s->avatar || !s->room)
-            continue;
-        if (r->kind == AVD_R_EVENT && avd_reload_stale(s->room, r->res))
-            continue;
-        if (r->kind == AVD_R_EVENT) {
-            avp_event ev = {.avatar = s->avatar->id, .segment = r->segment, .frame = r->frame,
-                            .audio_seq = r->audio_seq, .start_time = r->start_us,
-                            .flags = (uint16_t)((r->speaking ? AVP_EVENT_SPEAKING : 0) |
-                                                (r->flags & EVENT_WHY) |
-                                                (r->last_arrival_us ? AVP_EVENT_HAS_AUDIO_SEQ : 0))};
-            avd_room_event(s->room, s->avatar, &ev);
-            if (r->last_arrival_us && now >= r->last_arrival_us)
-                avd_hist_record(&avd_stats.packet_to_event, (now - r->last_arrival_us) * 1e-6);
-        } else if (r->kind == AVD_R_TELEMETRY) {
-            send_telemetry(s, r);
-        } else if (r->kind == AVD_R_KEYWORD) {
-            avd_keywords_send(s, r);
-        } else if (r->kind == AVD_R_UNKNOWN_GESTURE) {
-            avd_session_error(s, AVP_ERR_UNKNOWN_GESTURE, "%s", r->message);
-        } else {
-            avd_session_error(s, AVP_ERR_BAD_AUDIO, "%s", r->message);
-        }
-    }
-    avd_results_free(list);
-    flush_rooms(srv, avd_mono_us());
+    avd_dispatch_results(&srv->dispatch, list);
+    flush_rooms(srv);
 }
 
 /* The gauges are kept by increments where sessions change; this walk
@@ -349,14 +215,14 @@ static void on_results(void *ud, avd_result *list)
 static void check_gauges(avd_server *srv)
 {
     long listening = 0, speaking = 0;
-    for (int i = 0; i < srv->nsessions; i++) {
+    for (int i = 0; i < srv->host.nsessions; i++) {
         const avd_session *s = srv->sessions[i];
         listening += s->room && s->hello_done && (s->role & AVP_ROLE_LISTENER);
         speaking += s->speaker != NULL;
     }
     long long c = atomic_load(&avd_stats.connections), l = atomic_load(&avd_stats.listeners),
               sp = atomic_load(&avd_stats.speakers);
-    if (c == srv->nsessions && l == listening && sp == speaking)
+    if (c == srv->host.nsessions && l == listening && sp == speaking)
         return;
     static uint64_t last_said;
     uint64_t now = avd_mono_us();
@@ -364,7 +230,7 @@ static void check_gauges(avd_server *srv)
         return;
     last_said = now;
     avd_error("gauges drifted from the sessions: avatar_connections %lld (sessions %d), "
-              "avatar_listeners %lld (%ld), avatar_speakers %lld (%ld)", c, srv->nsessions, l,
+              "avatar_listeners %lld (%ld), avatar_speakers %lld (%ld)", c, srv->host.nsessions, l,
               listening, sp, speaking);
 }
 
@@ -374,9 +240,10 @@ static void on_housekeeping(uv_timer_t *t)
 {
     avd_server *srv = t->data;
     uint64_t now = avd_now_us(), mono = avd_mono_us(); /* wire times; timeouts */
-    avd_reload_housekeeping(srv);
+    if (srv->on_housekeeping)
+        srv->on_housekeeping(srv);
     check_gauges(srv);
-    for (int i = 0; i < srv->nsessions; i++)
+    for (int i = 0; i < srv->host.nsessions; i++)
         avd_session_check_timeouts(srv->sessions[i], now);
     for (int i = 0; i < srv->nrooms; i++) {
         avd_room *r = srv->rooms[i];
@@ -398,8 +265,8 @@ static void finish_shutdown(uv_timer_t *t)
 {
     avd_server *srv = t->data;
     uv_close((uv_handle_t *)&srv->shutdown_timer, close_cb);
-    avd_workers_stop(srv->workers);
-    srv->workers = NULL;
+    avd_workers_stop(srv->host.workers);
+    srv->host.workers = NULL;
     avd_sockev_stop(); /* the sessions' last frames wait for epoll's POLLOUT */
     /* First of the two destroys a foreign-loop context needs: inside the loop. */
     lws_context_destroy(srv->lws);
@@ -408,24 +275,26 @@ static void finish_shutdown(uv_timer_t *t)
 
 static void begin_shutdown(avd_server *srv, const char *why)
 {
-    if (srv->stopping)
+    if (srv->host.stopping)
         return;
-    srv->stopping = 1;
-    avd_info("%s: closing %d sessions and shutting down", why, srv->nsessions);
+    srv->host.stopping = 1;
+    srv->adm.stopping = 1;
+    avd_info("%s: closing %d sessions and shutting down", why, srv->host.nsessions);
     uv_signal_stop(&srv->sigint);
     uv_signal_stop(&srv->sigterm);
     uv_close((uv_handle_t *)&srv->sigint, close_cb);
     uv_close((uv_handle_t *)&srv->sigterm, close_cb);
-    avd_reload_stop(srv);
+    if (srv->on_stopping)
+        srv->on_stopping(srv);
     uv_timer_stop(&srv->housekeeping);
     uv_close((uv_handle_t *)&srv->housekeeping, close_cb);
     uv_timer_stop(&srv->flush_timer);
     uv_close((uv_handle_t *)&srv->flush_timer, close_cb);
-    for (int i = 0; i < srv->nsessions; i++) /* the error, then the close 4024 (PROTOCOL.md) */
+    for (int i = 0; i < srv->host.nsessions; i++) /* the error, then the close 4024 (PROTOCOL.md) */
         avd_session_error(srv->sessions[i], AVP_ERR_SHUTTING_DOWN, "the server is stopping");
     uv_timer_init(&srv->loop, &srv->shutdown_timer);
     srv->shutdown_timer.data = srv;
-    uv_timer_start(&srv->shutdown_timer, finish_shutdown, srv->nsessions ? SHUTDOWN_GRACE_MS : 0, 0);
+    uv_timer_start(&srv->shutdown_timer, finish_shutdown, srv->host.nsessions ? SHUTDOWN_GRACE_MS : 0, 0);
 }
 
 static void on_signal(uv_signal_t *h, int signum)
@@ -474,13 +343,16 @@ static struct lws_http_mount *make_mounts(avd_server *srv)
         names[n] = "_default";
         dirs[n++] = srv->default_res->library_dir;
     }
-    return avd_http_mounts(srv->cfg->web_root, n, names, dirs);
+    return avd_http_mounts(srv->host.cfg->web_root, n, names, dirs);
 }
 
 int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
 {
     memset(srv, 0, sizeof *srv);
-    srv->cfg = cfg;
+    srv->host = (avd_host){.cfg = cfg, .room = host_room, .register_key = host_register_key,
+                           .unregister_key = host_unregister_key, .opened = host_opened,
+                           .closed = host_closed};
+    srv->adm.cfg = cfg;
     avd_metrics_init();
     if (load_rooms(srv, err) != 0) {
         free_rooms(srv);
@@ -541,13 +413,12 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
     char seam[320];
     avd_sockev_describe(seam, sizeof seam);
     avd_info("socket seam (server/net): %s", seam);
-    srv->workers = avd_workers_start(cfg->workers, &srv->loop, on_results, srv);
+    srv->host.workers = avd_workers_start(cfg->workers, &srv->loop, on_results, srv);
     uv_signal_init(&srv->loop, &srv->sigint);
     uv_signal_init(&srv->loop, &srv->sigterm);
     srv->sigint.data = srv->sigterm.data = srv;
     uv_signal_start(&srv->sigint, on_signal, SIGINT);
     uv_signal_start(&srv->sigterm, on_signal, SIGTERM);
-    avd_reload_init(srv);
     uv_timer_init(&srv->loop, &srv->housekeeping);
     srv->housekeeping.data = srv;
     uv_timer_start(&srv->housekeeping, on_housekeeping, 250, 250);

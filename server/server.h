@@ -4,6 +4,10 @@
  * close every session with a close frame, exit).
  *
  * avd_server is owned by the loop thread; worker threads never touch it.
+ * It is the sessions' host (host.h, its first member), runs the flush timer
+ * of dispatch.h, and takes SIGHUP reloading as a plug-in (reload.h, set up
+ * by avatard.c), so that nothing below it includes server.h but reload.c
+ * (tests/unit/test_include_graph.py keeps the graph free of cycles).
  */
 #ifndef AVD_SERVER_H
 #define AVD_SERVER_H
@@ -13,13 +17,13 @@
 
 #include "admission.h"
 #include "config.h"
+#include "dispatch.h"
+#include "host.h"
 #include "room.h"
 #include "worker.h"
 
-#define AVD_KEY_BUCKETS 4096
-
 typedef struct avd_server {
-    const avd_config *cfg;
+    avd_host host;                /* first: what sessions see (host.h): cfg, workers, nsessions */
     uv_loop_t loop;
     uv_signal_t sigint, sigterm, sighup;
     uv_timer_t housekeeping;      /* speaking timeouts */
@@ -29,19 +33,19 @@ typedef struct avd_server {
     struct lws_vhost *vhost;
     struct lws_http_mount *mounts;
     int port;                     /* the bound port */
-    int stopping;
-    avd_workers *workers;
     struct avd_cluster *cluster;  /* NULL without cluster config */
     avd_room **rooms;
     int nrooms, caprooms;
     avd_resources *default_res;   /* for rooms created on join */
-    /* speaker key → session, for routing worker results */
-    avd_session *by_key[AVD_KEY_BUCKETS];
-    uint32_t next_key;
+    avd_dispatch dispatch;        /* worker results out, speaker keys (dispatch.h) */
     /* every open session, for shutdown */
     avd_session **sessions;
-    int nsessions, capsessions;
+    int capsessions;              /* (their count: host.nsessions) */
     unsigned long long session_serial;
+    /* Parts plugged in from above (SIGHUP reloading: reload.h), called on
+     * every housekeeping tick and when shutdown begins; NULL: none. */
+    void (*on_housekeeping)(struct avd_server *srv);
+    void (*on_stopping)(struct avd_server *srv);
     /* SIGHUP (reload.c): how to read the config again, and the one read last */
     int (*read_config)(avd_config *out, void *ud, av_error *err);
     void *read_config_ud;
@@ -51,25 +55,16 @@ typedef struct avd_server {
     avd_room_keywords **old_keywords;
     int nold_keywords;
     int reloading;
-    /* new connections per address in the current second (per-IP rate) */
-    struct { char ip[48]; uint32_t count; uint64_t second; } ip_rate[256];
     avd_admission adm;            /* sockets held, refusals (admission.h) */
 } avd_server;
 
 /* Loads the rooms, binds and prepares everything; on failure fills err. */
 int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err);
-/* Runs until SIGINT/SIGTERM (SIGHUP reloads, see reload.h); returns the exit code. */
+/* Runs until SIGINT/SIGTERM (SIGHUP reloads once avd_reload_init has
+ * plugged in, see reload.h); returns the exit code. */
 int avd_server_run(avd_server *srv);
 
-/* For sessions (loop thread). */
-avd_room *avd_server_room(avd_server *srv, const char *name);
+/* A room (reload.c: rooms new in the config); shared with the cluster if any. */
 avd_room *avd_server_add_room(avd_server *srv, const char *name, avd_resources *res, int relay);
-uint32_t avd_server_register(avd_server *srv, avd_session *s);
-void avd_server_unregister(avd_server *srv, avd_session *s);
-void avd_server_session_opened(avd_server *srv, avd_session *s);
-void avd_server_session_closed(avd_server *srv, avd_session *s);
-/* Counts a new connection from ip; returns how many it has made in this
- * second (monotonic), this one included (limits.connections_per_ip). */
-uint32_t avd_server_rate_ip(avd_server *srv, const char *ip);
 
 #endif

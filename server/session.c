@@ -1,21 +1,20 @@
 /* session: the avatar.v1 protocol on one WebSocket (see session.h). */
 #include "session.h"
 #include "clock.h"
-#include "cluster.h"
 #include "inputs.h"
 #include "log.h"
 #include "metrics.h"
-#include "server.h"
+#include "host.h"
 
 #include "av_proto_msg.h"
 #include "av_token.h"
 
 #include <stdarg.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#define SLOW_GRACE_US 1000000ull   /* over the send limit this long: cut */
 #define SPURT_GAP_US 200000ull     /* a later packet starts a new talk spurt */
 
 /* ==== Sending ==== */
@@ -25,157 +24,25 @@ int avd_session_listens(const avd_session *s)
     return s->hello_done && (s->role & AVP_ROLE_LISTENER) && !s->close_code;
 }
 
-#define EVENTS_SLACK 512          /* room for ~18 more events in a queued events frame */
 #define WRITES_PER_CALLBACK 16    /* frames written per WRITEABLE while the socket takes them */
 
-/* An events frame still waiting at the tail of the queue takes the new
- * events in (one frame for both): a listener that falls behind gets fewer,
- * fuller frames instead of more of them, so the cost of a slow moment does
- * not grow with the number of batches decided meanwhile. */
-static int merge_events(avd_session *s, const void *data, size_t len)
+static uint8_t *room_snapshot(void *ud, size_t *len)
 {
-    avd_out *t = s->q_tail;
-    if (!t || !t->is_events)
-        return 0;
-    size_t n = avp_events_append(t->buf + LWS_PRE, t->len, t->cap, data, len);
-    if (!n)
-        return 0;
-    s->q_bytes += n - t->len;
-    t->charged += n - t->len;
-    t->len = n;
-    atomic_fetch_add(&avd_stats.merged_frames, 1);
-    return 1;
-}
-
-#define TEXT_SLACK_FIRST 256 /* a batch client's text frame: room for 2-3 more messages */
-#define TEXT_SLACK 2048      /* ... queued behind waiting text (a burst): ~15-30 more */
-
-/* A text message for a client that said hello.batch joins the text frame
- * still waiting at the tail of its queue: "X" becomes "[X,Y]", "[X,Y]"
- * becomes "[X,Y,Z]" (PROTOCOL.md, JSON rules). When a room announces many
- * joins or talk spurts at once to many listeners, each listener then costs
- * one write for all of them instead of one per message. The room to grow
- * is counted in q_bytes whole (frame_cap), so the send limit bounds what a
- * slow client's queue really holds. */
-static int merge_text(avd_session *s, const void *data, size_t len)
-{
-    avd_out *t = s->q_tail;
-    if (!t || !t->nmsgs) /* nmsgs: text to a batch client (queue_append) */
-        return 0;
-    size_t n = avp_batch_append((char *)t->buf + LWS_PRE, t->len, t->cap, &t->nmsgs, data, len);
-    if (!n)
-        return 0;
-    t->len = n; /* within cap, already charged */
-    atomic_fetch_add(&avd_stats.batched_texts, 1);
-    return 1;
-}
-
-/* Bytes a new frame gets: events frames room to take later events in; a
- * batch client's text room for a few more messages, and for many when it
- * is queued behind waiting text already (a burst is under way). */
-static size_t frame_cap(const avd_session *s, size_t len, int binary, int is_events)
-{
-    if (is_events)
-        return len + EVENTS_SLACK;
-    if (binary || !s->batch_text)
-        return len;
-    const avd_out *t = s->q_tail;
-    return len + (t && !t->binary ? TEXT_SLACK : TEXT_SLACK_FIRST);
-}
-
-/* Appends a copy of the message to the session's send queue. */
-static int queue_append(avd_session *s, const void *data, size_t len, int binary, int is_events)
-{
-    if (is_events && merge_events(s, data, len))
-        return 0;
-    int text = !binary;
-    if (text && merge_text(s, data, len))
-        return 0;
-    size_t cap = frame_cap(s, len, binary, is_events);
-    avd_out *o = malloc(sizeof *o + LWS_PRE + cap);
-    if (!o) {
-        atomic_fetch_add(&avd_stats.queue_drops, 1);
-        return -1;
-    }
-    o->next = NULL;
-    o->binary = binary;
-    o->is_events = is_events;
-    o->nmsgs = text && s->batch_text;
-    o->len = len;
-    o->cap = cap;
-    o->charged = is_events ? len : cap; /* events slack is not counted, as before */
-    o->queued_us = is_events ? avd_mono_us() : 0;
-    memcpy(o->buf + LWS_PRE, data, len);
-    if (s->q_tail)
-        s->q_tail->next = o;
-    else
-        s->q_head = o;
-    s->q_tail = o;
-    s->q_bytes += o->charged;
-    return 0;
-}
-
-/* Replaces every queued events frame by one snapshot of the room. */
-static void coalesce(avd_session *s)
-{
-    avd_out **pp = &s->q_head, *last = NULL;
-    int dropped = 0;
-    while (*pp) {
-        avd_out *o = *pp;
-        if (o->is_events) {
-            *pp = o->next;
-            s->q_bytes -= o->charged;
-            free(o);
-            dropped++;
-        } else {
-            last = o;
-            pp = &o->next;
-        }
-    }
-    s->q_tail = last;
-    if (!dropped || !s->room)
-        return;
-    atomic_fetch_add(&avd_stats.coalesced, (unsigned long long)dropped);
-    size_t len;
-    uint8_t *snap = avd_room_snapshot(s->room, &len);
-    if (!snap)
-        return;
-    queue_append(s, snap, len, 1, 0); /* never coalesced again: it is the latest state */
-    free(snap);
+    avd_session *s = ud;
+    return s->room ? avd_room_snapshot(s->room, len) : NULL;
 }
 
 static void check_backlog(avd_session *s)
 {
-    size_t limit = (size_t)s->srv->cfg->send_queue_bytes;
-    if (s->q_bytes <= limit) {
-        s->over_since_us = 0;
+    size_t limit = (size_t)s->host->cfg->send_queue_bytes;
+    if (avd_sq_check(&s->q, limit, avd_mono_us(), room_snapshot, s) != AVD_SQ_CUT ||
+        s->close_code)
         return;
-    }
-    coalesce(s);
-    if (s->q_bytes <= limit) {
-        s->over_since_us = 0;
-        return;
-    }
-    uint64_t now = avd_mono_us();
-    if (!s->over_since_us) {
-        s->over_since_us = now;
-    } else if (now - s->over_since_us > SLOW_GRACE_US && !s->close_code) {
-        atomic_fetch_add(&avd_stats.slow_disconnects, 1);
-        avd_info("session %s: send queue over %zu bytes for a second, disconnecting", s->id,
-                 limit);
-        /* Drop what it could not take; say why as the close reason. */
-        while (s->q_head) {
-            avd_out *o = s->q_head;
-            s->q_head = o->next;
-            free(o);
-        }
-        s->q_tail = NULL;
-        s->q_bytes = 0;
-        s->over_since_us = 0;
-        /* the error (small: it fits where the backlog was), then the close 4023 */
-        avd_session_error(s, AVP_ERR_SLOW_CONSUMER, "the send queue stayed over %zu bytes for "
-                          "a second", limit);
-    }
+    atomic_fetch_add(&avd_stats.slow_disconnects, 1);
+    avd_info("session %s: send queue over %zu bytes for a second, disconnecting", s->id, limit);
+    /* the error (small: it fits where the backlog was), then the close 4023 */
+    avd_session_error(s, AVP_ERR_SLOW_CONSUMER, "the send queue stayed over %zu bytes for "
+                      "a second", limit);
 }
 
 /* Asks lws for a WRITEABLE callback unless one is already asked for. Every
@@ -197,14 +64,14 @@ static void want_writable(avd_session *s, uint64_t now)
 
 void avd_session_queue(avd_session *s, const void *data, size_t len, int binary, int is_events)
 {
-    if (s->close_code || !s->wsi || queue_append(s, data, len, binary, is_events) != 0)
+    if (s->close_code || !s->wsi || avd_sq_append(&s->q, data, len, binary, is_events) != 0)
         return;
     check_backlog(s);
 }
 
 void avd_session_kick(avd_session *s)
 {
-    if (s->q_head && !s->close_code)
+    if (s->q.head && !s->close_code)
         want_writable(s, avd_mono_us());
 }
 
@@ -212,6 +79,48 @@ void avd_session_send(avd_session *s, const void *data, size_t len, int binary, 
 {
     avd_session_queue(s, data, len, binary, is_events);
     avd_session_kick(s);
+}
+
+/* ==== As a room member (member.h) ==== */
+
+#define SESSION_OF(m) ((avd_session *)((char *)(m) - offsetof(avd_session, member)))
+
+static void member_queue(avd_member *m, const void *data, size_t len, int binary, int is_events)
+{
+    avd_session_queue(SESSION_OF(m), data, len, binary, is_events);
+}
+
+static void member_kick(avd_member *m)
+{
+    avd_session_kick(SESSION_OF(m));
+}
+
+static int member_listens(const avd_member *m)
+{
+    return avd_session_listens(SESSION_OF(m));
+}
+
+static const avd_member_ops MEMBER_OPS = {member_queue, member_kick, member_listens};
+
+/* Listeners that asked for telemetry are counted for the workers, which
+ * post none while there are none (worker.h). */
+static void join_room(avd_session *s, avd_room *r)
+{
+    s->member.ops = &MEMBER_OPS;
+    s->member.listener = (s->role & AVP_ROLE_LISTENER) != 0;
+    s->member.telemetry = s->telemetry;
+    avd_room_join(r, &s->member);
+    s->room = r;
+    if (s->member.listener && s->telemetry)
+        avd_workers_telemetry_listeners(1);
+}
+
+static void leave_room(avd_session *s, avd_room *r)
+{
+    avd_room_leave(r, &s->member);
+    s->room = NULL;
+    if (s->member.listener && s->telemetry)
+        avd_workers_telemetry_listeners(-1);
 }
 
 static void send_text(avd_session *s, char *text)
@@ -264,17 +173,13 @@ static int send_close(avd_session *s)
 
 static int write_frame(avd_session *s)
 {
-    avd_out *o = s->q_head;
-    int n = lws_write(s->wsi, o->buf + LWS_PRE, o->len, o->binary ? LWS_WRITE_BINARY : LWS_WRITE_TEXT);
+    avd_out *o = s->q.head;
+    int n = lws_write(s->wsi, avd_sq_data(o), o->len, o->binary ? LWS_WRITE_BINARY : LWS_WRITE_TEXT);
     if (n < (int)o->len)
         return -1;
     if (o->queued_us)
         avd_hist_record(&avd_stats.send_queue, (avd_mono_us() - o->queued_us) * 1e-6);
-    s->q_head = o->next;
-    if (!s->q_head)
-        s->q_tail = NULL;
-    s->q_bytes -= o->charged;
-    free(o);
+    avd_sq_pop(&s->q);
     return 0;
 }
 
@@ -288,15 +193,15 @@ static int write_frame(avd_session *s)
 static int write_queue(avd_session *s)
 {
     s->writable_asked_us = 0;
-    if (!s->q_head)
+    if (!s->q.head)
         return s->close_code && !s->close_sent ? send_close(s) : 0;
-    for (int i = 0; i < WRITES_PER_CALLBACK && s->q_head; i++) {
+    for (int i = 0; i < WRITES_PER_CALLBACK && s->q.head; i++) {
         if (i > 0 && lws_partial_buffered(s->wsi))
             break;
         if (write_frame(s) != 0)
             return -1;
     }
-    if (s->q_head || (s->close_code && !s->close_sent))
+    if (s->q.head || (s->close_code && !s->close_sent))
         want_writable(s, avd_mono_us());
     return 0;
 }
@@ -305,7 +210,7 @@ static int write_queue(avd_session *s)
 
 static int check_token(avd_session *s, const avp_hello *h)
 {
-    const avd_config *cfg = s->srv->cfg;
+    const avd_config *cfg = s->host->cfg;
     if (!cfg->auth_enabled)
         return 0;
     if (!h->token) {
@@ -355,7 +260,7 @@ static avp_avatar *welcome_avatars(const avd_session *s, size_t *n)
 static void send_welcome(avd_session *s)
 {
     avd_room *r = s->room;
-    const avd_config *cfg = s->srv->cfg;
+    const avd_config *cfg = s->host->cfg;
     size_t nav;
     avp_avatar *av = welcome_avatars(s, &nav);
     if (!av)
@@ -398,7 +303,7 @@ static void send_welcome(avd_session *s)
  * listener gauge once went negative, -1 to -3, from refused hellos). */
 static int speaker_refused(avd_session *s, avd_room *r, const avp_hello *h)
 {
-    const avd_config *cfg = s->srv->cfg;
+    const avd_config *cfg = s->host->cfg;
     if (avd_room_find_avatar(r, h->avatar)) {
         avd_session_error(s, AVP_ERR_AVATAR_TAKEN, "avatar '%s' is already speaking in room '%s'",
                           h->avatar, r->name);
@@ -415,15 +320,15 @@ static int speaker_refused(avd_session *s, avd_room *r, const avp_hello *h)
 static int become_speaker(avd_session *s, const avp_hello *h)
 {
     avd_room *r = s->room;
-    const avd_config *cfg = s->srv->cfg;
+    const avd_config *cfg = s->host->cfg;
     s->avatar = avd_room_add_avatar(r, h->avatar, s);
     if (!s->avatar) {
         avd_session_error(s, AVP_ERR_INTERNAL, "out of memory");
         return -1;
     }
     av_error err;
-    s->key = avd_server_register(s->srv, s);
-    s->speaker = avd_workers_add(s->srv->workers, s->key, r->res, r->keywords, avd_now_us(),
+    s->key = s->host->register_key(s->host, s);
+    s->speaker = avd_workers_add(s->host->workers, s->key, r->res, r->keywords, avd_now_us(),
                                  cfg->look_ahead_ms / 1000.0, &err);
     if (!s->speaker) {
         avd_session_error(s, AVP_ERR_INTERNAL, "cannot start a controller: %s", err.msg);
@@ -441,7 +346,7 @@ static void on_hello(avd_session *s, const avp_hello *h)
     }
     if (check_token(s, h) != 0)
         return;
-    avd_room *r = avd_server_room(s->srv, h->room);
+    avd_room *r = s->host->room(s->host, h->room);
     if (!r) {
         avd_session_error(s, AVP_ERR_NO_SUCH_ROOM, "no room '%s' on this server", h->room);
         return;
@@ -450,8 +355,8 @@ static void on_hello(avd_session *s, const avp_hello *h)
         return;
     s->role = h->role;
     s->telemetry = h->telemetry;
-    s->batch_text = h->batch;
-    avd_room_join(r, s);
+    s->q.batch_text = h->batch;
+    join_room(s, r);
     s->hello_done = 1;
     if (h->role & AVP_ROLE_LISTENER) {
         s->counted_listener = 1; /* what on_closed takes back, whatever follows */
@@ -461,12 +366,27 @@ static void on_hello(avd_session *s, const avp_hello *h)
         return;
     send_welcome(s);
     if (s->avatar)
-        avd_room_announce_joined(r, s->avatar, s);
+        avd_room_announce_joined(r, s->avatar, &s->member);
     avd_info("session %s joined room '%s' as %s%s%s", s->id, r->name, avp_role_name(h->role),
              s->avatar ? " " : "", s->avatar ? s->avatar->name : "");
 }
 
 /* ==== Messages ==== */
+
+static void inputs_error(void *ud, avp_code code, const char *msg)
+{
+    avd_session_error(ud, code, "%s", msg);
+}
+
+/* The session as the sender of a style or gesture (inputs.h). */
+static avd_inputs_from inputs_from(avd_session *s)
+{
+    return (avd_inputs_from){.ctl = s->room ? &s->room->res->ctl : NULL,
+                             .room = s->room ? s->room->name : "",
+                             .role = s->role, .workers = s->host->workers,
+                             .speaker = s->avatar ? s->speaker : NULL,
+                             .error = inputs_error, .ud = s};
+}
 
 static void broadcast_speaking(avd_session *s, int speaking, uint64_t now)
 {
@@ -480,16 +400,8 @@ static void relay_audio(avd_session *s, const avp_audio *a, uint64_t stamp)
     avp_relay rl = {.flags = a->flags, .duration = a->duration, .avatar = s->avatar->id,
                     .time = stamp, .seq = a->seq, .opus = a->opus, .opus_len = a->opus_len};
     avp_error e;
-    if (buf && avp_relay_encode(&rl, buf, size, &e) == size) {
-        avd_cluster_voice(s->room, buf, size); /* the room's listeners on other nodes */
-        int n = 0;
-        for (avd_session *m = s->room->listeners; m; m = m->lnext)
-            if (m != s && avd_session_listens(m)) {
-                avd_session_send(m, buf, size, 1, 0);
-                n++;
-            }
-        atomic_fetch_add(&avd_stats.relayed_frames, (unsigned long long)n);
-    }
+    if (buf && avp_relay_encode(&rl, buf, size, &e) == size)
+        avd_room_relay_voice(s->room, buf, size, &s->member);
     free(buf);
 }
 
@@ -506,12 +418,12 @@ static int within_rate(avd_session *s, uint16_t duration, uint64_t now)
     }
     s->audio_clock_us = now;
     int64_t d = (int64_t)duration * 1000000 / 48000;
-    if (s->audio_ahead_us + d > (int64_t)s->srv->cfg->audio_burst_ms * 1000) {
+    if (s->audio_ahead_us + d > (int64_t)s->host->cfg->audio_burst_ms * 1000) {
         atomic_fetch_add(&avd_stats.rate_limited, 1);
         if (now - s->last_rate_error_us > 1000000u) {
             s->last_rate_error_us = now;
             avd_session_error(s, AVP_ERR_RATE_LIMITED, "audio faster than real time: packets "
-                              "beyond %d ms ahead are dropped", s->srv->cfg->audio_burst_ms);
+                              "beyond %d ms ahead are dropped", s->host->cfg->audio_burst_ms);
         }
         return 0;
     }
@@ -562,9 +474,10 @@ static void on_audio_frame(avd_session *s, const uint8_t *buf, size_t len)
     if (!s->avatar->speaking && !eot)
         broadcast_speaking(s, 1, stamp);
     if (s->room->voice_relay &&
-        (s->room->cl || s->room->nlisteners > (s->role & AVP_ROLE_LISTENER ? 1 : 0)))
+        (avd_room_shared(s->room) ||
+         s->room->nlisteners > (s->role & AVP_ROLE_LISTENER ? 1 : 0)))
         relay_audio(s, &a, stamp);
-    avd_workers_audio(s->srv->workers, s->speaker, a.opus, a.opus_len, stamp, now, duration_us,
+    avd_workers_audio(s->host->workers, s->speaker, a.opus, a.opus_len, stamp, now, duration_us,
                       a.seq, eot);
     if (eot) {
         s->next_audio_us = 0;
@@ -596,10 +509,12 @@ static void on_text(avd_session *s, const char *text, size_t len)
         send_text(s, avp_msg_dump(&p, &e));
     } else if (m.type == AVP_MSG_STYLE) {
         s->reply = (avp_error_reply){.id = m.style.id};
-        avd_inputs_style(s, &m.style);
+        avd_inputs_from f = inputs_from(s);
+        avd_inputs_style(&f, &m.style);
     } else if (m.type == AVP_MSG_GESTURE) {
         s->reply = (avp_error_reply){.id = m.gesture.id};
-        avd_inputs_gesture(s, &m.gesture);
+        avd_inputs_from f = inputs_from(s);
+        avd_inputs_gesture(&f, &m.gesture);
     }
     s->reply = (avp_error_reply){0};
     avp_msg_free(&m);
@@ -629,7 +544,7 @@ static void on_receive(avd_session *s, const void *in, size_t len)
 {
     if (s->close_code)
         return; /* closing (a fatal error was sent): nothing more is acted on */
-    size_t max = (size_t)s->srv->cfg->max_message_bytes;
+    size_t max = (size_t)s->host->cfg->max_message_bytes;
     if (lws_is_first_fragment(s->wsi)) {
         s->rx_len = 0;
         s->rx_overflow = 0;
@@ -675,14 +590,14 @@ static void on_established(avd_session *s, struct lws *wsi)
 {
     memset(s, 0, sizeof *s);
     s->wsi = wsi;
-    s->srv = lws_context_user(lws_get_context(wsi));
+    s->host = lws_context_user(lws_get_context(wsi)); /* the context's user is the host */
     s->opened_us = s->last_rx_us = avd_mono_us();
-    avd_server_session_opened(s->srv, s);
+    s->host->opened(s->host, s);
     /* Over the limit: accepted only to be told why, then closed. */
-    if (s->srv->nsessions > s->srv->cfg->max_connections) {
+    if (s->host->nsessions > s->host->cfg->max_connections) {
         atomic_fetch_add(&avd_stats.connections_refused, 1);
         avd_session_error(s, AVP_ERR_SERVER_FULL, "the server has its %d sessions",
-                          s->srv->cfg->max_connections);
+                          s->host->cfg->max_connections);
     }
 }
 
@@ -701,46 +616,42 @@ void avd_session_check_timeouts(avd_session *s, uint64_t now)
         avd_session_error(s, AVP_ERR_TOKEN_EXPIRED, "the session's token expired");
         return;
     }
-    if (!s->close_code && mono - s->last_rx_us > (uint64_t)s->srv->cfg->idle_timeout_s * 1000000u) {
-        avd_info("session %s: idle for %d s, closing", s->id, s->srv->cfg->idle_timeout_s);
+    if (!s->close_code && mono - s->last_rx_us > (uint64_t)s->host->cfg->idle_timeout_s * 1000000u) {
+        avd_info("session %s: idle for %d s, closing", s->id, s->host->cfg->idle_timeout_s);
         avd_session_close(s, 1001, "idle");
         return;
     }
     if (!s->hello_done && !s->close_code &&
-        mono - s->opened_us > (uint64_t)s->srv->cfg->hello_timeout_ms * 1000u)
+        mono - s->opened_us > (uint64_t)s->host->cfg->hello_timeout_ms * 1000u)
         avd_session_error(s, AVP_ERR_HELLO_TIMEOUT, "no hello within %d ms",
-                          s->srv->cfg->hello_timeout_ms);
+                          s->host->cfg->hello_timeout_ms);
 }
 
 static void on_closed(avd_session *s)
 {
-    if (!s || !s->srv)
+    if (!s || !s->host)
         return; /* refused before it was established: nothing was set up */
     avd_room *r = s->room;
     if (s->counted_listener)
         atomic_fetch_sub(&avd_stats.listeners, 1);
     if (s->speaker) {
-        if (s->srv->workers) /* after shutdown stopped them, they freed every speaker */
-            avd_workers_remove(s->srv->workers, s->speaker);
+        if (s->host->workers) /* after shutdown stopped them, they freed every speaker */
+            avd_workers_remove(s->host->workers, s->speaker);
         s->speaker = NULL;
         atomic_fetch_sub(&avd_stats.speakers, 1);
     }
     if (s->key)
-        avd_server_unregister(s->srv, s);
+        s->host->unregister_key(s->host, s);
     if (r) {
-        avd_room_leave(r, s);
+        leave_room(s, r);
         if (s->avatar) {
             avd_room_announce_left(r, s->avatar);
             s->avatar = NULL;
         }
     }
-    while (s->q_head) {
-        avd_out *o = s->q_head;
-        s->q_head = o->next;
-        free(o);
-    }
+    avd_sq_clear(&s->q);
     free(s->rx);
-    avd_server_session_closed(s->srv, s);
+    s->host->closed(s->host, s);
     s->wsi = NULL;
 }
 
@@ -752,7 +663,7 @@ int avd_session_callback(struct lws *wsi, enum lws_callback_reasons reason, void
     case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION:
         /* admission.c decided at the upgrade (and answered a refusal in
          * HTTP); stopping in between is the one change left to catch */
-        return ((avd_server *)lws_context_user(lws_get_context(wsi)))->stopping;
+        return ((avd_host *)lws_context_user(lws_get_context(wsi)))->stopping;
     case LWS_CALLBACK_ESTABLISHED:
         on_established(s, wsi);
         break;

@@ -2,8 +2,10 @@
  * its bounded send queue — and the lws protocol callback that drives it.
  *
  * avd_session is the per-session struct lws allocates for the avatar.v1
- * protocol; it is owned by the loop thread. Slow clients: every message to a
- * client goes through its send queue; past `limits.send_queue_bytes` the
+ * protocol; it is owned by the loop thread. Its room reaches it only as a
+ * member (member.h: queue, kick, listens), and it reaches the daemon only
+ * through its host (host.h). Slow clients: every message to a client goes
+ * through its send queue (send_queue.h); past `limits.send_queue_bytes` the
  * queued gesture events are replaced by one snapshot of the room (only the
  * latest event per avatar matters), and a client that stays over the limit
  * for a second is disconnected with close code 4023 (slow_consumer). So a
@@ -18,33 +20,21 @@
 #include "av_proto.h"
 #include "av_proto_msg.h"
 #include "room.h"
+#include "send_queue.h"
+#include "host.h"
 #include "worker.h"
 
-typedef struct avd_out {
-    struct avd_out *next;
-    int binary;
-    int is_events;            /* may be coalesced into a room snapshot, or merged */
-    unsigned nmsgs;           /* text to a batch client: messages held (2+: a JSON array) */
-    size_t len, cap;          /* cap: room for the message (events and batch text get slack) */
-    size_t charged;           /* what it counts in the session's q_bytes (batch text: cap) */
-    uint64_t queued_us;       /* when it was queued, avd_mono_us (merged events: the first) */
-    unsigned char buf[];      /* LWS_PRE bytes of headroom, then the message */
-} avd_out;
-
 struct avd_session {
+    avd_member member;            /* how its room reaches it (member.h) */
     struct lws *wsi;
-    struct avd_server *srv;
-    avd_session *prev, *next;     /* room members */
-    avd_session *lprev, *lnext;   /* room listeners */
+    struct avd_host *host;       /* the daemon that holds it (host.h) */
     avd_session *map_next;        /* the server's speaker-key table */
     int all_index;                /* in the server's list of open sessions */
     avd_room *room;
-    int lane;                     /* listeners: the room's flush lane (room.h) */
     avp_role role;
     int hello_done;
     int counted_listener;         /* counted in avatar_listeners (taken back at close) */
     int telemetry;
-    int batch_text;               /* hello.batch: waiting text goes out as one array */
     char id[24];
     avp_error_reply reply;        /* what an error sent now answers (while a request is handled) */
     /* speaking */
@@ -63,9 +53,7 @@ struct avd_session {
     size_t rx_len, rx_cap;
     int rx_overflow;
     /* sending */
-    avd_out *q_head, *q_tail;
-    size_t q_bytes;
-    uint64_t over_since_us;
+    avd_send_queue q;             /* what waits to be written (send_queue.h) */
     uint64_t writable_asked_us;   /* a WRITEABLE callback is asked for since (avd_mono_us; 0: none) */
     int close_code;               /* close after the queue drains (0: open) */
     int close_sent;               /* our close frame is written */

@@ -88,6 +88,16 @@ test('gesture_listens', executable('test_gesture_listens', 'unit' / 'test_gestur
 test('event_lanes', executable('test_event_lanes', 'unit' / 'test_event_lanes.c',
     include_directories : [test_inc], dependencies : [avd_dep]),
   suite : 'unit', env : test_env)
+# Daemon parts without a daemon: a client's send queue, a room's broadcast.
+foreach name : ['send_queue', 'room']
+  test(name, executable('test_' + name, 'unit' / 'test_' + name + '.c',
+      include_directories : [test_inc], dependencies : [avd_dep]),
+    suite : 'unit', env : test_env)
+endforeach
+# The daemon's include graph has no cycle (one module: a .c and its .h).
+test('include_graph', python_prog,
+  args : [files('unit' / 'test_include_graph.py'), meson.project_source_root() / 'server'],
+  suite : 'unit')
 # server/'s poll_modify and write_first on real sockets, each also with
 # itself turned off (every request then goes to epoll as libuv would).
 foreach name, off_var : {'poll_modify' : 'AVATAR_POLL_MODIFY', 'write_first' : 'AVATAR_WRITE_FIRST'}

@@ -596,7 +596,7 @@ static void on_voice(avd_cluster_room *cr, json_t *f, uint32_t slot, uint64_t no
                                                       (int)sizeof frame) : -1;
     avp_relay rl;
     avp_error e;
-    if (n <= 0 || avp_relay_decode(frame, (size_t)n, &rl, &e) != 0 || !cr->room->voice_relay)
+    if (n <= 0 || avp_relay_decode(frame, (size_t)n, &rl, &e) != 0 || !avd_room_voice_relay(cr->room))
         return;
     json_t *id = json_integer(rl.avatar);
     avd_avatar *a = remote(cr->room, id, slot);
@@ -932,8 +932,8 @@ int avd_cluster_attach(avd_cluster *c, avd_room *r)
         return -1;
     cr->c = c;
     cr->room = r;
-    snprintf(cr->channel, sizeof cr->channel, "avatar:room:%s", r->name);
-    snprintf(cr->hash, sizeof cr->hash, "avatar:state:%s", r->name);
+    snprintf(cr->channel, sizeof cr->channel, "avatar:room:%s", avd_room_name(r));
+    snprintf(cr->hash, sizeof cr->hash, "avatar:state:%s", avd_room_name(r));
     c->rooms[c->nrooms++] = cr;
     static const avd_room_hooks hooks = {.joined = on_joined, .left = on_left,
                                          .speaking = on_speaking, .event = on_event,

@@ -21,14 +21,18 @@
 
 #define AVD_KEY_BUCKETS 4096
 
+struct avd_key_entry;
+
 typedef struct avd_dispatch {
-    avd_session *by_key[AVD_KEY_BUCKETS]; /* speaker key → session (through map_next) */
+    struct avd_key_entry *by_key[AVD_KEY_BUCKETS]; /* speaker key → session */
     uint32_t next_key;
 } avd_dispatch;
 
-/* A new speaker key for s (also stored in s->key); unregister before s goes. */
+/* A new speaker key for s (0: out of memory); unregister before s goes. */
 uint32_t avd_dispatch_register(avd_dispatch *d, avd_session *s);
-void avd_dispatch_unregister(avd_dispatch *d, avd_session *s);
+void avd_dispatch_unregister(avd_dispatch *d, uint32_t key);
+/* Frees what is still registered (at shutdown). */
+void avd_dispatch_free(avd_dispatch *d);
 
 /* Hands a batch of worker results to their rooms and sessions; frees it. */
 void avd_dispatch_results(avd_dispatch *d, avd_result *list);

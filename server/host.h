@@ -26,11 +26,11 @@ struct avd_host {
     int stopping;           /* shutting down: no new sessions */
     /* The room named, created on first join where the config says so; NULL if none. */
     avd_room *(*room)(avd_host *h, const char *name);
-    /* A speaker key for s (stored in s->key), and its end. */
+    /* A speaker key for s (results name it), and its end. */
     uint32_t (*register_key)(avd_host *h, avd_session *s);
-    void (*unregister_key)(avd_host *h, avd_session *s);
-    /* s opened (it gets its id and counts in nsessions) / closed. */
-    void (*opened)(avd_host *h, avd_session *s);
+    void (*unregister_key)(avd_host *h, uint32_t key);
+    /* s opened (it counts in nsessions; returns its serial, for its id) / closed. */
+    unsigned long long (*opened)(avd_host *h, avd_session *s);
     void (*closed)(avd_host *h, avd_session *s);
 };
 

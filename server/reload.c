@@ -95,34 +95,33 @@ static avd_resources *resolve(job *j, int i)
 
 static void switch_room(avd_server *srv, avd_room *room, avd_resources *res)
 {
-    avd_resources *old = room->res;
+    avd_resources *old = avd_room_res(room);
     int lib_changed = strcmp(old->library_hash, res->library_hash) != 0;
     if (strcmp(old->library_dir, res->library_dir) != 0 &&
-        avd_http_mounts_set_library(srv->mounts, room->created ? "_default" : room->name,
+        avd_http_mounts_set_library(srv->mounts, avd_room_created(room) ? "_default" : avd_room_name(room),
                                     res->library_dir) != 0)
-        avd_error("reload: room '%s': cannot serve the new library %s", room->name,
+        avd_error("reload: room '%s': cannot serve the new library %s", avd_room_name(room),
                   res->library_dir);
-    room->res = res;
+    avd_room_set_res(room, res);
     int speakers = 0;
     for (int i = 0; i < srv->host.nsessions; i++) /* rare: a walk over all is fine */
-        if (srv->sessions[i]->room == room && srv->sessions[i]->speaker) {
-            avd_session *m = srv->sessions[i];
-            avd_workers_switch(srv->host.workers, m->speaker, res);
+        if (avd_session_room(srv->sessions[i]) == room && avd_session_speaker(srv->sessions[i])) {
+            avd_workers_switch(srv->host.workers, avd_session_speaker(srv->sessions[i]), res);
             speakers++;
         }
     if (lib_changed) {
         /* What the avatars play now is of the old library: the next events say.
          * Events of it still waiting for their lane would follow the new
          * welcome with old segment ids: they go. */
-        for (int i = 0; i < room->navatars; i++)
-            room->avatars[i]->has_state = 0;
+        for (int i = 0; i < avd_room_navatars(room); i++)
+            avd_room_avatar(room, i)->has_state = 0;
         avd_room_drop_pending(room);
         for (int i = 0; i < srv->host.nsessions; i++)
-            if (srv->sessions[i]->room == room && avd_session_listens(srv->sessions[i]))
+            if (avd_session_room(srv->sessions[i]) == room && avd_session_listens(srv->sessions[i]))
                 avd_session_welcome(srv->sessions[i]);
     }
     avd_info("room '%s': now on controller %s (library %s%s); %d speakers switch at their "
-             "next decision", room->name, res->controller_path, res->library_dir,
+             "next decision", avd_room_name(room), res->controller_path, res->library_dir,
              lib_changed ? ", changed: listeners welcomed again" : ", unchanged", speakers);
     avd_resources_put(old);
 }
@@ -130,7 +129,7 @@ static void switch_room(avd_server *srv, avd_room *room, avd_resources *res)
 static avd_room *find_room(avd_server *srv, const char *name)
 {
     for (int i = 0; i < srv->nrooms; i++)
-        if (strcmp(srv->rooms[i]->name, name) == 0)
+        if (strcmp(avd_room_name(srv->rooms[i]), name) == 0)
             return srv->rooms[i];
     return NULL;
 }
@@ -151,27 +150,26 @@ static void apply_room(avd_server *srv, job *j, int i)
             return;
         }
         av_error e = {0};
-        room->keywords = avd_keywords_room_new(rc, room->name, &res->ctl, &e);
-        if (!room->keywords && e.msg[0])
+        avd_room_set_keywords(room, avd_keywords_room_new(rc, avd_room_name(room), &res->ctl, &e));
+        if (!avd_room_keywords_get(room) && e.msg[0])
             avd_error("reload: room '%s': %s (it spots no keywords)", rc->name, e.msg);
         avd_info("room '%s' opened (new in the config)", rc->name);
         return;
     }
-    if (room->retired)
-        avd_info("room '%s' is back in the config: open for joins again", room->name);
-    room->retired = 0;
-    if (room->created) { /* made on a join, now in the config: its own library URL */
+    if (avd_room_retired(room))
+        avd_info("room '%s' is back in the config: open for joins again", avd_room_name(room));
+    avd_room_set_retired(room, 0);
+    if (avd_room_created(room)) { /* made on a join, now in the config: its own library URL */
         char *url = malloc(strlen(rc->name) + 16);
         if (url) {
             sprintf(url, "/library/%s/", rc->name);
-            free(room->library_url);
-            room->library_url = url;
-            avd_http_mounts_set_library(srv->mounts, rc->name, room->res->library_dir);
+            avd_room_set_library_url(room, url);
+            avd_http_mounts_set_library(srv->mounts, rc->name, avd_room_res(room)->library_dir);
         }
-        room->created = 0;
+        avd_room_set_created(room, 0);
     }
-    room->voice_relay = rc->voice_relay;
-    if (room->res == res)
+    avd_room_set_voice_relay(room, rc->voice_relay);
+    if (avd_room_res(room) == res)
         avd_resources_put(res);
     else
         switch_room(srv, room, res);
@@ -189,7 +187,7 @@ static void apply_default(avd_server *srv, job *j)
         avd_error("reload: cannot serve the default room's library");
     if (res && old && res != old) {
         for (int i = 0; i < srv->nrooms; i++)
-            if (srv->rooms[i]->created) {
+            if (avd_room_created(srv->rooms[i])) {
                 res->refs++;
                 switch_room(srv, srv->rooms[i], res);
             }
@@ -202,12 +200,12 @@ static void retire_missing(avd_server *srv, const avd_config *cfg)
 {
     for (int i = 0; i < srv->nrooms; i++) {
         avd_room *r = srv->rooms[i];
-        int keep = r->created ? cfg->create_rooms : avd_config_room(cfg, r->name) != NULL;
-        if (keep || r->retired)
+        int keep = avd_room_created(r) ? cfg->create_rooms : avd_config_room(cfg, avd_room_name(r)) != NULL;
+        if (keep || avd_room_retired(r))
             continue;
-        r->retired = 1;
+        avd_room_set_retired(r, 1);
         avd_info("room '%s' is no longer in the config: no new joins; it closes when its %d "
-                 "members have left", r->name, r->nmembers);
+                 "members have left", avd_room_name(r), avd_room_nmembers(r));
     }
 }
 
@@ -341,16 +339,16 @@ void avd_reload_housekeeping(avd_server *srv)
 {
     for (int i = 0; i < srv->nrooms; i++) {
         avd_room *r = srv->rooms[i];
-        if (!r->retired || r->nmembers)
+        if (!avd_room_retired(r) || avd_room_nmembers(r))
             continue;
-        avd_info("room '%s' closed (retired and empty)", r->name);
-        if (r->keywords) {
+        avd_info("room '%s' closed (retired and empty)", avd_room_name(r));
+        if (avd_room_keywords_get(r)) {
             avd_room_keywords **k = realloc(srv->old_keywords,
                                             (size_t)(srv->nold_keywords + 1) * sizeof *k);
             if (k) {
                 srv->old_keywords = k;
-                k[srv->nold_keywords++] = r->keywords;
-                r->keywords = NULL;
+                k[srv->nold_keywords++] = avd_room_keywords_get(r);
+                avd_room_set_keywords(r, NULL);
             }
         }
         srv->rooms[i--] = srv->rooms[--srv->nrooms];

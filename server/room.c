@@ -10,6 +10,64 @@
 #include <stdlib.h>
 #include <string.h>
 
+struct avd_room {
+    char *name;
+    char *library_url;        /* "/library/NAME/" */
+    avd_resources *res;
+    int voice_relay;
+    int created;              /* created on first join (default_room), not from the config */
+    int retired;              /* gone from the config on a reload: no joins, freed when empty */
+    avd_room_keywords *keywords; /* spotted in its voices (NULL: none) */
+    avd_member *members;      /* doubly linked through avd_member.prev/next */
+    int nmembers;
+    avd_member *listeners;    /* the members that receive the room (lprev/lnext): */
+    int nlisteners;           /* broadcasts walk these only, never the speakers */
+    int ntelemetry;           /* listeners that asked for telemetry */
+    avd_avatar **avatars;
+    int navatars, cap;
+    /* Events decided and not yet sent to every lane: the listeners are dealt
+     * into AVD_LANES lanes as they join, and the lanes take turns, spread
+     * over the batch period (avd_room_flush_turns, paced by dispatch.c). */
+    avd_lanes lanes;
+    int next_lane;            /* the lane whose turn is next, */
+    uint64_t next_lane_us;    /* and when (avd_mono_us) */
+    unsigned lanes_dealt;     /* listeners given a lane so far */
+    unsigned text_lanes;      /* lanes whose listeners have announcements queued, to be
+                               * written at their next turn (a bit per lane) */
+    /* shared beyond this daemon (cluster.h): hooks NULL without it */
+    const avd_room_hooks *hooks;
+    void *hooks_ud;
+    uint32_t id_high;         /* the node's bits in every avatar id made here */
+};
+
+/* ==== What it is ==== */
+
+const char *avd_room_name(const avd_room *r) { return r->name; }
+avd_resources *avd_room_res(const avd_room *r) { return r->res; }
+void avd_room_set_res(avd_room *r, avd_resources *res) { r->res = res; }
+avd_room_keywords *avd_room_keywords_get(const avd_room *r) { return r->keywords; }
+void avd_room_set_keywords(avd_room *r, avd_room_keywords *k) { r->keywords = k; }
+const char *avd_room_library_url(const avd_room *r) { return r->library_url; }
+void avd_room_set_library_url(avd_room *r, char *url)
+{
+    free(r->library_url);
+    r->library_url = url;
+}
+int avd_room_voice_relay(const avd_room *r) { return r->voice_relay; }
+void avd_room_set_voice_relay(avd_room *r, int relay) { r->voice_relay = relay; }
+int avd_room_created(const avd_room *r) { return r->created; }
+void avd_room_set_created(avd_room *r, int created) { r->created = created; }
+int avd_room_retired(const avd_room *r) { return r->retired; }
+void avd_room_set_retired(avd_room *r, int retired) { r->retired = retired; }
+int avd_room_navatars(const avd_room *r) { return r->navatars; }
+avd_avatar *avd_room_avatar(const avd_room *r, int i) { return r->avatars[i]; }
+int avd_room_nlisteners(const avd_room *r) { return r->nlisteners; }
+int avd_room_nmembers(const avd_room *r) { return r->nmembers; }
+int avd_room_ntelemetry(const avd_room *r) { return r->ntelemetry; }
+int avd_room_events_waiting(const avd_room *r) { return r->lanes.n != 0; }
+int avd_room_pending(const avd_room *r) { return r->lanes.n || r->text_lanes; }
+int avd_room_shared(const avd_room *r) { return r->hooks != NULL; }
+
 avd_room *avd_room_new(const char *name, avd_resources *res, int voice_relay)
 {
     avd_room *r = calloc(1, sizeof *r);
@@ -333,6 +391,25 @@ void avd_room_flush_lanes(avd_room *r, unsigned lanes)
     release_text(r, due, sent);
     if (r->hooks && r->hooks->flush)
         r->hooks->flush(r->hooks_ud);
+}
+
+uint64_t avd_room_flush_turns(avd_room *r, uint64_t step, uint64_t now)
+{
+    if (!avd_room_pending(r))
+        return UINT64_MAX;
+    unsigned due = 0;
+    for (int n = 0; n < AVD_LANES && now >= r->next_lane_us &&
+                    (avd_lanes_waiting(&r->lanes, due) || (r->text_lanes & ~due));
+         n++) {
+        due |= 1u << r->next_lane;
+        r->next_lane = (r->next_lane + 1) % AVD_LANES;
+        r->next_lane_us += step;
+    }
+    if (due)
+        avd_room_flush_lanes(r, due);
+    if (now >= r->next_lane_us)
+        r->next_lane_us = now + step; /* behind by a period (idle): the turns start again */
+    return avd_room_pending(r) ? r->next_lane_us : UINT64_MAX;
 }
 
 void avd_room_drop_pending(avd_room *r)

@@ -2,7 +2,8 @@
  *
  * A room has one controller (its resources), the sessions in it (listeners
  * and speakers, in one list), and one avatar per speaker with its current
- * segment, so a late joiner's `welcome` carries the whole room. Its
+ * segment, so a late joiner's `welcome` carries the whole room. avd_room
+ * is opaque (its struct is room.c's). Its
  * members are reached only through the member interface (member.h), and
  * the cluster only through the room's hooks, so a room works, and is
  * tested, on its own (tests/unit/test_room.c). Everything here runs on the
@@ -49,35 +50,9 @@ typedef struct avd_room_hooks {
     void (*voice)(void *ud, const uint8_t *frame, size_t len); /* a relay frame (0x82) */
 } avd_room_hooks;
 
-typedef struct avd_room {
-    char *name;
-    char *library_url;        /* "/library/NAME/" */
-    avd_resources *res;
-    int voice_relay;
-    int created;              /* created on first join (default_room), not from the config */
-    int retired;              /* gone from the config on a reload: no joins, freed when empty */
-    avd_room_keywords *keywords; /* spotted in its voices (NULL: none) */
-    avd_member *members;      /* doubly linked through avd_member.prev/next */
-    int nmembers;
-    avd_member *listeners;    /* the members that receive the room (lprev/lnext): */
-    int nlisteners;           /* broadcasts walk these only, never the speakers */
-    int ntelemetry;           /* listeners that asked for telemetry */
-    avd_avatar **avatars;
-    int navatars, cap;
-    /* Events decided and not yet sent to every lane: the listeners are dealt
-     * into AVD_LANES lanes as they join, and the server flushes one lane at a
-     * time, spread over the batch period (dispatch.c, event_lanes.h). */
-    avd_lanes lanes;
-    int next_lane;            /* the lane the server flushes next, */
-    uint64_t next_lane_us;    /* and when (avd_mono_us) */
-    unsigned lanes_dealt;     /* listeners given a lane so far */
-    unsigned text_lanes;      /* lanes whose listeners have announcements queued, to be
-                               * written at their next turn (a bit per lane) */
-    /* shared beyond this daemon (cluster.h): hooks NULL without it */
-    const avd_room_hooks *hooks;
-    void *hooks_ud;
-    uint32_t id_high;         /* the node's bits in every avatar id made here */
-} avd_room;
+/* A room is opaque: what others read or change of it goes through the
+ * calls below. */
+typedef struct avd_room avd_room;
 
 avd_room *avd_room_new(const char *name, avd_resources *res, int voice_relay);
 void avd_room_free(avd_room *r);
@@ -88,14 +63,37 @@ void avd_room_set_hooks(avd_room *r, const avd_room_hooks *hooks, void *ud, uint
 /* The hooks set with ud go (ids keep their node's bits). */
 void avd_room_clear_hooks(avd_room *r, const void *ud);
 /* Whether anyone beyond this daemon hears the room (voice is relayed then). */
-static inline int avd_room_shared(const avd_room *r) { return r->hooks != NULL; }
+int avd_room_shared(const avd_room *r);
 
 /* The room's avatars (0 .. navatars-1; removing one moves the last into
  * its place), its listener count, and whether events wait for lanes. */
-static inline int avd_room_navatars(const avd_room *r) { return r->navatars; }
-static inline avd_avatar *avd_room_avatar(const avd_room *r, int i) { return r->avatars[i]; }
-static inline int avd_room_nlisteners(const avd_room *r) { return r->nlisteners; }
-static inline int avd_room_events_waiting(const avd_room *r) { return r->lanes.n != 0; }
+int avd_room_navatars(const avd_room *r);
+avd_avatar *avd_room_avatar(const avd_room *r, int i);
+int avd_room_nlisteners(const avd_room *r);
+int avd_room_nmembers(const avd_room *r);
+int avd_room_ntelemetry(const avd_room *r);   /* listeners that asked for telemetry */
+int avd_room_events_waiting(const avd_room *r);
+
+/* What the room is: its name, its files (resources.h; a reload switches
+ * them), its keywords (keywords.h; NULL: none), the URL of its library,
+ * whether it relays voices, was created on a join (default_room) rather than
+ * by the config, or is retired (gone from the config: no joins, freed when
+ * empty). The setters take what they are given (res: a reference, keywords
+ * and url: owned); only the url's setter frees the old one (a reload moves
+ * the old resources and keywords on itself). */
+const char *avd_room_name(const avd_room *r);
+avd_resources *avd_room_res(const avd_room *r);
+void avd_room_set_res(avd_room *r, avd_resources *res);
+avd_room_keywords *avd_room_keywords_get(const avd_room *r);
+void avd_room_set_keywords(avd_room *r, avd_room_keywords *k);
+const char *avd_room_library_url(const avd_room *r);
+void avd_room_set_library_url(avd_room *r, char *url);
+int avd_room_voice_relay(const avd_room *r);
+void avd_room_set_voice_relay(avd_room *r, int relay);
+int avd_room_created(const avd_room *r);
+void avd_room_set_created(avd_room *r, int created);
+int avd_room_retired(const avd_room *r);
+void avd_room_set_retired(avd_room *r, int retired);
 
 /* m->listener and m->telemetry are read here: set them before. */
 void avd_room_join(avd_room *r, avd_member *m);
@@ -126,7 +124,12 @@ void avd_room_event(avd_room *r, avd_avatar *a, const avp_event *ev);
 void avd_room_flush_lanes(avd_room *r, unsigned lanes);
 /* Whether the room has events or announcements waiting for lane turns (the
  * server's flush timer is then armed). */
-static inline int avd_room_pending(const avd_room *r) { return r->lanes.n || r->text_lanes; }
+int avd_room_pending(const avd_room *r);
+/* The lanes' turns (dispatch.h paces them): flushes every lane whose turn
+ * has come by `now` (avd_mono_us), one turn every step_us; a room idle for
+ * a whole period flushes every lane at once. Returns when the next turn is
+ * due, or UINT64_MAX when nothing waits. */
+uint64_t avd_room_flush_turns(avd_room *r, uint64_t step_us, uint64_t now);
 /* Every lane at once (and the cluster's outbox). */
 void avd_room_flush(avd_room *r);
 /* Forgets the queued events unsent (a reload's new library makes them stale). */

@@ -53,7 +53,8 @@ static int first_callback(struct lws *wsi, enum lws_callback_reasons reason, voi
 static struct lws_protocols protocols[] = {
     {"http", first_callback, 0, 0, 0, NULL, 0},
     {AVD_HTTP_PROTOCOL, avd_http_callback, sizeof(avd_http_session), 0, 0, NULL, 0},
-    {AVP_SUBPROTOCOL, avd_session_callback, sizeof(avd_session), AVD_PROTOCOL_RX_CHUNK, 0,
+    {AVP_SUBPROTOCOL, avd_session_callback, 0 /* avd_session_size(), set at start */,
+     AVD_PROTOCOL_RX_CHUNK, 0,
      NULL, 0},
     {NULL, NULL, 0, 0, 0, NULL, 0}};
 
@@ -81,8 +82,8 @@ static avd_room *host_room(avd_host *h, const char *name)
 {
     avd_server *srv = (avd_server *)h;
     for (int i = 0; i < srv->nrooms; i++)
-        if (strcmp(srv->rooms[i]->name, name) == 0)
-            return srv->rooms[i]->retired ? NULL : srv->rooms[i];
+        if (strcmp(avd_room_name(srv->rooms[i]), name) == 0)
+            return avd_room_retired(srv->rooms[i]) ? NULL : srv->rooms[i];
     if (!srv->host.cfg->create_rooms || !srv->default_res)
         return NULL;
     srv->default_res->refs++;
@@ -93,12 +94,11 @@ static avd_room *host_room(avd_host *h, const char *name)
     }
     av_error err;
     err.msg[0] = 0;
-    r->keywords = avd_keywords_room_new(&srv->host.cfg->default_room, name, &r->res->ctl, &err);
-    if (!r->keywords && srv->host.cfg->default_room.nkeywords && err.msg[0])
+    avd_room_set_keywords(r, avd_keywords_room_new(&srv->host.cfg->default_room, name, &avd_room_res(r)->ctl, &err));
+    if (!avd_room_keywords_get(r) && srv->host.cfg->default_room.nkeywords && err.msg[0])
         avd_warn("%s", err.msg); /* checked at start: the room goes on without */
-    free(r->library_url);
-    r->library_url = strdup("/library/_default/");
-    r->created = 1;
+    avd_room_set_library_url(r, strdup("/library/_default/"));
+    avd_room_set_created(r, 1);
     avd_info("room '%s' created on first join", name);
     return r;
 }
@@ -116,8 +116,8 @@ static int load_rooms(avd_server *srv, av_error *err)
             return av_error_set(err, "out of memory");
         }
         err->msg[0] = 0;
-        r->keywords = avd_keywords_room_new(&cfg->rooms[i], r->name, &res->ctl, err);
-        if (!r->keywords && err->msg[0])
+        avd_room_set_keywords(r, avd_keywords_room_new(&cfg->rooms[i], avd_room_name(r), &res->ctl, err));
+        if (!avd_room_keywords_get(r) && err->msg[0])
             return -1;
     }
     if (cfg->create_rooms) {
@@ -141,38 +141,39 @@ static uint32_t host_register_key(avd_host *h, avd_session *s)
     return avd_dispatch_register(&((avd_server *)h)->dispatch, s);
 }
 
-static void host_unregister_key(avd_host *h, avd_session *s)
+static void host_unregister_key(avd_host *h, uint32_t key)
 {
-    avd_dispatch_unregister(&((avd_server *)h)->dispatch, s);
+    avd_dispatch_unregister(&((avd_server *)h)->dispatch, key);
 }
 
-static void host_opened(avd_host *h, avd_session *s)
+static unsigned long long host_opened(avd_host *h, avd_session *s)
 {
     avd_server *srv = (avd_server *)h;
-    snprintf(s->id, sizeof s->id, "s%llu", ++srv->session_serial);
+    unsigned long long serial = ++srv->session_serial;
     if (srv->host.nsessions == srv->capsessions) {
         int cap = srv->capsessions ? srv->capsessions * 2 : 256;
         avd_session **a = realloc(srv->sessions, (size_t)cap * sizeof *a);
         if (!a) {
-            s->all_index = -1;
-            return;
+            avd_session_set_slot(s, -1);
+            return serial;
         }
         srv->sessions = a;
         srv->capsessions = cap;
     }
-    s->all_index = srv->host.nsessions;
+    avd_session_set_slot(s, srv->host.nsessions);
     srv->sessions[srv->host.nsessions++] = s;
     atomic_fetch_add(&avd_stats.connections, 1);
     atomic_fetch_add(&avd_stats.connections_total, 1);
+    return serial;
 }
 
 static void host_closed(avd_host *h, avd_session *s)
 {
     avd_server *srv = (avd_server *)h;
-    int i = s->all_index;
+    int i = avd_session_slot(s);
     if (i >= 0 && i < srv->host.nsessions && srv->sessions[i] == s) {
         srv->sessions[i] = srv->sessions[--srv->host.nsessions];
-        srv->sessions[i]->all_index = i;
+        avd_session_set_slot(srv->sessions[i], i);
         atomic_fetch_sub(&avd_stats.connections, 1);
     }
 }
@@ -217,8 +218,8 @@ static void check_gauges(avd_server *srv)
     long listening = 0, speaking = 0;
     for (int i = 0; i < srv->host.nsessions; i++) {
         const avd_session *s = srv->sessions[i];
-        listening += s->room && s->hello_done && (s->role & AVP_ROLE_LISTENER);
-        speaking += s->speaker != NULL;
+        listening += avd_session_listening(s);
+        speaking += avd_session_speaker(s) != NULL;
     }
     long long c = atomic_load(&avd_stats.connections), l = atomic_load(&avd_stats.listeners),
               sp = atomic_load(&avd_stats.speakers);
@@ -247,8 +248,8 @@ static void on_housekeeping(uv_timer_t *t)
         avd_session_check_timeouts(srv->sessions[i], now);
     for (int i = 0; i < srv->nrooms; i++) {
         avd_room *r = srv->rooms[i];
-        for (int k = 0; k < r->navatars; k++) {
-            avd_avatar *a = r->avatars[k];
+        for (int k = 0; k < avd_room_navatars(r); k++) {
+            avd_avatar *a = avd_room_avatar(r, k);
             /* a remote avatar's own node says when it stops */
             if (!a->owner || !a->speaking || mono - a->last_audio_mono_us < SPEAKING_TIMEOUT_US)
                 continue;
@@ -336,8 +337,8 @@ static struct lws_http_mount *make_mounts(avd_server *srv)
     const char *names[AVD_MAX_ROOMS + 1], *dirs[AVD_MAX_ROOMS + 1];
     int n = 0;
     for (int i = 0; i < srv->nrooms && n < AVD_MAX_ROOMS; i++, n++) {
-        names[n] = srv->rooms[i]->name;
-        dirs[n] = srv->rooms[i]->res->library_dir;
+        names[n] = avd_room_name(srv->rooms[i]);
+        dirs[n] = avd_room_res(srv->rooms[i])->library_dir;
     }
     if (srv->default_res) {
         names[n] = "_default";
@@ -367,6 +368,7 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
         avd_warn("the open-file limit (%lu) is below max_connections + 64 (%lu): connections "
                  "beyond it are refused", got, need);
     uv_loop_init(&srv->loop);
+    protocols[2].per_session_data_size = avd_session_size(); /* opaque to all but session.c */
     void *loops[1] = {&srv->loop};
     struct lws_context_creation_info info;
     memset(&info, 0, sizeof info);
@@ -448,6 +450,7 @@ int avd_server_run(avd_server *srv)
     srv->cluster = NULL;
     free_rooms(srv);
     free(srv->sessions);
+    avd_dispatch_free(&srv->dispatch);
     free(srv->adm.fd_state);
     if (srv->reloaded_cfg) {
         avd_config_free(srv->reloaded_cfg);

@@ -17,6 +17,53 @@
 
 #define SPURT_GAP_US 200000ull     /* a later packet starts a new talk spurt */
 
+struct avd_session {
+    avd_member member;            /* how its room reaches it (member.h) */
+    struct lws *wsi;
+    struct avd_host *host;       /* the daemon that holds it (host.h) */
+    int slot;                     /* in the host's list of open sessions */
+    avd_room *room;
+    avp_role role;
+    int hello_done;
+    int counted_listener;         /* counted in avatar_listeners (taken back at close) */
+    int telemetry;
+    char id[24];
+    avp_error_reply reply;        /* what an error sent now answers (while a request is handled) */
+    /* speaking */
+    avd_avatar *avatar;
+    uint32_t key;                 /* worker speaker key, 0 if none */
+    avd_speaker *speaker;
+    uint64_t next_audio_us;       /* server time the next packet continues at */
+    uint64_t opened_us;           /* for the hello timeout (avd_mono_us, as every timeout) */
+    uint64_t last_rx_us;          /* for the idle timeout (avd_mono_us) */
+    int64_t token_expires;        /* Unix seconds; the session ends then (0: no token) */
+    int64_t audio_ahead_us;       /* audio received minus time elapsed (rate limit) */
+    uint64_t audio_clock_us;      /* when audio_ahead_us was last brought up to date (mono) */
+    uint64_t last_rate_error_us;
+    /* receiving */
+    unsigned char *rx;
+    size_t rx_len, rx_cap;
+    int rx_overflow;
+    /* sending */
+    avd_send_queue q;             /* what waits to be written (send_queue.h) */
+    uint64_t writable_asked_us;   /* a WRITEABLE callback is asked for since (avd_mono_us; 0: none) */
+    int close_code;               /* close after the queue drains (0: open) */
+    int close_sent;               /* our close frame is written */
+    char close_reason[120];
+};
+
+size_t avd_session_size(void) { return sizeof(avd_session); }
+avd_room *avd_session_room(const avd_session *s) { return s->room; }
+avd_avatar *avd_session_avatar(const avd_session *s) { return s->avatar; }
+avd_speaker *avd_session_speaker(const avd_session *s) { return s->speaker; }
+int avd_session_slot(const avd_session *s) { return s->slot; }
+void avd_session_set_slot(avd_session *s, int slot) { s->slot = slot; }
+
+int avd_session_listening(const avd_session *s)
+{
+    return s->room && s->hello_done && (s->role & AVP_ROLE_LISTENER);
+}
+
 /* ==== Sending ==== */
 
 int avd_session_listens(const avd_session *s)
@@ -244,10 +291,10 @@ static int check_token(avd_session *s, const avp_hello *h)
 static avp_avatar *welcome_avatars(const avd_session *s, size_t *n)
 {
     const avd_room *r = s->room;
-    avp_avatar *av = calloc((size_t)(r->navatars ? r->navatars : 1), sizeof *av);
+    avp_avatar *av = calloc((size_t)(avd_room_navatars(r) ? avd_room_navatars(r) : 1), sizeof *av);
     *n = 0;
-    for (int i = 0; av && i < r->navatars; i++) {
-        const avd_avatar *a = r->avatars[i];
+    for (int i = 0; av && i < avd_room_navatars(r); i++) {
+        const avd_avatar *a = avd_room_avatar(r, i);
         if (!(s->role & AVP_ROLE_LISTENER) && a != s->avatar)
             continue;
         av[(*n)++] = (avp_avatar){.id = a->id, .name = a->name, .speaking = a->speaking,
@@ -275,18 +322,18 @@ static void send_welcome(avd_session *s)
     w->role = s->role;
     w->has_avatar_id = s->avatar != NULL;
     w->avatar_id = s->avatar ? s->avatar->id : 0;
-    w->relay = r->voice_relay;
-    w->room = r->name;
+    w->relay = avd_room_voice_relay(r);
+    w->room = avd_room_name(r);
     w->navatars = nav;
     w->avatars = av;
-    w->library.name = r->res->lib.name;
-    w->library.url = r->library_url;
-    w->library.hash = r->res->library_hash;
-    w->library.fps = r->res->fps;
-    w->library.segments = (uint32_t)r->res->lib.nsegments;
-    w->keywords = r->keywords ? r->keywords->names : NULL;
-    w->nkeywords = r->keywords ? (size_t)r->keywords->n : 0;
-    const char **names = avd_inputs_names(&r->res->ctl, &w->nstyles, &w->ngestures);
+    w->library.name = avd_room_res(r)->lib.name;
+    w->library.url = avd_room_library_url(r);
+    w->library.hash = avd_room_res(r)->library_hash;
+    w->library.fps = avd_room_res(r)->fps;
+    w->library.segments = (uint32_t)avd_room_res(r)->lib.nsegments;
+    w->keywords = avd_room_keywords_get(r) ? avd_room_keywords_get(r)->names : NULL;
+    w->nkeywords = avd_room_keywords_get(r) ? (size_t)avd_room_keywords_get(r)->n : 0;
+    const char **names = avd_inputs_names(&avd_room_res(r)->ctl, &w->nstyles, &w->ngestures);
     w->styles = names;
     w->gestures = names ? names + w->nstyles : NULL;
     avp_error e;
@@ -306,11 +353,11 @@ static int speaker_refused(avd_session *s, avd_room *r, const avp_hello *h)
     const avd_config *cfg = s->host->cfg;
     if (avd_room_find_avatar(r, h->avatar)) {
         avd_session_error(s, AVP_ERR_AVATAR_TAKEN, "avatar '%s' is already speaking in room '%s'",
-                          h->avatar, r->name);
+                          h->avatar, avd_room_name(r));
         return -1;
     }
-    if (r->navatars >= cfg->max_speakers_per_room) {
-        avd_session_error(s, AVP_ERR_ROOM_FULL, "room '%s' has its %d speakers", r->name,
+    if (avd_room_navatars(r) >= cfg->max_speakers_per_room) {
+        avd_session_error(s, AVP_ERR_ROOM_FULL, "room '%s' has its %d speakers", avd_room_name(r),
                           cfg->max_speakers_per_room);
         return -1;
     }
@@ -328,7 +375,7 @@ static int become_speaker(avd_session *s, const avp_hello *h)
     }
     av_error err;
     s->key = s->host->register_key(s->host, s);
-    s->speaker = avd_workers_add(s->host->workers, s->key, r->res, r->keywords, avd_now_us(),
+    s->speaker = avd_workers_add(s->host->workers, s->key, avd_room_res(r), avd_room_keywords_get(r), avd_now_us(),
                                  cfg->look_ahead_ms / 1000.0, &err);
     if (!s->speaker) {
         avd_session_error(s, AVP_ERR_INTERNAL, "cannot start a controller: %s", err.msg);
@@ -367,7 +414,7 @@ static void on_hello(avd_session *s, const avp_hello *h)
     send_welcome(s);
     if (s->avatar)
         avd_room_announce_joined(r, s->avatar, &s->member);
-    avd_info("session %s joined room '%s' as %s%s%s", s->id, r->name, avp_role_name(h->role),
+    avd_info("session %s joined room '%s' as %s%s%s", s->id, avd_room_name(r), avp_role_name(h->role),
              s->avatar ? " " : "", s->avatar ? s->avatar->name : "");
 }
 
@@ -381,8 +428,8 @@ static void inputs_error(void *ud, avp_code code, const char *msg)
 /* The session as the sender of a style or gesture (inputs.h). */
 static avd_inputs_from inputs_from(avd_session *s)
 {
-    return (avd_inputs_from){.ctl = s->room ? &s->room->res->ctl : NULL,
-                             .room = s->room ? s->room->name : "",
+    return (avd_inputs_from){.ctl = s->room ? &avd_room_res(s->room)->ctl : NULL,
+                             .room = s->room ? avd_room_name(s->room) : "",
                              .role = s->role, .workers = s->host->workers,
                              .speaker = s->avatar ? s->speaker : NULL,
                              .error = inputs_error, .ud = s};
@@ -473,9 +520,9 @@ static void on_audio_frame(avd_session *s, const uint8_t *buf, size_t len)
     s->avatar->last_audio_mono_us = mono;
     if (!s->avatar->speaking && !eot)
         broadcast_speaking(s, 1, stamp);
-    if (s->room->voice_relay &&
+    if (avd_room_voice_relay(s->room) &&
         (avd_room_shared(s->room) ||
-         s->room->nlisteners > (s->role & AVP_ROLE_LISTENER ? 1 : 0)))
+         avd_room_nlisteners(s->room) > (s->role & AVP_ROLE_LISTENER ? 1 : 0)))
         relay_audio(s, &a, stamp);
     avd_workers_audio(s->host->workers, s->speaker, a.opus, a.opus_len, stamp, now, duration_us,
                       a.seq, eot);
@@ -592,7 +639,7 @@ static void on_established(avd_session *s, struct lws *wsi)
     s->wsi = wsi;
     s->host = lws_context_user(lws_get_context(wsi)); /* the context's user is the host */
     s->opened_us = s->last_rx_us = avd_mono_us();
-    s->host->opened(s->host, s);
+    snprintf(s->id, sizeof s->id, "s%llu", s->host->opened(s->host, s));
     /* Over the limit: accepted only to be told why, then closed. */
     if (s->host->nsessions > s->host->cfg->max_connections) {
         atomic_fetch_add(&avd_stats.connections_refused, 1);
@@ -641,7 +688,7 @@ static void on_closed(avd_session *s)
         atomic_fetch_sub(&avd_stats.speakers, 1);
     }
     if (s->key)
-        s->host->unregister_key(s->host, s);
+        s->host->unregister_key(s->host, s->key);
     if (r) {
         leave_room(s, r);
         if (s->avatar) {

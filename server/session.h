@@ -24,41 +24,21 @@
 #include "host.h"
 #include "worker.h"
 
-struct avd_session {
-    avd_member member;            /* how its room reaches it (member.h) */
-    struct lws *wsi;
-    struct avd_host *host;       /* the daemon that holds it (host.h) */
-    avd_session *map_next;        /* the server's speaker-key table */
-    int all_index;                /* in the server's list of open sessions */
-    avd_room *room;
-    avp_role role;
-    int hello_done;
-    int counted_listener;         /* counted in avatar_listeners (taken back at close) */
-    int telemetry;
-    char id[24];
-    avp_error_reply reply;        /* what an error sent now answers (while a request is handled) */
-    /* speaking */
-    avd_avatar *avatar;
-    uint32_t key;                 /* worker speaker key, 0 if none */
-    avd_speaker *speaker;
-    uint64_t next_audio_us;       /* server time the next packet continues at */
-    uint64_t opened_us;           /* for the hello timeout (avd_mono_us, as every timeout) */
-    uint64_t last_rx_us;          /* for the idle timeout (avd_mono_us) */
-    int64_t token_expires;        /* Unix seconds; the session ends then (0: no token) */
-    int64_t audio_ahead_us;       /* audio received minus time elapsed (rate limit) */
-    uint64_t audio_clock_us;      /* when audio_ahead_us was last brought up to date (mono) */
-    uint64_t last_rate_error_us;
-    /* receiving */
-    unsigned char *rx;
-    size_t rx_len, rx_cap;
-    int rx_overflow;
-    /* sending */
-    avd_send_queue q;             /* what waits to be written (send_queue.h) */
-    uint64_t writable_asked_us;   /* a WRITEABLE callback is asked for since (avd_mono_us; 0: none) */
-    int close_code;               /* close after the queue drains (0: open) */
-    int close_sent;               /* our close frame is written */
-    char close_reason[120];
-};
+/* avd_session is opaque: its room sees it as a member (member.h), its host
+ * through the calls below. */
+
+/* The size lws allocates per avatar.v1 session (per_session_data_size). */
+size_t avd_session_size(void);
+/* Its room (NULL before its hello and after it closed), its avatar (a
+ * speaker's), its speaker on a worker (NULL: not speaking). */
+avd_room *avd_session_room(const avd_session *s);
+avd_avatar *avd_session_avatar(const avd_session *s);
+avd_speaker *avd_session_speaker(const avd_session *s);
+/* In a room as a listener (what avatar_listeners counts). */
+int avd_session_listening(const avd_session *s);
+/* Where the host keeps it in its list of open sessions. */
+int avd_session_slot(const avd_session *s);
+void avd_session_set_slot(avd_session *s, int slot);
 
 #define AVD_PROTOCOL_RX_CHUNK 4096
 

@@ -89,9 +89,9 @@ static void test_joins(void)
     }
     make(&speaker, 0, 0);
     avd_room_join(room, &speaker.m);
-    CHECK(room->nmembers == NL + 1 && room->nlisteners == NL, "%d members, %d listeners",
-          room->nmembers, room->nlisteners);
-    CHECK(room->ntelemetry == 1, "one asked for telemetry (%d)", room->ntelemetry);
+    CHECK(avd_room_nmembers(room) == NL + 1 && avd_room_nlisteners(room) == NL, "%d members, %d listeners",
+          avd_room_nmembers(room), avd_room_nlisteners(room));
+    CHECK(avd_room_ntelemetry(room) == 1, "one asked for telemetry (%d)", avd_room_ntelemetry(room));
     int per_lane[AVD_LANES] = {0}, dealt_in_turn = 1;
     for (int i = 0; i < NL; i++) {
         per_lane[L[i].m.lane]++;
@@ -131,7 +131,7 @@ static void test_lanes(void)
         avp_event ev = {.avatar = a->id, .segment = (uint32_t)k, .start_time = 100u + (uint64_t)k};
         avd_room_event(room, a, &ev);
     }
-    CHECK(avd_room_pending(room) && room->lanes.n == 3, "three events wait for the lanes");
+    CHECK(avd_room_pending(room) && avd_room_events_waiting(room), "three events wait for the lanes");
     /* an announcement now waits for each listener's lane turn */
     avd_room_broadcast_text(room, "{\"type\":\"speaking\"}", NULL);
     int held = 1;
@@ -146,15 +146,14 @@ static void test_lanes(void)
               L[i].events, L[i].kicks);
         CHECK(L[i].frames == lane2, "its three events as one frame (%d frames)", L[i].frames);
     }
-    CHECK(room->lanes.n == 3, "events stay until every lane has had them (%d)", room->lanes.n);
+    CHECK(avd_room_events_waiting(room), "events stay until every lane has had them");
     avd_room_flush_lanes(room, ((1u << AVD_LANES) - 1) & ~(1u << 2));
     int all = 1;
     for (int i = 0; i < NL; i++)
         all &= L[i].events == 3 && L[i].frames == 1 && L[i].kicks >= 1 && L[i].pending == 0;
     CHECK(all, "after every lane's turn each listener had the three events once, and its "
           "announcement went with them");
-    CHECK(room->lanes.n == 0 && !avd_room_pending(room), "nothing left waiting (%d)",
-          room->lanes.n);
+    CHECK(!avd_room_events_waiting(room) && !avd_room_pending(room), "nothing left waiting");
     CHECK(a->has_state && a->segment == 2 && a->start_us == 102, "the avatar's state is its "
           "latest event");
     /* with nothing on its way, an announcement goes out at once */
@@ -168,18 +167,18 @@ static void test_leaves(void)
     avd_room_leave(room, &L[10].m);
     avd_room_leave(room, &L[NL - 1].m); /* the first in the list (joined last) */
     avd_room_leave(room, &speaker.m);
-    CHECK(room->nmembers == NL - 2 && room->nlisteners == NL - 2, "%d members, %d listeners",
-          room->nmembers, room->nlisteners);
+    CHECK(avd_room_nmembers(room) == NL - 2 && avd_room_nlisteners(room) == NL - 2, "%d members, %d listeners",
+          avd_room_nmembers(room), avd_room_nlisteners(room));
     forget(L, NL);
     int n = avd_room_broadcast(room, "x", 1, 1, 0, NULL);
     CHECK(n == NL - 2 && L[10].queued == 0 && L[NL - 1].queued == 0,
           "members that left hear nothing more (%d sent)", n);
     int listed = 0;
-    for (avd_member *m = room->listeners; m; m = m->lnext)
-        listed++;
-    CHECK(listed == NL - 2, "the listener list holds the rest (%d)", listed);
+    for (int i = 0; i < NL; i++)
+        listed += L[i].queued == 1;
+    CHECK(listed == NL - 2, "every one of the rest was sent it once (%d)", listed);
     avd_room_leave(room, &L[3].m);
-    CHECK(room->ntelemetry == 0, "the telemetry listener left: none asks");
+    CHECK(avd_room_ntelemetry(room) == 0, "the telemetry listener left: none asks");
     /* a new joiner takes the next lane in turn */
     fake late;
     make(&late, 1, 0);
@@ -241,7 +240,8 @@ int main(void)
     for (int i = 0; i < NL; i++)
         if (i != 10 && i != NL - 1 && i != 3)
             avd_room_leave(room, &L[i].m);
-    CHECK(room->nmembers == 0 && !room->members && !room->listeners, "everyone left");
+    CHECK(avd_room_nmembers(room) == 0 && avd_room_nlisteners(room) == 0 &&
+              avd_room_broadcast(room, "x", 1, 1, 0, NULL) == 0, "everyone left");
     avd_room_free(room);
     return av_test_end();
 }

@@ -95,33 +95,33 @@ static avd_resources *resolve(job *j, int i)
 
 static void switch_room(avd_server *srv, avd_room *room, avd_resources *res)
 {
-    avd_resources *old = room->res;
+    avd_resources *old = avd_room_res(room);
     int lib_changed = strcmp(old->library_hash, res->library_hash) != 0;
     if (strcmp(old->library_dir, res->library_dir) != 0 &&
-        avd_http_mounts_set_library(srv->mounts, room->created ? "_default" : room->name,
+        avd_http_mounts_set_library(srv->mounts, avd_room_created(room) ? "_default" : avd_room_name(room),
                                     res->library_dir) != 0)
-        avd_error("reload: room '%s': cannot serve the new library %s", room->name,
+        avd_error("reload: room '%s': cannot serve the new library %s", avd_room_name(room),
                   res->library_dir);
-    room->res = res;
+    avd_room_set_res(room, res);
     int speakers = 0;
-    for (avd_session *m = room->members; m; m = m->next)
-        if (m->speaker) {
-            avd_workers_switch(srv->workers, m->speaker, res);
+    for (int i = 0; i < srv->host.nsessions; i++) /* rare: a walk over all is fine */
+        if (avd_session_room(srv->sessions[i]) == room && avd_session_speaker(srv->sessions[i])) {
+            avd_workers_switch(srv->host.workers, avd_session_speaker(srv->sessions[i]), res);
             speakers++;
         }
     if (lib_changed) {
         /* What the avatars play now is of the old library: the next events say.
          * Events of it still waiting for their lane would follow the new
          * welcome with old segment ids: they go. */
-        for (int i = 0; i < room->navatars; i++)
-            room->avatars[i]->has_state = 0;
+        for (int i = 0; i < avd_room_navatars(room); i++)
+            avd_room_avatar(room, i)->has_state = 0;
         avd_room_drop_pending(room);
-        for (avd_session *m = room->listeners; m; m = m->lnext)
-            if (avd_session_listens(m))
-                avd_session_welcome(m);
+        for (int i = 0; i < srv->host.nsessions; i++)
+            if (avd_session_room(srv->sessions[i]) == room && avd_session_listens(srv->sessions[i]))
+                avd_session_welcome(srv->sessions[i]);
     }
     avd_info("room '%s': now on controller %s (library %s%s); %d speakers switch at their "
-             "next decision", room->name, res->controller_path, res->library_dir,
+             "next decision", avd_room_name(room), res->controller_path, res->library_dir,
              lib_changed ? ", changed: listeners welcomed again" : ", unchanged", speakers);
     avd_resources_put(old);
 }
@@ -129,7 +129,7 @@ static void switch_room(avd_server *srv, avd_room *room, avd_resources *res)
 static avd_room *find_room(avd_server *srv, const char *name)
 {
     for (int i = 0; i < srv->nrooms; i++)
-        if (strcmp(srv->rooms[i]->name, name) == 0)
+        if (strcmp(avd_room_name(srv->rooms[i]), name) == 0)
             return srv->rooms[i];
     return NULL;
 }
@@ -150,27 +150,26 @@ static void apply_room(avd_server *srv, job *j, int i)
             return;
         }
         av_error e = {0};
-        room->keywords = avd_keywords_room_new(rc, room->name, &res->ctl, &e);
-        if (!room->keywords && e.msg[0])
+        avd_room_set_keywords(room, avd_keywords_room_new(rc, avd_room_name(room), &res->ctl, &e));
+        if (!avd_room_keywords_get(room) && e.msg[0])
             avd_error("reload: room '%s': %s (it spots no keywords)", rc->name, e.msg);
         avd_info("room '%s' opened (new in the config)", rc->name);
         return;
     }
-    if (room->retired)
-        avd_info("room '%s' is back in the config: open for joins again", room->name);
-    room->retired = 0;
-    if (room->created) { /* made on a join, now in the config: its own library URL */
+    if (avd_room_retired(room))
+        avd_info("room '%s' is back in the config: open for joins again", avd_room_name(room));
+    avd_room_set_retired(room, 0);
+    if (avd_room_created(room)) { /* made on a join, now in the config: its own library URL */
         char *url = malloc(strlen(rc->name) + 16);
         if (url) {
             sprintf(url, "/library/%s/", rc->name);
-            free(room->library_url);
-            room->library_url = url;
-            avd_http_mounts_set_library(srv->mounts, rc->name, room->res->library_dir);
+            avd_room_set_library_url(room, url);
+            avd_http_mounts_set_library(srv->mounts, rc->name, avd_room_res(room)->library_dir);
         }
-        room->created = 0;
+        avd_room_set_created(room, 0);
     }
-    room->voice_relay = rc->voice_relay;
-    if (room->res == res)
+    avd_room_set_voice_relay(room, rc->voice_relay);
+    if (avd_room_res(room) == res)
         avd_resources_put(res);
     else
         switch_room(srv, room, res);
@@ -188,7 +187,7 @@ static void apply_default(avd_server *srv, job *j)
         avd_error("reload: cannot serve the default room's library");
     if (res && old && res != old) {
         for (int i = 0; i < srv->nrooms; i++)
-            if (srv->rooms[i]->created) {
+            if (avd_room_created(srv->rooms[i])) {
                 res->refs++;
                 switch_room(srv, srv->rooms[i], res);
             }
@@ -201,12 +200,12 @@ static void retire_missing(avd_server *srv, const avd_config *cfg)
 {
     for (int i = 0; i < srv->nrooms; i++) {
         avd_room *r = srv->rooms[i];
-        int keep = r->created ? cfg->create_rooms : avd_config_room(cfg, r->name) != NULL;
-        if (keep || r->retired)
+        int keep = avd_room_created(r) ? cfg->create_rooms : avd_config_room(cfg, avd_room_name(r)) != NULL;
+        if (keep || avd_room_retired(r))
             continue;
-        r->retired = 1;
+        avd_room_set_retired(r, 1);
         avd_info("room '%s' is no longer in the config: no new joins; it closes when its %d "
-                 "members have left", r->name, r->nmembers);
+                 "members have left", avd_room_name(r), avd_room_nmembers(r));
     }
 }
 
@@ -245,7 +244,7 @@ static void keep_restart_settings(const avd_config *was, avd_config *now)
 
 static void apply(avd_server *srv, job *j)
 {
-    keep_restart_settings(srv->cfg, j->cfg);
+    keep_restart_settings(srv->host.cfg, j->cfg);
     for (int i = 0; i < j->n; i++)
         if (j->fresh[i])
             avd_resources_adopt(j->fresh[i]);
@@ -254,13 +253,14 @@ static void apply(avd_server *srv, job *j)
     apply_default(srv, j);
     retire_missing(srv, j->cfg);
     avd_config *old = srv->reloaded_cfg;
-    srv->cfg = srv->reloaded_cfg = j->cfg;
+    srv->host.cfg = srv->reloaded_cfg = j->cfg;
+    srv->adm.cfg = srv->host.cfg;
     j->cfg = NULL;
     if (old) {
         avd_config_free(old);
         free(old);
     }
-    avd_log_set_level(srv->cfg->log_level);
+    avd_log_set_level(srv->host.cfg->log_level);
 }
 
 static void after_work(uv_work_t *req, int status)
@@ -268,7 +268,7 @@ static void after_work(uv_work_t *req, int status)
     job *j = req->data;
     avd_server *srv = j->srv;
     srv->reloading = 0;
-    if (status == 0 && !srv->stopping) {
+    if (status == 0 && !srv->host.stopping) {
         if (j->ok) {
             apply(srv, j);
             atomic_fetch_add(&avd_stats.reloads_ok, 1);
@@ -287,7 +287,7 @@ static void on_sighup(uv_signal_t *h, int signum)
 {
     (void)signum;
     avd_server *srv = h->data;
-    if (srv->stopping)
+    if (srv->host.stopping)
         return;
     if (!srv->read_config) {
         avd_warn("SIGHUP: this server was started without a config reader; nothing to reload");
@@ -317,43 +317,38 @@ static void on_sighup(uv_signal_t *h, int signum)
     }
 }
 
-void avd_reload_init(avd_server *srv)
-{
-    uv_signal_init(&srv->loop, &srv->sighup);
-    srv->sighup.data = srv;
-    uv_signal_start(&srv->sighup, on_sighup, SIGHUP);
-}
-
 static void closed(uv_handle_t *h) { (void)h; }
 
-void avd_reload_stop(avd_server *srv)
+static void stop(avd_server *srv)
 {
     uv_signal_stop(&srv->sighup);
     uv_close((uv_handle_t *)&srv->sighup, closed);
 }
 
-int avd_reload_stale(const avd_room *r, const avd_resources *res)
+void avd_reload_init(avd_server *srv)
 {
-    if (!res || res == r->res || strcmp(res->library_hash, r->res->library_hash) == 0)
-        return 0;
-    atomic_fetch_add(&avd_stats.stale_events, 1);
-    return 1;
+    srv->on_housekeeping = avd_reload_housekeeping;
+    srv->on_stopping = stop;
+    uv_signal_init(&srv->loop, &srv->sighup);
+    srv->sighup.data = srv;
+    uv_signal_start(&srv->sighup, on_sighup, SIGHUP);
 }
+
 
 void avd_reload_housekeeping(avd_server *srv)
 {
     for (int i = 0; i < srv->nrooms; i++) {
         avd_room *r = srv->rooms[i];
-        if (!r->retired || r->nmembers)
+        if (!avd_room_retired(r) || avd_room_nmembers(r))
             continue;
-        avd_info("room '%s' closed (retired and empty)", r->name);
-        if (r->keywords) {
+        avd_info("room '%s' closed (retired and empty)", avd_room_name(r));
+        if (avd_room_keywords_get(r)) {
             avd_room_keywords **k = realloc(srv->old_keywords,
                                             (size_t)(srv->nold_keywords + 1) * sizeof *k);
             if (k) {
                 srv->old_keywords = k;
-                k[srv->nold_keywords++] = r->keywords;
-                r->keywords = NULL;
+                k[srv->nold_keywords++] = avd_room_keywords_get(r);
+                avd_room_set_keywords(r, NULL);
             }
         }
         srv->rooms[i--] = srv->rooms[--srv->nrooms];

@@ -2,8 +2,10 @@
  * its bounded send queue — and the lws protocol callback that drives it.
  *
  * avd_session is the per-session struct lws allocates for the avatar.v1
- * protocol; it is owned by the loop thread. Slow clients: every message to a
- * client goes through its send queue; past `limits.send_queue_bytes` the
+ * protocol; it is owned by the loop thread. Its room reaches it only as a
+ * member (member.h: queue, kick, listens), and it reaches the daemon only
+ * through its host (host.h). Slow clients: every message to a client goes
+ * through its send queue (send_queue.h); past `limits.send_queue_bytes` the
  * queued gesture events are replaced by one snapshot of the room (only the
  * latest event per avatar matters), and a client that stays over the limit
  * for a second is disconnected with close code 4023 (slow_consumer). So a
@@ -18,59 +20,25 @@
 #include "av_proto.h"
 #include "av_proto_msg.h"
 #include "room.h"
+#include "send_queue.h"
+#include "host.h"
 #include "worker.h"
 
-typedef struct avd_out {
-    struct avd_out *next;
-    int binary;
-    int is_events;            /* may be coalesced into a room snapshot, or merged */
-    unsigned nmsgs;           /* text to a batch client: messages held (2+: a JSON array) */
-    size_t len, cap;          /* cap: room for the message (events and batch text get slack) */
-    size_t charged;           /* what it counts in the session's q_bytes (batch text: cap) */
-    uint64_t queued_us;       /* when it was queued, avd_mono_us (merged events: the first) */
-    unsigned char buf[];      /* LWS_PRE bytes of headroom, then the message */
-} avd_out;
+/* avd_session is opaque: its room sees it as a member (member.h), its host
+ * through the calls below. */
 
-struct avd_session {
-    struct lws *wsi;
-    struct avd_server *srv;
-    avd_session *prev, *next;     /* room members */
-    avd_session *lprev, *lnext;   /* room listeners */
-    avd_session *map_next;        /* the server's speaker-key table */
-    int all_index;                /* in the server's list of open sessions */
-    avd_room *room;
-    int lane;                     /* listeners: the room's flush lane (room.h) */
-    avp_role role;
-    int hello_done;
-    int counted_listener;         /* counted in avatar_listeners (taken back at close) */
-    int telemetry;
-    int batch_text;               /* hello.batch: waiting text goes out as one array */
-    char id[24];
-    avp_error_reply reply;        /* what an error sent now answers (while a request is handled) */
-    /* speaking */
-    avd_avatar *avatar;
-    uint32_t key;                 /* worker speaker key, 0 if none */
-    avd_speaker *speaker;
-    uint64_t next_audio_us;       /* server time the next packet continues at */
-    uint64_t opened_us;           /* for the hello timeout (avd_mono_us, as every timeout) */
-    uint64_t last_rx_us;          /* for the idle timeout (avd_mono_us) */
-    int64_t token_expires;        /* Unix seconds; the session ends then (0: no token) */
-    int64_t audio_ahead_us;       /* audio received minus time elapsed (rate limit) */
-    uint64_t audio_clock_us;      /* when audio_ahead_us was last brought up to date (mono) */
-    uint64_t last_rate_error_us;
-    /* receiving */
-    unsigned char *rx;
-    size_t rx_len, rx_cap;
-    int rx_overflow;
-    /* sending */
-    avd_out *q_head, *q_tail;
-    size_t q_bytes;
-    uint64_t over_since_us;
-    uint64_t writable_asked_us;   /* a WRITEABLE callback is asked for since (avd_mono_us; 0: none) */
-    int close_code;               /* close after the queue drains (0: open) */
-    int close_sent;               /* our close frame is written */
-    char close_reason[120];
-};
+/* The size lws allocates per avatar.v1 session (per_session_data_size). */
+size_t avd_session_size(void);
+/* Its room (NULL before its hello and after it closed), its avatar (a
+ * speaker's), its speaker on a worker (NULL: not speaking). */
+avd_room *avd_session_room(const avd_session *s);
+avd_avatar *avd_session_avatar(const avd_session *s);
+avd_speaker *avd_session_speaker(const avd_session *s);
+/* In a room as a listener (what avatar_listeners counts). */
+int avd_session_listening(const avd_session *s);
+/* Where the host keeps it in its list of open sessions. */
+int avd_session_slot(const avd_session *s);
+void avd_session_set_slot(avd_session *s, int slot);
 
 #define AVD_PROTOCOL_RX_CHUNK 4096
 

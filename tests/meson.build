@@ -28,6 +28,7 @@ test_inc = include_directories('.')
 
 # One file per feature; each is its own executable in the 'unit' suite.
 unit_tests = {
+  'harness' : [],
   'bvh' : [],
   'npy' : [],
   'coupling' : [],

@@ -279,13 +279,21 @@ static void test_bad_files(const char *dir)
     expect_failure(path, "0 Hz");
 }
 
-int main(void)
+static const char *dir;
+
+static void setup(void)
 {
     av_rng_seed(&rng, 3);
-    const char *dir = av_test_tmpdir();
-    test_resampler_accuracy();
-    test_resampler_streaming();
-    test_formats(dir);
-    test_bad_files(dir);
-    return av_test_end();
+    dir = av_test_tmpdir();
+}
+
+static void formats(void) { test_formats(dir); }
+static void bad_files(void) { test_bad_files(dir); }
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(test_resampler_accuracy),
+                                         AV_CASE(test_resampler_streaming), AV_CASE(formats),
+                                         AV_CASE(bad_files)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, NULL);
 }

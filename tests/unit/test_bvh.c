@@ -183,11 +183,9 @@ static void test_missing_file(void)
     CHECK_ERR(err.msg, "/nonexistent/x.bvh: cannot open");
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
-    test_parse_odd();
-    test_round_trip();
-    test_errors();
-    test_missing_file();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(test_parse_odd), AV_CASE(test_round_trip),
+                                         AV_CASE(test_errors), AV_CASE(test_missing_file)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

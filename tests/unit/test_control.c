@@ -284,11 +284,9 @@ static void test_dp(void)
     av_library_free(&lib);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
-    test_delta();
-    test_policy_by_hand();
-    test_culling();
-    test_dp();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(test_delta), AV_CASE(test_policy_by_hand),
+                                         AV_CASE(test_culling), AV_CASE(test_dp)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

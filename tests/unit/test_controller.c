@@ -52,12 +52,12 @@ static int make_library(const char *dir, av_library *lib)
     return 0;
 }
 
-int main(void)
+static void controller_build_save_load(void)
 {
     const char *dir = strdup(av_test_tmpdir());
     av_library lib;
     if (make_library(dir, &lib) != 0)
-        return av_test_end();
+        return;
     enum { K = 4 };
     double mu[K * 6], cov[K * 36] = {0}, T[K * K];
     for (int i = 0; i < K; i++) {
@@ -113,7 +113,7 @@ int main(void)
                                  NULL, &err);
     CHECK(rc == 0, "build: %s", err.msg);
     if (rc)
-        return av_test_end();
+        return;
     CHECK(av_controller_save(&ctl, ctlpath, &err) == 0, "save: %s", err.msg);
     av_controller back;
     rc = av_controller_load(&back, ctlpath, &err);
@@ -160,5 +160,10 @@ int main(void)
     av_controller_free(&ctl);
     av_library_free(&lib);
     free((void *)dir);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(controller_build_save_load)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

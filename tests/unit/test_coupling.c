@@ -136,11 +136,9 @@ static void test_measure(void)
     free(w);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
-    test_stats();
-    test_loudness();
-    test_hand_speed();
-    test_measure();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(test_stats), AV_CASE(test_loudness),
+                                         AV_CASE(test_hand_speed), AV_CASE(test_measure)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

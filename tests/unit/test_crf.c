@@ -266,11 +266,10 @@ static void test_lagged_prosody(void)
     planted_free(&P);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
-    test_gradient();
-    test_filter_equals_forward();
-    test_planted();
-    test_lagged_prosody();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(test_gradient),
+                                         AV_CASE(test_filter_equals_forward),
+                                         AV_CASE(test_planted), AV_CASE(test_lagged_prosody)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

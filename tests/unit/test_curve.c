@@ -133,10 +133,9 @@ static void test_ik(void)
           hit, tried, worst);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
-    test_no_overshoot();
-    test_rng();
-    test_ik();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(test_no_overshoot), AV_CASE(test_rng),
+                                         AV_CASE(test_ik)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

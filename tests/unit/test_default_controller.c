@@ -8,13 +8,13 @@
 
 #include <math.h>
 
-int main(void)
+static void default_fits_together(void)
 {
     const char *ctl_path = getenv("AVATAR_FIXTURE_CONTROLLER");
     const char *model_path = getenv("AVATAR_FIXTURE_MODEL");
     if (!ctl_path || !model_path) {
         fprintf(stderr, "FAIL: run through meson (the fixture paths are unset)\n");
-        return 1;
+        exit(1);
     }
     av_controller ctl;
     av_model model;
@@ -22,7 +22,7 @@ int main(void)
     av_error err;
     if (av_controller_load(&ctl, ctl_path, &err) != 0 || av_model_load(&model, model_path, &err) != 0) {
         CHECK(0, "load: %s", err.msg);
-        return av_test_end();
+        return;
     }
     CHECK(av_controller_check_model(&ctl, model_path, &err) == 0, "built for the default model: %s",
           err.msg);
@@ -31,7 +31,7 @@ int main(void)
           err.msg);
     if (av_library_load(&lib, dir, &err) != 0) {
         CHECK(0, "library: %s", err.msg);
-        return av_test_end();
+        return;
     }
     CHECK(lib.nsegments >= 300 && av_library_seconds(&lib) >= 300, "%d segments, %.0f s",
           lib.nsegments, av_library_seconds(&lib));
@@ -42,7 +42,7 @@ int main(void)
     av_gesture *g = av_gesture_new(&model, &ctl, &lib, &go, &err);
     CHECK(g != NULL, "controller starts: %s", err.msg);
     if (!g)
-        return av_test_end();
+        return;
     /* 8 s: syllable-like 150 Hz bursts every 0.25 s, then silence. */
     float pcm[320];
     av_gesture_event ev[256];
@@ -72,5 +72,10 @@ int main(void)
     free(dir);
     av_model_free(&model);
     av_controller_free(&ctl);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(default_fits_together)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

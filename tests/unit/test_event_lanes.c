@@ -123,9 +123,8 @@ static void lanes_out_of_step(void)
     avd_lanes_free(&q);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
-    lanes_out_of_step();
-    random_runs();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(lanes_out_of_step), AV_CASE(random_runs)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

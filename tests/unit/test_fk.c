@@ -177,11 +177,9 @@ static void test_aliases(void)
     }
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
-    test_arm();
-    test_order_and_translation();
-    test_body_frame();
-    test_aliases();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(test_arm), AV_CASE(test_order_and_translation),
+                                         AV_CASE(test_body_frame), AV_CASE(test_aliases)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -355,25 +355,47 @@ static void test_library(const av_gen_set *set, const av_gen_set *again)
         free(before[k]);
 }
 
-int main(void)
+static av_gen_set set, again;
+
+static void setup(void)
 {
-    av_gen_set set, again;
     if (generate(1, AV_GEN_DEFAULT_MINUTES, &set) != 0 ||
         generate(1, AV_GEN_DEFAULT_MINUTES, &again) != 0)
-        return av_test_end();
+        exit(av_test_end());
+}
+
+static void teardown(void)
+{
+    av_gen_set_free(&set);
+    av_gen_set_free(&again);
+}
+
+static void five_minutes(void)
+{
     CHECK(av_gen_seconds(&set) >= 300, "5 minutes generated (%.1f s)", av_gen_seconds(&set));
-    test_looks_human(&set);
-    test_check_rejects(&set);
-    test_index(&set);
-    test_determinism(&set, &again);
-    test_library(&set, &again);
+}
+
+static void looks_human(void) { test_looks_human(&set); }
+static void check_rejects(void) { test_check_rejects(&set); }
+static void index_json(void) { test_index(&set); }
+static void determinism(void) { test_determinism(&set, &again); }
+static void library(void) { test_library(&set, &again); }
+
+static void bad_options(void)
+{
     av_gen_options bad = {1, -1};
     av_gen_set none;
     av_error err;
     CHECK(av_gen_generate("robot", &(av_gen_options){1, 1}, &none, &err) == -1, "unknown preset");
     CHECK_ERR(err.msg, "unknown preset 'robot'");
     CHECK(av_gen_generate("humanoid", &bad, &none, &err) == -1, "negative minutes refused");
-    av_gen_set_free(&set);
-    av_gen_set_free(&again);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(five_minutes), AV_CASE(looks_human),
+                                         AV_CASE(check_rejects), AV_CASE(index_json),
+                                         AV_CASE(determinism), AV_CASE(library),
+                                         AV_CASE(bad_options)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, teardown);
 }

@@ -109,11 +109,19 @@ static void test_library(const av_gen_set *set)
     av_library_free(&lib);
 }
 
-int main(void)
+static av_gen_set a;
+
+static void setup(void)
 {
-    av_gen_set a, b, c;
     if (generate(1, AV_GEN_DEFAULT_MINUTES, &a) != 0)
-        return av_test_end();
+        exit(av_test_end());
+}
+
+static void teardown(void) { av_gen_set_free(&a); }
+
+static void same_seed_same_bytes(void)
+{
+    av_gen_set b;
     if (generate(1, AV_GEN_DEFAULT_MINUTES, &b) == 0) {
         int same = a.nclips == b.nclips;
         for (int i = 0; same && i < a.nclips; i++)
@@ -124,12 +132,24 @@ int main(void)
         free(jb);
         av_gen_set_free(&b);
     }
+}
+
+static void other_seed_other_motion(void)
+{
+    av_gen_set c;
     if (generate(5, 0, &c) == 0) {
         CHECK(!clip_equal(&a.clips[0].bvh, &c.clips[0].bvh), "another seed, other motion");
         av_gen_set_free(&c);
     }
-    test_skeleton_and_motion(&a);
-    test_library(&a);
-    av_gen_set_free(&a);
-    return av_test_end();
+}
+
+static void skeleton_and_motion(void) { test_skeleton_and_motion(&a); }
+static void library(void) { test_library(&a); }
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(same_seed_same_bytes),
+                                         AV_CASE(other_seed_other_motion),
+                                         AV_CASE(skeleton_and_motion), AV_CASE(library)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, teardown);
 }

@@ -45,16 +45,16 @@ static int same_event(const av_gesture_event *a, const av_gesture_event *b)
            a->gesture == b->gesture;
 }
 
-int main(void)
+static void due_only_when_asked(void)
 {
     const char *ctl = getenv("AVATAR_FIXTURE_CONTROLLER"), *model = getenv("AVATAR_FIXTURE_MODEL");
     if (!ctl || !model) {
         fprintf(stderr, "FAIL: run through meson (the fixture paths are unset)\n");
-        return 1;
+        exit(1);
     }
     files f;
     if (load(&f, ctl, model) != 0)
-        return av_test_end();
+        return;
     av_gesture_options go = AV_GESTURE_OPTIONS_DEFAULT;
     go.pitch_from_opus = 0;
     av_error err;
@@ -63,7 +63,7 @@ int main(void)
     lazy.g = av_gesture_new(&f.model, &f.ctl, &f.lib, &go, &err);
     if (!every.g || !lazy.g) {
         CHECK(0, "controllers start: %s", err.msg);
-        return av_test_end();
+        return;
     }
     CHECK(av_gesture_next_due(lazy.g) == -INFINITY, "a new controller is due at once");
     CHECK(av_controller_gesture_count(&f.ctl) > 0, "the fixture controller has gestures");
@@ -120,5 +120,10 @@ int main(void)
     av_gesture_free(every.g);
     av_gesture_free(lazy.g);
     unload(&f);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(due_only_when_asked)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -118,13 +118,19 @@ static void level_invariance(void)
     av_prosody_free(b);
 }
 
-int main(void)
+static files f;
+
+static void setup(void)
 {
-    files f;
     if (load_fixture(&f) != 0)
-        return av_test_end();
-    pause_inside_spurt(&f);
-    level_invariance();
-    unload(&f);
-    return av_test_end();
+        exit(av_test_end());
+}
+
+static void teardown(void) { unload(&f); }
+static void pause_inside_a_spurt(void) { pause_inside_spurt(&f); }
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(pause_inside_a_spurt), AV_CASE(level_invariance)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, teardown);
 }

@@ -7,16 +7,16 @@
  * library is refused and changes nothing. */
 #include "gesture_fixture.h"
 
-int main(void)
+static void switch_at_next_decision(void)
 {
     const char *ctl = getenv("AVATAR_FIXTURE_CONTROLLER"), *model = getenv("AVATAR_FIXTURE_MODEL");
     if (!ctl || !model) {
         fprintf(stderr, "FAIL: run through meson (the fixture paths are unset)\n");
-        return 1;
+        exit(1);
     }
     files a, b;
     if (load(&a, ctl, model) != 0 || load(&b, ctl, model) != 0)
-        return av_test_end();
+        return;
     av_gesture_options go = AV_GESTURE_OPTIONS_DEFAULT;
     go.pitch_from_opus = 0;
     av_error err;
@@ -24,7 +24,7 @@ int main(void)
     av_gesture *moved = av_gesture_new(&a.model, &a.ctl, &a.lib, &go, &err);
     if (!kept || !moved) {
         CHECK(0, "controllers start: %s", err.msg);
-        return av_test_end();
+        return;
     }
     float pcm[320];
     av_gesture_event ek[256], em[256];
@@ -77,5 +77,10 @@ int main(void)
     av_gesture_free(moved);
     unload(&a);
     unload(&b);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(switch_at_next_decision)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

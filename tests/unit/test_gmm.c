@@ -129,9 +129,8 @@ static void test_errors(void)
     CHECK_ERR(err.msg, "infinite");
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
-    test_recovery();
-    test_errors();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(test_recovery), AV_CASE(test_errors)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

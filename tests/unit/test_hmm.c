@@ -182,10 +182,9 @@ static void test_errors(void)
     av_hmm_free(&h);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
-    test_chain_bruteforce();
-    test_recovery();
-    test_errors();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(test_chain_bruteforce), AV_CASE(test_recovery),
+                                         AV_CASE(test_errors)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -96,7 +96,7 @@ static void check_heldout_quality(void)
     qf_take_free(&z[1]);
     }
 
-int main(void)
+static void heldout_states(void)
 {
     const char *bvh = av_test_data("cospeech/beat2_scott_0_1_1.bvh");
     av_library_options opt = {0};
@@ -106,7 +106,7 @@ int main(void)
     av_error err;
     if (av_library_build(&bvh, 1, &opt, NULL, NULL, &lib, &err) != 0) {
         CHECK(0, "library: %s", err.msg);
-        return av_test_end();
+        return;
     }
     av_grid_options go = AV_GRID_OPTIONS_DEFAULT;
     const av_clip *c = &lib.clips[0];
@@ -123,5 +123,10 @@ int main(void)
     free(y);
     av_library_free(&lib);
     check_heldout_quality();
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(heldout_states)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

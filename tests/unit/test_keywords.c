@@ -206,14 +206,11 @@ static void test_errors(void)
     av_keywords_set_free(s);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
-    kws_require_spotter();
-    test_errors();
-    test_goforward();
-    test_two_spurts();
-    test_espeak();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(test_errors), AV_CASE(test_goforward),
+                                         AV_CASE(test_two_spurts), AV_CASE(test_espeak)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, kws_require_spotter, NULL);
 }
 #else
 int main(void)

@@ -105,10 +105,9 @@ static void test_norm(void)
           "quantiles");
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
-    test_circle();
-    test_still();
-    test_norm();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(test_circle), AV_CASE(test_still),
+                                         AV_CASE(test_norm)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

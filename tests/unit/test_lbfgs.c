@@ -104,11 +104,12 @@ static void test_domain(void)
     CHECK_ERR(err.msg, "not finite at the start");
 }
 
-int main(void)
+static void rosenbrock_2(void) { test_rosenbrock(2); }
+static void rosenbrock_20(void) { test_rosenbrock(20); }
+
+int main(int argc, char **argv)
 {
-    test_rosenbrock(2);
-    test_rosenbrock(20);
-    test_quadratic();
-    test_domain();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(rosenbrock_2), AV_CASE(rosenbrock_20),
+                                         AV_CASE(test_quadratic), AV_CASE(test_domain)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

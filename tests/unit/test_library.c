@@ -177,9 +177,8 @@ static void test_errors(void)
     CHECK_ERR(err.msg, "/nonexistent/lib");
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
-    test_build_save_load();
-    test_errors();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(test_build_save_load), AV_CASE(test_errors)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -126,7 +126,7 @@ static void expect_load_error(const char *dir, const char *name, size_t keep, lo
     CHECK_ERR(err.msg, name);
 }
 
-int main(void)
+static void save_load_and_views(void)
 {
     const char *dir = av_test_tmpdir();
     snprintf(model_path, sizeof model_path, "%s/model.avm", dir);
@@ -139,7 +139,7 @@ int main(void)
     int rc = av_model_load(&l, model_path, &err);
     CHECK(rc == 0, "load: %s", err.msg);
     if (rc != 0)
-        return av_test_end();
+        return;
     check_equal(&m, &l);
 
     /* The control layer's view. */
@@ -194,5 +194,10 @@ int main(void)
     av_model_free(&l);
     av_model_free(&m);
     synth_free(&test);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(save_load_and_views)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -327,18 +327,31 @@ static void test_tones_real(const char *bandai, const char *wav)
     fixture_free(f);
 }
 
-int main(void)
+static const char *beat, *bandai;
+
+static void setup(void)
 {
-    const char *beat = strdup(av_test_data("cospeech/beat2_scott_0_1_1.bvh"));
-    const char *bandai = strdup(av_test_data("library/bandai-namco"));
-    test_parse_all(beat, bandai);
-    test_round_trip(beat);
-    test_beat2_phases(beat);
-    test_corpus(beat, bandai);
-    test_generated_coverage(beat);
-    const char *wav = av_test_data("cospeech/beat2_scott_0_1_1.wav");
-    test_tones_real(bandai, wav);
+    beat = strdup(av_test_data("cospeech/beat2_scott_0_1_1.bvh"));
+    bandai = strdup(av_test_data("library/bandai-namco"));
+}
+
+static void teardown(void)
+{
     free((void *)beat);
     free((void *)bandai);
-    return av_test_end();
+}
+
+static void parse_all(void) { test_parse_all(beat, bandai); }
+static void round_trip(void) { test_round_trip(beat); }
+static void beat2_phases(void) { test_beat2_phases(beat); }
+static void corpus(void) { test_corpus(beat, bandai); }
+static void generated_coverage(void) { test_generated_coverage(beat); }
+static void tones_real(void) { test_tones_real(bandai, av_test_data("cospeech/beat2_scott_0_1_1.wav")); }
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(parse_all), AV_CASE(round_trip),
+                                         AV_CASE(beat2_phases), AV_CASE(corpus),
+                                         AV_CASE(generated_coverage), AV_CASE(tones_real)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, teardown);
 }

@@ -15,7 +15,7 @@ static void traj_alloc(av_traj *t, int n, double dt)
     t->pos = calloc((size_t)n * 6, sizeof *t->pos);
 }
 
-int main(void)
+static void motion_stats(void)
 {
     av_traj t;
     traj_alloc(&t, 301, 0.01);
@@ -64,5 +64,10 @@ int main(void)
     CHECK(fabs(shifted - exp(-0.5)) < 1e-9, "0.1 s off with sigma 0.1: exp(-1/2), got %g", shifted);
     free(beats);
     free(t.pos);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(motion_stats)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -181,13 +181,22 @@ static void test_malformed(const double *take)
     CHECK_ERR(err.msg, "/nonexistent/x.npy");
 }
 
-int main(void)
+static double *take;
+static const char *dir;
+
+static void setup(void)
 {
-    double *take = make_take();
-    const char *dir = av_test_tmpdir();
-    test_convert(take);
-    test_files(take, dir);
-    test_malformed(take);
-    free(take);
-    return av_test_end();
+    take = make_take();
+    dir = av_test_tmpdir();
+}
+
+static void teardown(void) { free(take); }
+static void convert(void) { test_convert(take); }
+static void files(void) { test_files(take, dir); }
+static void malformed(void) { test_malformed(take); }
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(convert), AV_CASE(files), AV_CASE(malformed)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, teardown);
 }

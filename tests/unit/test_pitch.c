@@ -192,13 +192,12 @@ static void test_bad_options(void)
     CHECK_ERR(err.msg, "100000 Hz");
 }
 
-int main(void)
+static void setup(void) { av_rng_seed(&rng, 2); }
+
+int main(int argc, char **argv)
 {
-    av_rng_seed(&rng, 2);
-    test_synthetic();
-    test_fine_accuracy();
-    test_unvoiced();
-    test_other_rates();
-    test_bad_options();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(test_synthetic), AV_CASE(test_fine_accuracy),
+                                         AV_CASE(test_unvoiced), AV_CASE(test_other_rates),
+                                         AV_CASE(test_bad_options)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, NULL);
 }

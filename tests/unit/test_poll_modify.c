@@ -144,17 +144,23 @@ static void test_narrow_in_batch(uv_loop_t *loop)
     uv_run(loop, UV_RUN_DEFAULT);
 }
 
-int main(void)
+static uv_loop_t loop;
+static int expect_on;
+
+static void setup(void)
 {
-    uv_loop_t loop;
     CHECK(uv_loop_init(&loop) == 0, "uv_loop_init");
     const char *env = getenv("AVATAR_POLL_MODIFY");
-    int expect_on = !(env && strcmp(env, "0") == 0);
+    expect_on = !(env && strcmp(env, "0") == 0);
     CHECK(avd_poll_modify_enabled() == expect_on, "AVATAR_POLL_MODIFY=%s: in-place changes %s", env ? env : "(unset)", expect_on ? "on" : "off");
-    test_toggle(&loop);
-    test_narrow_in_batch(&loop);
+}
+
+/* The counts are the whole run's: checked when every case ran. */
+static void teardown(void)
+{
     avd_poll_modify_stats st = avd_poll_modify_get_stats();
-    if (expect_on) {
+    if (!av_test_ran_all()) {
+    } else if (expect_on) {
         CHECK(st.modified >= 1000, "every change of a registered handle in place (%lu)", st.modified);
         CHECK(st.passed <= 8, "only first starts and restarts go to libuv (%lu)", st.passed);
         CHECK(st.unchanged == 0, "no change asked for twice here (%lu)", st.unchanged);
@@ -164,5 +170,13 @@ int main(void)
     CHECK(uv_loop_close(&loop) == 0, "the loop closes: no handle left behind");
     printf("poll_modify (%s): %lu in place, %lu to libuv\n", expect_on ? "on" : "off",
            st.modified, st.passed);
-    return av_test_end();
+}
+
+static void toggle(void) { test_toggle(&loop); }
+static void narrow_in_batch(void) { test_narrow_in_batch(&loop); }
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(toggle), AV_CASE(narrow_in_batch)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, teardown);
 }

@@ -317,12 +317,12 @@ static void test_misuse(void)
     av_prosody_free(p);
 }
 
-int main(void)
+static void setup(void) { av_rng_seed(&rng, 1); }
+
+int main(int argc, char **argv)
 {
-    av_rng_seed(&rng, 1);
-    test_syllables_and_chunking();
-    test_opus_path();
-    test_silence_clicks_bursts();
-    test_misuse();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(test_syllables_and_chunking),
+                                         AV_CASE(test_opus_path),
+                                         AV_CASE(test_silence_clicks_bursts), AV_CASE(test_misuse)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, NULL);
 }

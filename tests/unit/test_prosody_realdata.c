@@ -77,36 +77,53 @@ static void test_chunking(const float *pcm, size_t n, const pe_run *chunked)
     pe_run_free(&a);
 }
 
-int main(void)
+/* Opus's pitch against our tracker's on one corpus: at least 90 % agree. */
+static void check_agreement(const char *corpus, long both, long agree)
 {
-    long both[2] = {0}, agree[2] = {0};
+    double share = both ? (double)agree / both : 0;
+    printf("Opus pitch vs our tracker, %s: %ld hops voiced in both, %.1f %% within 10 %%\n",
+           corpus, both, 100 * share);
+    CHECK(share >= 0.90, "%s: pitch agreement %.3f < 0.90", corpus, share);
+}
+
+static void beat2_take(void)
+{
+    long both = 0, agree = 0;
     pe_run r[2];
     float *pcm = NULL;
     size_t n;
     if (run_both("cospeech/beat2_scott_0_1_1.wav", r, &pcm, &n) == 0) {
         test_syllables_vs_vowels(r);
         test_chunking(pcm, n, &r[0]);
-        pe_pitch_agreement(&r[0], &r[1], &both[0], &agree[0]);
+        pe_pitch_agreement(&r[0], &r[1], &both, &agree);
     }
     free(pcm);
     pe_run_free(&r[0]);
     pe_run_free(&r[1]);
+    check_agreement("BEAT2 take", both, agree);
+}
+
+static void ami_subset(void)
+{
+    long both = 0, agree = 0;
+    pe_run r[2];
+    float *pcm = NULL;
+    size_t n;
     for (int i = 0; i < (int)(sizeof AMI_SUBSET / sizeof *AMI_SUBSET); i++) {
         char rel[64];
         snprintf(rel, sizeof rel, "speech/ami/%s.wav", AMI_SUBSET[i]);
         pcm = NULL;
         if (run_both(rel, r, &pcm, &n) == 0)
-            pe_pitch_agreement(&r[0], &r[1], &both[1], &agree[1]);
+            pe_pitch_agreement(&r[0], &r[1], &both, &agree);
         free(pcm);
         pe_run_free(&r[0]);
         pe_run_free(&r[1]);
     }
-    const char *corpus[2] = {"BEAT2 take", "AMI dev00, trn09"};
-    for (int c = 0; c < 2; c++) {
-        double share = both[c] ? (double)agree[c] / both[c] : 0;
-        printf("Opus pitch vs our tracker, %s: %ld hops voiced in both, %.1f %% within 10 %%\n",
-               corpus[c], both[c], 100 * share);
-        CHECK(share >= 0.90, "%s: pitch agreement %.3f < 0.90", corpus[c], share);
-    }
-    return av_test_end();
+    check_agreement("AMI dev00, trn09", both, agree);
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(beat2_take), AV_CASE(ami_subset)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -9,14 +9,14 @@
 #include "prosody_eval.h"
 #include "speech_fixture.h"
 
-int main(void)
+static void prosody_of_real_speech(void)
 {
     float *pcm = NULL;
     size_t n = 0;
     av_error err;
     if (av_audio_read_all(speech_wav(), PE_RATE, &pcm, &n, NULL, &err) != 0) {
         CHECK(0, "%s", err.msg);
-        return av_test_end();
+        return;
     }
     av_opus_stream s;
     av_opus_options oo = AV_OPUS_OPTIONS_DEFAULT;
@@ -30,7 +30,7 @@ int main(void)
         rc = pe_run_pcm(pcm, n, n, &whole, &err);
     if (rc != 0) {
         CHECK(0, "%s", err.msg);
-        return av_test_end();
+        return;
     }
     double seconds = (double)n / PE_RATE;
     CHECK(labs(r[0].nhops - r[1].nhops) <= 2, "hops: %ld pcm vs %ld opus", r[0].nhops,
@@ -63,5 +63,10 @@ int main(void)
     pe_run_free(&whole);
     av_opus_stream_free(&s);
     free(pcm);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(prosody_of_real_speech)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -775,17 +775,13 @@ static void test_batch_append(void)
     avp_msgs_free(m, n);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
-    run_vectors();
-    test_opus_toc();
-    test_events_append();
-    test_batch_append();
-    test_truncation_and_garbage();
-    test_json_truncation();
-    test_builders();
-    test_codes();
-    test_token_properties();
-    test_labels();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(run_vectors), AV_CASE(test_opus_toc),
+                                         AV_CASE(test_events_append), AV_CASE(test_batch_append),
+                                         AV_CASE(test_truncation_and_garbage),
+                                         AV_CASE(test_json_truncation), AV_CASE(test_builders),
+                                         AV_CASE(test_codes), AV_CASE(test_token_properties),
+                                         AV_CASE(test_labels)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

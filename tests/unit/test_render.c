@@ -156,9 +156,8 @@ static void test_render(void)
     av_gen_set_free(&set);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
-    test_png();
-    test_render();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(test_png), AV_CASE(test_render)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

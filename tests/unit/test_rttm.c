@@ -117,12 +117,11 @@ static void real_file(void)
           "a file id with no rows is refused, naming it: %s", err.msg);
 }
 
-int main(void)
+static void setup(void) { snprintf(path, sizeof path, "%s/t.rttm", av_test_tmpdir()); }
+
+int main(int argc, char **argv)
 {
-    snprintf(path, sizeof path, "%s/t.rttm", av_test_tmpdir());
-    written_file();
-    malformed();
-    file_ids();
-    real_file();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(written_file), AV_CASE(malformed),
+                                         AV_CASE(file_ids), AV_CASE(real_file)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, NULL);
 }

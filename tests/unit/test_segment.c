@@ -82,10 +82,9 @@ static void test_interruptions(void)
               "inside a short phase: %d", r[k]);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
-    test_phases();
-    test_degenerate();
-    test_interruptions();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(test_phases), AV_CASE(test_degenerate),
+                                         AV_CASE(test_interruptions)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -277,34 +277,50 @@ static void test_toy_tone(fixture *f)
     av_controller_free(&b);
 }
 
-int main(void)
+static fixture f;
+
+static void setup(void)
 {
     const char *ctl_path = getenv("AVATAR_FIXTURE_CONTROLLER");
     const char *model_path = getenv("AVATAR_FIXTURE_MODEL");
     if (!ctl_path || !model_path) {
         fprintf(stderr, "FAIL: run through meson (the fixture paths are unset)\n");
-        return 1;
+        exit(1);
     }
-    fixture f;
     av_error err;
     if (av_controller_load(&f.ctl, ctl_path, &err) != 0 ||
         av_model_load(&f.model, model_path, &err) != 0) {
         CHECK(0, "load: %s", err.msg);
-        return av_test_end();
+        exit(av_test_end());
     }
     f.libdir = av_controller_library_dir(&f.ctl, ctl_path);
     if (av_library_load(&f.lib, f.libdir, &err) != 0) {
         CHECK(0, "library: %s", err.msg);
-        return av_test_end();
+        exit(av_test_end());
     }
-    CHECK(av_controller_tone_count(&f.ctl) >= 3, "the default controller has tones (%d)",
-          av_controller_tone_count(&f.ctl));
-    test_labels(&f);
-    test_file(&f);
-    test_toy_tone(&f);
+}
+
+static void teardown(void)
+{
     av_library_free(&f.lib);
     av_model_free(&f.model);
     av_controller_free(&f.ctl);
     free(f.libdir);
-    return av_test_end();
+}
+
+static void has_tones(void)
+{
+    CHECK(av_controller_tone_count(&f.ctl) >= 3, "the default controller has tones (%d)",
+          av_controller_tone_count(&f.ctl));
+}
+
+static void labels(void) { test_labels(&f); }
+static void file(void) { test_file(&f); }
+static void toy_tone(void) { test_toy_tone(&f); }
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(has_tones), AV_CASE(labels), AV_CASE(file),
+                                         AV_CASE(toy_tone)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, teardown);
 }

@@ -42,13 +42,13 @@ static void check_cover(const char *what, const av_library *lib, const av_play *
           n ? p[n - 1].end_step : -1);
 }
 
-int main(void)
+static void synth(void)
 {
     const char *ctl_path = getenv("AVATAR_FIXTURE_CONTROLLER");
     const char *model_path = getenv("AVATAR_FIXTURE_MODEL");
     if (!ctl_path || !model_path) {
         fprintf(stderr, "FAIL: run through meson (the fixture paths are unset)\n");
-        return 1;
+        exit(1);
     }
     const char *wav = speech_wav();
     av_model m;
@@ -56,12 +56,12 @@ int main(void)
     av_library lib;
     if (av_model_load(&m, model_path, &err) != 0 || av_controller_load(&ctl, ctl_path, &err) != 0) {
         CHECK(0, "set-up: %s", err.msg);
-        return av_test_end();
+        return;
     }
     char *libdir = av_controller_library_dir(&ctl, ctl_path);
     if (av_library_load(&lib, libdir, &err) != 0) {
         CHECK(0, "library %s: %s", libdir, err.msg);
-        return av_test_end();
+        return;
     }
     float *pcm;
     size_t n;
@@ -69,7 +69,7 @@ int main(void)
     /* 12 s of speech the model never saw. */
     if (av_audio_read_all(wav, 16000, &pcm, &n, &rate, &err) != 0) {
         CHECK(0, "%s", err.msg);
-        return av_test_end();
+        return;
     }
     n = n < (size_t)rate * 12 ? n : (size_t)rate * 12;
     int steps = av_grid_steps((double)n / rate, m.grid.dt);
@@ -102,5 +102,10 @@ int main(void)
     av_model_free(&m);
     av_library_free(&lib);
     free(libdir);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(synth)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -192,11 +192,14 @@ static void test_vowels(void)
         CHECK(!av_arpabet_is_vowel(others[i]), "%s is not a vowel", others[i] ? others[i] : "NULL");
 }
 
-int main(void)
+static const char *dir;
+
+static void setup(void) { dir = av_test_tmpdir(); }
+static void formats(void) { test_formats(dir); }
+static void errors(void) { test_errors(dir); }
+
+int main(int argc, char **argv)
 {
-    const char *dir = av_test_tmpdir();
-    test_formats(dir);
-    test_errors(dir);
-    test_vowels();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(formats), AV_CASE(errors), AV_CASE(test_vowels)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, NULL);
 }

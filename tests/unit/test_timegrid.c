@@ -80,9 +80,8 @@ static void test_kinematics(void)
     av_grid_free(&grid);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
-    test_prosody();
-    test_kinematics();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(test_prosody), AV_CASE(test_kinematics)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

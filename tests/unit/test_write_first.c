@@ -295,21 +295,21 @@ static void test_stop_hands_over(uv_loop_t *loop, int on)
     close_probe(loop, &p);
 }
 
-int main(void)
+static uv_loop_t loop, other;
+static int on;
+
+static void setup(void)
 {
-    uv_loop_t loop, other;
     CHECK(uv_loop_init(&loop) == 0 && uv_loop_init(&other) == 0, "uv_loop_init");
     const char *env = getenv("AVATAR_WRITE_FIRST");
-    int on = !(env && strcmp(env, "0") == 0) && avd_poll_modify_enabled();
+    on = !(env && strcmp(env, "0") == 0) && avd_poll_modify_enabled();
     CHECK(avd_write_first_start(&loop) == (on ? 0 : -1), "AVATAR_WRITE_FIRST=%s: %s",
           env ? env : "(unset)", on ? "on" : "off");
     CHECK(avd_write_first_start(&other) == -1, "one loop at a time");
-    test_answered(&loop, on);
-    test_full_socket(&loop, on);
-    test_void_requests(&loop, on);
-    test_left_on(&loop);
-    test_closed_in_callbacks(&loop);
-    test_stop_hands_over(&loop, on);
+}
+
+static void teardown(void)
+{
     avd_write_first_stats st = avd_write_first_get_stats();
     avd_write_first_stop();
     uv_run(&loop, UV_RUN_DEFAULT);
@@ -317,5 +317,19 @@ int main(void)
           "the loops close: no handle left behind");
     printf("write_first (%s): %lu presumed, %lu writable at once, %lu to epoll, %lu void\n",
            on ? "on" : "off", st.presumed, st.writable, st.not_writable, st.forgotten);
-    return av_test_end();
+}
+
+static void answered(void) { test_answered(&loop, on); }
+static void full_socket(void) { test_full_socket(&loop, on); }
+static void void_requests(void) { test_void_requests(&loop, on); }
+static void left_on(void) { test_left_on(&loop); }
+static void closed_in_callbacks(void) { test_closed_in_callbacks(&loop); }
+static void stop_hands_over(void) { test_stop_hands_over(&loop, on); }
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(answered), AV_CASE(full_socket),
+                                         AV_CASE(void_requests), AV_CASE(left_on),
+                                         AV_CASE(closed_in_callbacks), AV_CASE(stop_hands_over)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, teardown);
 }

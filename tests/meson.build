@@ -109,38 +109,41 @@ test('semantic', executable('test_semantic',
 
 
 # Integration: the built binaries, run as a user would.
-integration_tests = {
-  'cli_library' : [jansson_dep, m_dep],
-  'cli_model' : [jansson_dep, sndfile_dep, m_dep, libavatar_dep],
-  'model_realdata' : [jansson_dep, m_dep],
-  'daemon_http' : [],
-  'daemon_ws' : [libavatar_dep, avproto_dep, lws_dep, opus_dep, jansson_dep, m_dep],
-  'daemon_reload' : [libavatar_dep, avproto_dep, lws_dep, opus_dep, jansson_dep, m_dep],
-  'daemon_auth' : [avproto_dep, lws_dep],
-  'daemon_limits' : [avproto_dep, lws_dep],
-  'daemon_control_frames' : [],
-  'daemon_idle' : [],
-  'daemon_tls' : [avproto_dep, lws_dep], # ws_client.h speaks the codec
-  'atomic_writes' : [libavatar_dep, sndfile_dep],
-  'cli_generate' : [jansson_dep],
-  'loadtest' : [jansson_dep, m_dep],
-  'loadtest_refused' : [jansson_dep],
-  'daemon_admission' : [],
-  'daemon_gauges' : [avproto_dep, lws_dep],
-  'daemon_clock_step' : [avproto_dep, lws_dep],
-  'daemon_conformance' : [avproto_dep, lws_dep],
-  'cluster' : [libavatar_dep, avproto_dep, lws_dep, opus_dep, jansson_dep],
-  'daemon_keywords' : [libavatar_dep, avproto_dep, lws_dep, jansson_dep, m_dep],
-  'daemon_inputs' : [libavatar_dep, avproto_dep, lws_dep, jansson_dep, m_dep],
-  'cli_keywords' : [jansson_dep],
-}
+# Every one links the same set: daemon_fixture.h (config builder, hello,
+# speech) needs libavatar, the codec, libwebsockets and Opus.
+integration_deps = [libavatar_dep, avproto_dep, lws_dep, opus_dep, sndfile_dep, jansson_dep, m_dep]
+integration_tests = [
+  'cli_library',
+  'cli_model',
+  'model_realdata',
+  'daemon_http',
+  'daemon_ws',
+  'daemon_reload',
+  'daemon_auth',
+  'daemon_limits',
+  'daemon_control_frames',
+  'daemon_idle',
+  'daemon_tls',
+  'atomic_writes',
+  'cli_generate',
+  'loadtest',
+  'loadtest_refused',
+  'daemon_admission',
+  'daemon_gauges',
+  'daemon_clock_step',
+  'daemon_conformance',
+  'cluster',
+  'daemon_keywords',
+  'daemon_inputs',
+  'cli_keywords',
+]
 # An LD_PRELOAD library that steps a process's wall clock (test_daemon_clock_step).
 clock_step_lib = shared_module('clock_step', 'integration' / 'clock_step.c', name_prefix : '')
 test_env.set('AVATAR_CLOCK_STEP_LIB', clock_step_lib.full_path())
-foreach name, extra_deps : integration_tests
+foreach name : integration_tests
   exe = executable('test_' + name, 'integration' / 'test_' + name + '.c',
     include_directories : [test_inc, config_inc],
-    dependencies : extra_deps)
+    dependencies : integration_deps)
   # One at a time: they time real daemons, and a neighbour's CPU burst would
   # make their timing checks flaky on a 2-core machine.
   test(name, exe, suite : 'integration', env : test_env, timeout : 300,

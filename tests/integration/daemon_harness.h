@@ -119,24 +119,6 @@ static inline int daemon_start(daemon_proc *d, const char *const *extra)
     return d->port > 0 ? 0 : -1;
 }
 
-/* Starts a daemon on a free port with one room, lobby, on the fixture
- * controller and model; `extra` is more top-level config JSON members (""
- * or e.g. "\"workers\": 2, "). The config is written to the test's tmpdir
- * as name.json. */
-static inline int daemon_start_lobby(daemon_proc *d, const char *name, const char *extra)
-{
-    char cfg[4200], text[8192];
-    snprintf(cfg, sizeof cfg, "%s/%s.json", av_test_tmpdir(), name);
-    snprintf(text, sizeof text,
-             "{%s\"port\": 0, \"rooms\": {\"lobby\": {\"controller\": \"%s\", "
-             "\"model\": \"%s\"}}}",
-             extra, daemon_fixture("AVATAR_FIXTURE_CONTROLLER"),
-             daemon_fixture("AVATAR_FIXTURE_MODEL"));
-    av_test_write(cfg, text);
-    const char *args[] = {"--config", cfg, NULL};
-    return daemon_start(d, args);
-}
-
 /* SIGTERM and wait; returns the exit status, and the seconds it took. */
 static inline int daemon_stop(daemon_proc *d, double *seconds)
 {

@@ -92,7 +92,7 @@ static double wav_seconds(const char *path)
     return (double)info.frames / info.samplerate;
 }
 
-int main(void)
+static void files_written_atomically(void)
 {
     const char *wav = speech_wav();
     const char *dir = av_test_tmpdir();
@@ -105,7 +105,7 @@ int main(void)
              "--normalise-from %s -o %s 2>&1", cli_bin(), model, lib);
     if (av_test_run(cmd, out, sizeof out) != 0) {
         CHECK(0, "generate: %s", out);
-        return av_test_end();
+        return;
     }
     snprintf(cmd, sizeof cmd, "exec %s controller build -o %s --model %s --library %s 2>/dev/null",
              cli_bin(), ctl, model, lib);
@@ -140,7 +140,7 @@ int main(void)
     snprintf(src, sizeof src, "%s/src", lib);
     if (write_take(src, wav_seconds(wav), bvhc) != 0) {
         CHECK(0, "a take from the generated clips");
-        return av_test_end();
+        return;
     }
     char m2[4200];
     snprintf(m2, sizeof m2, "%s/m.avm", dir);
@@ -161,5 +161,10 @@ int main(void)
     }
     CHECK(absent_or_valid == 6, "killed trainings leave no model or a valid one (%d of 6)",
           absent_or_valid);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(files_written_atomically)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

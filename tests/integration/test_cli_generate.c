@@ -9,7 +9,7 @@
 
 static char bin[4096];
 
-int main(void)
+static void generate_presets(void)
 {
     const char *b = getenv("AVATAR_BIN");
     snprintf(bin, sizeof bin, "%s/avatar", b ? b : "build/server");
@@ -69,5 +69,10 @@ int main(void)
           "frame past the end: %s", out);
     snprintf(cmd, sizeof cmd, "%s render --frame 1 --frames 0:3 -o %s x.bvh 2>&1", bin, png);
     CHECK(av_test_run(cmd, out, sizeof out) == 2, "--frame and --frames together: %s", out);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(generate_presets)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

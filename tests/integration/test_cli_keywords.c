@@ -29,7 +29,7 @@ static const json_t *find(const json_t *list, const char *word)
 
 static double num(const json_t *o, const char *k) { return json_number_value(json_object_get(o, k)); }
 
-int main(void)
+static void keywords_command(void)
 {
     kws_require_spotter();
     char wav[4200];
@@ -72,5 +72,10 @@ int main(void)
     snprintf(cmd, sizeof cmd, "'%s' keywords '%s' 2>&1", cli_bin(), wav);
     CHECK(av_test_run(cmd, out, sizeof out) == 2, "no --words is a usage error");
     CHECK_ERR(out, "--words is required");
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(keywords_command)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

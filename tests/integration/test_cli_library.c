@@ -127,7 +127,7 @@ static void progress_only_on_tty(const char *bin, const char *dir)
     }
 }
 
-int main(void)
+static void library_commands(void)
 {
     const char *bin = cli_bin();
     const char *dir = av_test_tmpdir();
@@ -189,5 +189,10 @@ int main(void)
              bin, lib);
     CHECK(av_test_run(cmd, out, sizeof out) == 1 && strstr(out, "library.avl") && strstr(out, "truncated"),
           "truncated library: %s", out);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(library_commands)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -186,7 +186,7 @@ static void expect_fail(int want, const char *fragment, const char *what)
           want, fragment, rc, out);
 }
 
-int main(void)
+static void model_commands(void)
 {
     const char *bin = cli_bin(), *dir = av_test_tmpdir();
     char bvh[4200], wav[4200], model[4200], shortwav[4200], man[4200];
@@ -277,7 +277,12 @@ int main(void)
     snprintf(cmd, sizeof cmd, "truncate -s 200 %s && %s model eval %s 2>&1", model, bin, model);
     expect_fail(1, "m.avm", "eval on a truncated model");
     check_npy(bin, dir, bvh, wav);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(model_commands)};
+    return AV_TEST_RUN(argc, argv, cases);
 }
 
 /* ==== ZEGGS .npy ==== */

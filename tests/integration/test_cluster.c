@@ -11,7 +11,7 @@
  * Skips (77) without redis-server, and fails so under CI=true. */
 #include "av_test.h"
 #include "speech_fixture.h"
-#include "daemon_harness.h"
+#include "daemon_fixture.h"
 #include "ws_client.h"
 #include "gesture_events.h"
 
@@ -125,19 +125,14 @@ static void need_redis_server(void)
 
 static int start_node(daemon_proc *d, const char *name)
 {
-    char path[4300], text[8192];
-    snprintf(path, sizeof path, "%s/%s.json", dir, name);
-    snprintf(text, sizeof text,
-             "{\"port\": 0, \"workers\": 1, \"look_ahead_ms\": 150,"
-             " \"limits\": {\"max_speakers_per_room\": %d},"
-             " \"rooms\": {\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"}},"
-             " \"cluster\": {\"enabled\": true, \"redis\": \"redis://127.0.0.1:%d\","
-             " \"node\": \"%s\", \"presence_ttl_s\": %d}}",
-             MAX_SPEAKERS, daemon_fixture("AVATAR_FIXTURE_CONTROLLER"),
-             daemon_fixture("AVATAR_FIXTURE_MODEL"), redis_port, name, PRESENCE_TTL_S);
-    av_test_write(path, text);
-    const char *args[] = {"--config", path, NULL};
-    return daemon_start(d, args);
+    fx_config c;
+    fx_config_begin(&c);
+    fx_config_add(&c, "\"workers\": 1, \"look_ahead_ms\": 150");
+    fx_config_add(&c, "\"limits\": {\"max_speakers_per_room\": %d}", MAX_SPEAKERS);
+    fx_config_add(&c, "\"cluster\": {\"enabled\": true, \"redis\": \"redis://127.0.0.1:%d\","
+                  " \"node\": \"%s\", \"presence_ttl_s\": %d}", redis_port, name, PRESENCE_TTL_S);
+    fx_config_room(&c, "lobby", NULL);
+    return fx_daemon_start(d, &c, name);
 }
 
 /* Waits until the node's /metrics says both Redis connections are up (or down). */
@@ -158,13 +153,7 @@ static void connect_to(wsc_client *c, const daemon_proc *d, const char *role, co
 {
     world.port = d->port;
     wsc_connect(&world, c, NULL);
-    char msg[256];
-    if (avatar)
-        snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"%s\","
-                 "\"avatar\":\"%s\"}", role, avatar);
-    else
-        snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"%s\"}", role);
-    wsc_send_text(c, msg);
+    fx_hello(c, "lobby", role, avatar, NULL);
 }
 
 typedef struct want { wsc_client *c; const char *needle; int from; } want;
@@ -203,21 +192,6 @@ static json_t *welcome_avatar(json_t *w, uint32_t id)
 
 /* Real speech, Opus-encoded like a voice client (24 kb/s, 20 ms). */
 static av_opus_stream speech;
-
-static void load_speech(void)
-{
-    float *pcm;
-    size_t n;
-    int rate;
-    av_error err;
-    av_opus_options o = AV_OPUS_OPTIONS_DEFAULT;
-    if (av_audio_read_all(speech_wav(), 16000, &pcm, &n, &rate, &err) != 0 ||
-        av_opus_encode(pcm, n, &o, &speech, &err) != 0) {
-        fprintf(stderr, "%s\n", err.msg);
-        exit(1);
-    }
-    free(pcm);
-}
 
 /* Each speaker sends `count` packets from packet `first` (its own part of
  * the speech) at real-time pace. */
@@ -527,23 +501,25 @@ static void test_cluster_config(void)
     CHECK(daemon_stop(&d, NULL) == 0, "and the daemon stops cleanly");
 }
 
-int main(void)
+static void setup(void)
 {
     setvbuf(stdout, NULL, _IONBF, 0);
     need_redis_server();
-    load_speech();
+    fx_load_speech(&speech, 0);
     dir = av_test_tmpdir();
-    test_cluster_config();
+}
+
+static void teardown(void) { av_opus_stream_free(&speech); }
+
+/* Redis and two nodes a, b on it, for the cluster's own checks. */
+static void two_nodes(void)
+{
     redis_port = free_port();
     atexit(cleanup_at_exit);
-    if (start_redis() != 0) {
-        CHECK(0, "redis-server starts on port %d", redis_port);
-        return av_test_end();
-    }
+    REQUIRE(start_redis() == 0, "redis-server starts on port %d", redis_port);
     if (start_node(&node_a, "a") != 0 || start_node(&node_b, "b") != 0) {
-        CHECK(0, "both nodes start");
         kill_redis();
-        return av_test_end();
+        REQUIRE(0, "both nodes start");
     }
     wsc_world_init(&world, node_a.port);
     CHECK(wait_connected(&node_a, 1, 5) && wait_connected(&node_b, 1, 5),
@@ -552,6 +528,10 @@ int main(void)
     CHECK(daemon_stop(&node_b, NULL) == 0, "node b stops cleanly");
     wsc_world_free(&world);
     kill_redis();
-    av_opus_stream_free(&speech);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(test_cluster_config), AV_CASE(two_nodes)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, teardown);
 }

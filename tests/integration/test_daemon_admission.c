@@ -10,7 +10,7 @@
  *   - each refusal is logged at info with its reason, at most a line a
  *     second per reason (12 refusals in a burst: not 12 lines). */
 #include "av_test.h"
-#include "daemon_harness.h"
+#include "daemon_fixture.h"
 
 #include <fcntl.h>
 
@@ -101,14 +101,11 @@ static void rate(int port, int limit)
           limit, ok, limited);
 }
 
-int main(void)
+static void refusals_by_reason(void)
 {
     daemon_proc d;
-    if (daemon_start_lobby(&d, "admission", "\"limits\": {\"max_connections\": 3, "
-                           "\"connections_per_ip\": 50}, ") != 0) {
-        CHECK(0, "the daemon starts");
-        return av_test_end();
-    }
+    REQUIRE(daemon_start_lobby(&d, "admission", "\"limits\": {\"max_connections\": 3, "
+                               "\"connections_per_ip\": 50}, ") == 0, "the daemon starts");
     static char log[1 << 16];
     size_t have = 0;
     subprotocols(d.port);
@@ -123,15 +120,23 @@ int main(void)
               daemon_metric(d.port, "avatar_refusals_total{reason=\"server_full\"}") == 1,
           "/metrics counts refusals by reason");
     CHECK(daemon_stop(&d, NULL) == 0, "the daemon stops cleanly");
+}
 
-    if (daemon_start_lobby(&d, "admission_rate", "\"limits\": {\"connections_per_ip\": 5}, ") != 0) {
-        CHECK(0, "the daemon starts again");
-        return av_test_end();
-    }
+static void rate_refusals(void)
+{
+    daemon_proc d;
+    static char log[1 << 16];
+    REQUIRE(daemon_start_lobby(&d, "admission_rate", "\"limits\": {\"connections_per_ip\": 5}, ") == 0,
+            "the daemon starts again");
     rate(d.port, 5);
-    have = drain_log(d.err_fd, log, sizeof log, 0);
+    drain_log(d.err_fd, log, sizeof log, 0);
     int lines = count(log, "rate_limited: over 5 new connections");
     CHECK(lines >= 1 && lines <= 2, "7 rate refusals in a burst: %d log lines", lines);
     CHECK(daemon_stop(&d, NULL) == 0, "the daemon stops cleanly");
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(refusals_by_reason), AV_CASE(rate_refusals)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

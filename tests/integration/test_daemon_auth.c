@@ -3,7 +3,7 @@
  * expires; every other case gets its error and the session is closed, while a
  * session with a good token carries on. */
 #include "av_test.h"
-#include "daemon_harness.h"
+#include "daemon_fixture.h"
 #include "ws_client.h"
 
 #include "av_token.h"
@@ -39,13 +39,10 @@ static void mint(const char *secret, const char *room, const char *avatar, avp_r
  * client after its first reply. */
 static void join(wsc_client *c, const char *role, const char *avatar, const char *token)
 {
-    char msg[2048];
-    snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"%s\""
-             "%s%s%s%s%s%s}", role, avatar ? ",\"avatar\":\"" : "", avatar ? avatar : "",
-             avatar ? "\"" : "", token ? ",\"token\":\"" : "", token ? token : "",
-             token ? "\"" : "");
+    char extra[1024];
+    snprintf(extra, sizeof extra, "\"token\":\"%s\"", token ? token : "");
     wsc_connect(&world, c, NULL);
-    wsc_send_text(c, msg);
+    fx_hello(c, "lobby", role, avatar, token ? extra : NULL);
     wsc_wait(&world, 5, has_text, c);
 }
 
@@ -74,22 +71,20 @@ static size_t read_log(const daemon_proc *d, char *buf, size_t len, size_t cap)
     return len;
 }
 
-int main(void)
+static void tokens(void)
 {
-    const char *dir = av_test_tmpdir();
-    char cfg[4200], text[8192];
-    snprintf(cfg, sizeof cfg, "%s/auth.json", dir);
-    snprintf(text, sizeof text,
-             "{\"port\": 0, \"log_level\": \"debug\", \"auth\": {\"enabled\": true, "
-             "\"secret\": \"%s\"}, \"rooms\": "
-             "{\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"}}}", SECRET,
-             getenv("AVATAR_FIXTURE_CONTROLLER"), getenv("AVATAR_FIXTURE_MODEL"));
-    av_test_write(cfg, text);
+    char cfg[4200];
+    fx_config fc;
+    fx_config_begin(&fc);
+    fx_config_add(&fc, "\"log_level\": \"debug\", \"auth\": {\"enabled\": true, \"secret\": \"%s\"}",
+                  SECRET);
+    fx_config_room(&fc, "lobby", NULL);
+    snprintf(cfg, sizeof cfg, "%s", fx_config_write(&fc, "auth"));
     daemon_proc d;
     const char *args[] = {"--config", cfg, NULL};
     if (daemon_start(&d, args) != 0) {
         CHECK(0, "the daemon starts with auth enabled");
-        return av_test_end();
+        return;
     }
     wsc_world_init(&world, d.port);
     char tok[AVP_TOKEN_MAX + 1];
@@ -137,17 +132,22 @@ int main(void)
     CHECK(daemon_stop(&d, &secs) == 0, "clean exit");
     wsc_client_free(&good);
     wsc_world_free(&world);
+}
 
-    /* create_rooms: a room not in the config is made on first join, on the
-     * default room's controller, and serves its library. */
-    snprintf(text, sizeof text,
-             "{\"port\": 0, \"create_rooms\": true, \"rooms\": {}, \"default_room\": "
-             "{\"controller\": \"%s\", \"model\": \"%s\"}}",
-             getenv("AVATAR_FIXTURE_CONTROLLER"), getenv("AVATAR_FIXTURE_MODEL"));
-    av_test_write(cfg, text);
-    if (daemon_start(&d, args) != 0) {
+/* create_rooms: a room not in the config is made on first join, on the
+ * default room's controller, and serves its library. */
+static void created_rooms(void)
+{
+    fx_config fc;
+    fx_config_begin(&fc);
+    fx_config_add(&fc, "\"create_rooms\": true, \"rooms\": {}, \"default_room\": "
+                  "{\"controller\": \"%s\", \"model\": \"%s\"}",
+                  getenv("AVATAR_FIXTURE_CONTROLLER"), getenv("AVATAR_FIXTURE_MODEL"));
+    daemon_proc d;
+    double secs;
+    if (fx_daemon_start(&d, &fc, "auth") != 0) {
         CHECK(0, "the daemon starts with create_rooms");
-        return av_test_end();
+        return;
     }
     wsc_world_init(&world, d.port);
     wsc_client c;
@@ -164,5 +164,10 @@ int main(void)
     CHECK(daemon_stop(&d, &secs) == 0, "clean exit");
     wsc_client_free(&c);
     wsc_world_free(&world);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(tokens), AV_CASE(created_rooms)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

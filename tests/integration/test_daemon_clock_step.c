@@ -11,7 +11,7 @@
  * and after it, the same timeouts still work: end of talk, the speaking
  * timeout of a speaker that stops without END_OF_TALK, the hello timeout. */
 #include "av_test.h"
-#include "daemon_harness.h"
+#include "daemon_fixture.h"
 #include "ws_client.h"
 
 #include "av_proto.h"
@@ -44,12 +44,12 @@ static int count(const wsc_client *c, const char *value)
     return n;
 }
 
-int main(void)
+static void wall_clock_steps(void)
 {
     const char *lib = getenv("AVATAR_CLOCK_STEP_LIB");
     CHECK(lib && access(lib, R_OK) == 0, "the clock-step library is built (%s)", lib ? lib : "unset");
     if (!lib)
-        return av_test_end();
+        return;
     setenv("LD_PRELOAD", lib, 1);
     setenv("AVATAR_CLOCK_STEP_AT_S", "3.5", 1);
     setenv("AVATAR_CLOCK_STEP_S", "3600", 1);
@@ -60,7 +60,7 @@ int main(void)
     unsetenv("LD_PRELOAD");
     CHECK(started, "the daemon starts with its wall clock to be stepped");
     if (!started)
-        return av_test_end();
+        return;
     wsc_world_init(&world, d.port);
     wsc_client l, s, p;
     wsc_connect(&world, &l, NULL);
@@ -107,5 +107,10 @@ int main(void)
     wsc_client_free(&p);
     wsc_world_free(&world);
     CHECK(daemon_stop(&d, NULL) == 0, "the daemon stops cleanly");
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(wall_clock_steps)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -12,7 +12,7 @@
  *   - a request's id comes back in the error answering it (style, gesture),
  *     and an audio frame's sequence number in the error about it. */
 #include "av_test.h"
-#include "daemon_harness.h"
+#include "daemon_fixture.h"
 #include "ws_client.h"
 
 #include "av_proto.h"
@@ -169,28 +169,39 @@ static void request_ids(void)
     wsc_client_free(&l);
 }
 
-int main(void)
+static daemon_proc d;
+
+/* One daemon for the cases that need no settings of their own. */
+static void setup(void)
 {
-    daemon_proc d;
-    if (daemon_start_lobby(&d, "conformance", "") != 0) {
-        CHECK(0, "the daemon starts");
-        return av_test_end();
-    }
+    REQUIRE(daemon_start_lobby(&d, "conformance", "") == 0, "the daemon starts");
     wsc_world_init(&world, d.port);
-    bad_hello();
-    before_hello();
-    pong_echo();
-    telemetry_rate();
-    request_ids();
+}
+
+static void teardown(void)
+{
     wsc_world_free(&world);
     CHECK(daemon_stop(&d, NULL) == 0, "the daemon stops cleanly");
-    if (daemon_start_lobby(&d, "conformance_idle", "\"limits\": {\"idle_timeout_s\": 2}, ") != 0) {
-        CHECK(0, "the daemon starts with a 2 s idle timeout");
-        return av_test_end();
-    }
-    wsc_world_init(&world, d.port);
+}
+
+/* Its own daemon, with a 2 s idle timeout. */
+static void idle_pings(void)
+{
+    daemon_proc idle;
+    REQUIRE(daemon_start_lobby(&idle, "conformance_idle", "\"limits\": {\"idle_timeout_s\": 2}, ") == 0,
+            "the daemon starts with a 2 s idle timeout");
+    wsc_world_free(&world); /* the clients' world moves to this daemon, and back */
+    wsc_world_init(&world, idle.port);
     pings_are_not_activity();
     wsc_world_free(&world);
-    CHECK(daemon_stop(&d, NULL) == 0, "the daemon stops cleanly");
-    return av_test_end();
+    wsc_world_init(&world, d.port);
+    CHECK(daemon_stop(&idle, NULL) == 0, "the daemon stops cleanly");
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(bad_hello), AV_CASE(before_hello),
+                                         AV_CASE(pong_echo), AV_CASE(telemetry_rate),
+                                         AV_CASE(request_ids), AV_CASE(idle_pings)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, teardown);
 }

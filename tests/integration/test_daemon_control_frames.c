@@ -7,7 +7,7 @@
  * not lose that turn; it once made every such reply wait ~1 s for the
  * daemon's writable renewal). A close frame gets its close answer. */
 #include "av_test.h"
-#include "daemon_harness.h"
+#include "daemon_fixture.h"
 
 #include <poll.h>
 
@@ -79,12 +79,12 @@ static int read_frame(int fd, frame *f, double timeout)
     return 0;
 }
 
-int main(void)
+static void control_frames(void)
 {
     daemon_proc d;
     if (daemon_start_lobby(&d, "control", "") != 0) {
         CHECK(0, "the daemon starts");
-        return av_test_end();
+        return;
     }
     int fd = connect_ws(d.port);
     CHECK(fd >= 0, "WebSocket upgrade with avatar.v1");
@@ -127,5 +127,10 @@ int main(void)
         close(fd);
     }
     CHECK(daemon_stop(&d, NULL) == 0, "the daemon stops cleanly");
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(control_frames)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

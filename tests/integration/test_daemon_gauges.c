@@ -7,7 +7,7 @@
  * avatar_listeners to -1, then -3). The daemon walks its sessions too and
  * logs "gauges drifted" if its counts disagree with them: never here. */
 #include "av_test.h"
-#include "daemon_harness.h"
+#include "daemon_fixture.h"
 #include "ws_client.h"
 
 #include <fcntl.h>
@@ -16,14 +16,6 @@ static wsc_world world;
 
 static int has_welcome(void *ud) { return wsc_find(ud, 0, "\"welcome\"") >= 0; }
 static int is_closed(void *ud) { return ((wsc_client *)ud)->closed; }
-
-static void hello(wsc_client *c, const char *role, const char *avatar)
-{
-    char msg[256];
-    snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"%s\"%s%s%s}", role,
-             avatar ? ",\"avatar\":\"" : "", avatar ? avatar : "", avatar ? "\"" : "");
-    wsc_send_text(c, msg);
-}
 
 /* The three gauges against what the test holds open. */
 static void expect(int port, long conns, long listeners, long speakers, const char *when)
@@ -48,23 +40,23 @@ static int refused(const char *text, const char *name)
     return ok;
 }
 
-int main(void)
+static void gauges_follow_sessions(void)
 {
     daemon_proc d;
     if (daemon_start_lobby(&d, "gauges", "\"limits\": {\"max_speakers_per_room\": 2}, ") != 0) {
         CHECK(0, "the daemon starts");
-        return av_test_end();
+        return;
     }
     wsc_world_init(&world, d.port);
     wsc_client l[2], ann, bob;
     for (int i = 0; i < 2; i++) {
         wsc_connect(&world, &l[i], NULL);
-        hello(&l[i], "listener", NULL);
+        fx_hello(&l[i], "lobby", "listener", NULL, NULL);
     }
     wsc_connect(&world, &ann, NULL);
-    hello(&ann, "both", "ann");
+    fx_hello(&ann, "lobby", "both", "ann", NULL);
     wsc_connect(&world, &bob, NULL);
-    hello(&bob, "speaker", "bob");
+    fx_hello(&bob, "lobby", "speaker", "bob", NULL);
     CHECK(wsc_wait(&world, 5, has_welcome, &bob) && wsc_wait(&world, 5, has_welcome, &ann),
           "two listeners, a both and a speaker are welcomed");
     expect(d.port, 4, 3, 2, "joined");
@@ -109,5 +101,10 @@ int main(void)
     CHECK(!strstr(log, "gauges drifted"), "the daemon's own walk of its sessions agrees: %.500s",
           strstr(log, "gauges drifted") ? strstr(log, "gauges drifted") : "");
     CHECK(daemon_stop(&d, NULL) == 0, "the daemon stops cleanly");
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(gauges_follow_sessions)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -12,9 +12,9 @@ static int run_status(const char *args, char *out, size_t cap)
     return av_test_run(cmd, out, cap);
 }
 
-int main(void)
+/* No rooms: this test is about HTTP and the process, not controllers. */
+static void http_and_process(void)
 {
-    /* No rooms: this test is about HTTP and the process, not controllers. */
     const char *tmp = av_test_tmpdir();
     char norooms[4200];
     snprintf(norooms, sizeof norooms, "%s/norooms.json", tmp);
@@ -23,7 +23,7 @@ int main(void)
     const char *args[] = {"--config", norooms, NULL};
     CHECK(daemon_start(&d, args) == 0, "daemon starts and prints its URL");
     if (d.port <= 0)
-        return av_test_end();
+        return;
     static char buf[1 << 16];
     CHECK(http_get(d.port, "/healthz", buf, sizeof buf) == 200 && strstr(buf, "\"ok\""),
           "/healthz answers ok: %.200s", buf);
@@ -46,8 +46,13 @@ int main(void)
     CHECK(rc == 0, "SIGTERM exits 0, got %d", rc);
     CHECK(secs < 2.0, "SIGTERM exit took %.2f s, limit 2 s", secs);
 
-    /* The embedded default (no config at all): every file it names exists in
-     * a fresh clone or is built by the build; the lobby's library is served. */
+}
+
+/* The embedded default (no config at all): every file it names exists in
+ * a fresh clone or is built by the build; the lobby's library is served. */
+static void embedded_default(void)
+{
+    static char buf[1 << 16];
     daemon_proc def;
     const char *none[] = {NULL};
     CHECK(daemon_start(&def, none) == 0, "the embedded default starts");
@@ -57,8 +62,13 @@ int main(void)
         CHECK(daemon_stop(&def, NULL) == 0, "the embedded default stops cleanly");
     }
 
-    /* The reference config, as documented, with the build's paths filled in
-     * (configs/avatard.json.in -> BUILD/configs/avatard.json), loads and runs. */
+}
+
+/* The reference config, as documented, with the build's paths filled in
+ * (configs/avatard.json.in -> BUILD/configs/avatard.json), loads and runs. */
+static void reference_config(void)
+{
+    daemon_proc def;
     char refcfg[4200];
     snprintf(refcfg, sizeof refcfg, "%s/configs/avatard.json", getenv("AVATAR_BUILD_ROOT"));
     const char *ref[] = {"--config", refcfg, NULL};
@@ -66,8 +76,13 @@ int main(void)
     if (def.port > 0)
         CHECK(daemon_stop(&def, NULL) == 0, "and it stops cleanly");
 
-    const char *dir = tmp;
-    char cfg[4200];
+}
+
+/* Bad configs and flags stop the start with a message naming them. */
+static void config_errors(void)
+{
+    const char *dir = av_test_tmpdir();
+    char cfg[4200], cmdargs[4400], out[8192];
     snprintf(cfg, sizeof cfg, "%s/bad.json", dir);
     av_test_write(cfg, "{\"port\": 0, \"limits\": {\"max_conections\": 10}}");
     snprintf(cmdargs, sizeof cmdargs, "--config %s", cfg);
@@ -89,6 +104,11 @@ int main(void)
     CHECK(run_status("--config /nonexistent.json", out, sizeof out) == 1 &&
               strstr(out, "/nonexistent.json"), "missing config named: %s", out);
     CHECK(run_status("--bogus", out, sizeof out) == 2, "unknown flag: exit 2");
-    CHECK(run_status("--help", out, sizeof out) == 0 && strstr(out, "--config"), "--help");
-    return av_test_end();
+    CHECK(run_status("--help", out, sizeof out) == 0 && strstr(out, "--config"), "--help");}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(http_and_process), AV_CASE(embedded_default),
+                                         AV_CASE(reference_config), AV_CASE(config_errors)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

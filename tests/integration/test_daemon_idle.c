@@ -4,7 +4,7 @@
  * have speakers, wait for one instead. Counted from the kernel's context
  * switches of every thread of the process over one second. */
 #include "av_test.h"
-#include "daemon_harness.h"
+#include "daemon_fixture.h"
 
 #include <dirent.h>
 
@@ -37,12 +37,12 @@ static long switches(pid_t pid)
     return total;
 }
 
-int main(void)
+static void idle_sessions_closed(void)
 {
     daemon_proc d;
     if (daemon_start_lobby(&d, "idle", "\"workers\": 2, ") != 0) {
         CHECK(0, "the daemon starts");
-        return av_test_end();
+        return;
     }
     usleep(300000); /* past start-up */
     long a = switches(d.pid);
@@ -53,5 +53,10 @@ int main(void)
     CHECK(b - a < 40, "idle for 1 s: %ld wake-ups in all threads", b - a);
     printf("idle daemon: %ld context switches in 1 s\n", b - a);
     CHECK(daemon_stop(&d, NULL) == 0, "the daemon stops cleanly");
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(idle_sessions_closed)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -8,7 +8,7 @@
  * chosen segments' velocity parameter, weighted by how long each played). */
 #include "av_test.h"
 #include "speech_fixture.h"
-#include "daemon_harness.h"
+#include "daemon_fixture.h"
 #include "gesture_events.h"
 #include "ws_client.h"
 
@@ -48,14 +48,11 @@ static json_t *message(wsc_client *c, int i)
 
 static void join(wsc_client *c, const char *role, const char *avatar)
 {
-    char msg[256];
-    snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"%s\"%s%s%s}",
-             role, avatar ? ",\"avatar\":\"" : "", avatar ? avatar : "", avatar ? "\"" : "");
     if (wsc_connect(&world, c, AVP_SUBPROTOCOL) != 0) {
         CHECK(0, "connects");
         return;
     }
-    wsc_send_text(c, msg);
+    fx_hello(c, "lobby", role, avatar, NULL);
 }
 
 /* The avatar id a listener learns from `joined` (0: none came). */
@@ -75,26 +72,6 @@ static int sync_pong(wsc_client *c)
     int from = c->nmsgs;
     wsc_send_text(c, "{\"type\":\"ping\",\"client_time\":1}");
     return wait_text_from(c, from, "\"pong\"", 3) >= 0 ? from : -1;
-}
-
-static void load_speech(void)
-{
-    float *pcm;
-    size_t n;
-    int rate;
-    av_error err;
-    if (av_audio_read_all(speech_wav(), 16000, &pcm, &n, &rate, &err) != 0) {
-        fprintf(stderr, "%s\n", err.msg);
-        exit(1);
-    }
-    if (n > (size_t)(TALK_S * 16000))
-        n = (size_t)(TALK_S * 16000);
-    av_opus_options o = AV_OPUS_OPTIONS_DEFAULT;
-    if (av_opus_encode(pcm, n, &o, &speech, &err) != 0) {
-        fprintf(stderr, "%s\n", err.msg);
-        exit(1);
-    }
-    free(pcm);
 }
 
 /* The same packets from every speaker, at real-time pace. */
@@ -277,24 +254,19 @@ static void test_style_speed(wsc_client *lis)
     wsc_client_free(&slow);
 }
 
-int main(void)
+static void style_and_gesture_inputs(void)
 {
     setvbuf(stdout, NULL, _IONBF, 0);
-    load_speech();
+    fx_load_speech(&speech, TALK_S);
     if (ge_library_load(&glib) != 0)
-        return 1;
-    const char *dir = av_test_tmpdir();
-    char cfg[4200], text[8192];
-    snprintf(cfg, sizeof cfg, "%s/avatard.json", dir);
-    snprintf(text, sizeof text,
-             "{\"port\": 0, \"workers\": 2, \"limits\": {\"audio_burst_ms\": 60000},"
-             " \"rooms\": {\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"}}}",
-             daemon_fixture("AVATAR_FIXTURE_CONTROLLER"), daemon_fixture("AVATAR_FIXTURE_MODEL"));
-    av_test_write(cfg, text);
-    const char *args[] = {"--config", cfg, NULL};
-    if (daemon_start(&daemon_, args) != 0) {
+        exit(1);
+    fx_config c;
+    fx_config_begin(&c);
+    fx_config_add(&c, "\"workers\": 2, \"limits\": {\"audio_burst_ms\": 60000}");
+    fx_config_room(&c, "lobby", NULL);
+    if (fx_daemon_start(&daemon_, &c, "avatard") != 0) {
         CHECK(0, "the daemon starts");
-        return av_test_end();
+        return;
     }
     wsc_world_init(&world, daemon_.port);
     wsc_client lis = {0}, spk = {0};
@@ -324,5 +296,10 @@ int main(void)
     CHECK(daemon_stop(&daemon_, NULL) == 0, "the daemon stops cleanly");
     av_opus_stream_free(&speech);
     ge_library_free(&glib);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(style_and_gesture_inputs)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

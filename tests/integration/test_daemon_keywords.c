@@ -10,7 +10,7 @@
  * within a bounded delay. Spotting runs on threads of its own ("avd-spot",
  * nice 5, below the controllers' "avd-worker" threads: issue 23, item 14). */
 #include "kws_fixture.h"
-#include "daemon_harness.h"
+#include "daemon_fixture.h"
 #include "gesture_events.h"
 #include "ws_client.h"
 
@@ -26,17 +26,14 @@ static daemon_proc daemon_;
 static av_opus_stream speech;
 static ge_library glib;
 
-static void write_config(const char *path, const char *lobby_extra)
+/* lobby (with lobby_extra: its keywords) and quiet (none), written as NAME.json. */
+static const char *write_config(fx_config *c, const char *name, const char *lobby_extra)
 {
-    char text[8192];
-    const char *ctl = daemon_fixture("AVATAR_FIXTURE_CONTROLLER");
-    const char *model = daemon_fixture("AVATAR_FIXTURE_MODEL");
-    snprintf(text, sizeof text,
-             "{\"port\": 0, \"workers\": 2, \"limits\": {\"audio_burst_ms\": 60000},"
-             " \"rooms\": {\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"%s},"
-             " \"quiet\": {\"controller\": \"%s\", \"model\": \"%s\"}}}",
-             ctl, model, lobby_extra, ctl, model);
-    av_test_write(path, text);
+    fx_config_begin(c);
+    fx_config_add(c, "\"workers\": 2, \"limits\": {\"audio_burst_ms\": 60000}");
+    fx_config_room(c, "lobby", lobby_extra);
+    fx_config_room(c, "quiet", NULL);
+    return fx_config_write(c, name);
 }
 
 /* ==== Helpers ==== */
@@ -63,14 +60,11 @@ static json_t *message(wsc_client *c, int i)
 
 static void join(wsc_client *c, const char *room, const char *role, const char *avatar)
 {
-    char msg[256];
-    snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"%s\",\"role\":\"%s\"%s%s%s}", room,
-             role, avatar ? ",\"avatar\":\"" : "", avatar ? avatar : "", avatar ? "\"" : "");
     if (wsc_connect(&world, c, AVP_SUBPROTOCOL) != 0) {
         CHECK(0, "connects");
         return;
     }
-    wsc_send_text(c, msg);
+    fx_hello(c, room, role, avatar, NULL);
 }
 
 /* The whole recording at real-time pace, the last packet ending the talk. */
@@ -198,13 +192,12 @@ static void test_room_without_keywords(void)
 }
 
 /* avatard with this lobby config must refuse to start, saying `fragment`. */
-static void refuses(const char *dir, const char *lobby_extra, const char *fragment)
+static void refuses(const char *lobby_extra, const char *fragment)
 {
-    char cfg[4300], cmd[9000], out[4096];
-    snprintf(cfg, sizeof cfg, "%s/bad.json", dir);
-    write_config(cfg, lobby_extra);
+    char cmd[9000], out[4096];
+    fx_config c;
     snprintf(cmd, sizeof cmd, "timeout 20 '%s/avatard' --config '%s' --port 0 2>&1",
-             getenv("AVATAR_BIN"), cfg);
+             getenv("AVATAR_BIN"), write_config(&c, "bad", lobby_extra));
     int st = av_test_run(cmd, out, sizeof out);
     CHECK(st != 0 && st != 124, "a bad keyword config stops the start (%d): %s", st, lobby_extra);
     CHECK_ERR(out, fragment);
@@ -247,7 +240,7 @@ static int threads_named(pid_t pid, const char *name, int *nice_out)
     return n;
 }
 
-int main(void)
+static void setup(void)
 {
     setvbuf(stdout, NULL, _IONBF, 0);
     kws_require_spotter();
@@ -257,27 +250,42 @@ int main(void)
     av_error err;
     if (av_opus_encode(pcm, n, &o, &speech, &err) != 0) {
         fprintf(stderr, "%s\n", err.msg);
-        return 1;
+        exit(1);
     }
     free(pcm);
     if (ge_library_load(&glib) != 0)
-        return 1;
-    const char *dir = av_test_tmpdir();
-    refuses(dir, ", \"keywords\": {\"qzxvword\": [\"wave\"]}", "qzxvword");
-    refuses(dir, ", \"keywords\": {\"hello\": [\"wave\"]}, \"keyword_thresholds\": {\"bye\": 1e-9}",
-            "'bye' is not one of the room's keywords");
-    refuses(dir, ", \"keywords\": {\"hello\": [\"wave\", \"juggle\"]}",
-            "room 'lobby': keyword 'hello': gesture 'juggle' is not one of the controller's");
-    char cfg[4200];
-    snprintf(cfg, sizeof cfg, "%s/avatard.json", dir);
-    write_config(cfg, ", \"keywords\": {\"forward\": [\"point\"], \"hello\": [\"wave\"]},"
-                      " \"keyword_thresholds\": {\"forward\": 1e-15}");
-    const char *args[] = {"--config", cfg, NULL};
-    if (daemon_start(&daemon_, args) != 0) {
-        CHECK(0, "the daemon starts with a room with keywords");
-        return av_test_end();
-    }
+        exit(1);
+    fx_config c;
+    const char *args[] = {"--config",
+                          write_config(&c, "avatard", "\"keywords\": {\"forward\": [\"point\"], "
+                                       "\"hello\": [\"wave\"]}, \"keyword_thresholds\": "
+                                       "{\"forward\": 1e-15}"),
+                          NULL};
+    REQUIRE(daemon_start(&daemon_, args) == 0, "the daemon starts with a room with keywords");
     wsc_world_init(&world, daemon_.port);
+}
+
+static void teardown(void)
+{
+    wsc_world_free(&world);
+    CHECK(daemon_stop(&daemon_, NULL) == 0, "the daemon stops cleanly");
+    av_opus_stream_free(&speech);
+    ge_library_free(&glib);
+}
+
+/* Bad keywords stop the start, naming word and gesture (daemons of their own). */
+static void refusals(void)
+{
+    refuses("\"keywords\": {\"qzxvword\": [\"wave\"]}", "qzxvword");
+    refuses("\"keywords\": {\"hello\": [\"wave\"]}, \"keyword_thresholds\": {\"bye\": 1e-9}",
+            "'bye' is not one of the room's keywords");
+    refuses("\"keywords\": {\"hello\": [\"wave\", \"juggle\"]}",
+            "room 'lobby': keyword 'hello': gesture 'juggle' is not one of the controller's");
+}
+
+/* A spoken keyword, on the spotter's own threads (started by it), and counted. */
+static void keyword_event(void)
+{
     test_keyword_event();
     int spot_nice = -99, worker_nice = -99;
     int spotters = threads_named(daemon_.pid, "avd-spot", &spot_nice);
@@ -285,13 +293,14 @@ int main(void)
     CHECK(spotters >= 1 && workers >= 1 && spot_nice > worker_nice,
           "keywords are spotted on threads of their own, below the controllers: %d avd-spot "
           "(nice %d), %d avd-worker (nice %d)", spotters, spot_nice, workers, worker_nice);
-    test_room_without_keywords();
     char metrics[65536];
     CHECK(http_get(daemon_.port, "/metrics", metrics, sizeof metrics) > 0 &&
           strstr(metrics, "avatar_keywords_total 1"), "/metrics counts the keyword");
-    wsc_world_free(&world);
-    CHECK(daemon_stop(&daemon_, NULL) == 0, "the daemon stops cleanly");
-    av_opus_stream_free(&speech);
-    ge_library_free(&glib);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(refusals), AV_CASE(keyword_event),
+                                         AV_CASE(test_room_without_keywords)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, teardown);
 }

@@ -4,7 +4,7 @@
  * speaker sending ten times faster than real time is throttled (rate_limited)
  * and costs the workers no more than real time. */
 #include "av_test.h"
-#include "daemon_harness.h"
+#include "daemon_fixture.h"
 #include "ws_client.h"
 
 #include "av_proto.h"
@@ -22,30 +22,18 @@ static int upgrade_status(int port, const char *origin)
     return harness_upgrade(port, hdr, buf, sizeof buf, NULL, NULL);
 }
 
-static void hello(wsc_client *c, const char *role, const char *avatar)
+/* Hello timeout, max connections, audio bursts, speakers per room. */
+static void hello_connections_audio_speakers(void)
 {
-    char msg[256];
-    snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"%s\"%s%s%s}",
-             role, avatar ? ",\"avatar\":\"" : "", avatar ? avatar : "", avatar ? "\"" : "");
-    wsc_send_text(c, msg);
-}
-
-int main(void)
-{
-    const char *dir = av_test_tmpdir();
-    char cfg[4200], text[8192];
-    snprintf(cfg, sizeof cfg, "%s/limits.json", dir);
-    snprintf(text, sizeof text,
-             "{\"port\": 0, \"limits\": {\"hello_timeout_ms\": 1500, \"max_connections\": 3,"
-             " \"audio_burst_ms\": 500, \"max_speakers_per_room\": 1}, \"rooms\": {\"lobby\": {\"controller\": \"%s\","
-             " \"model\": \"%s\"}}}",
-             getenv("AVATAR_FIXTURE_CONTROLLER"), getenv("AVATAR_FIXTURE_MODEL"));
-    av_test_write(cfg, text);
+    fx_config fc;
+    fx_config_begin(&fc);
+    fx_config_add(&fc, "\"limits\": {\"hello_timeout_ms\": 1500, \"max_connections\": 3,"
+                  " \"audio_burst_ms\": 500, \"max_speakers_per_room\": 1}");
+    fx_config_room(&fc, "lobby", NULL);
     daemon_proc d;
-    const char *args[] = {"--config", cfg, NULL};
-    if (daemon_start(&d, args) != 0) {
+    if (fx_daemon_start(&d, &fc, "limits") != 0) {
         CHECK(0, "the daemon starts");
-        return av_test_end();
+        return;
     }
     wsc_world_init(&world, d.port);
 
@@ -67,7 +55,7 @@ int main(void)
     wsc_client c[4];
     for (int i = 0; i < 3; i++) {
         wsc_connect(&world, &c[i], NULL);
-        hello(&c[i], "listener", NULL);
+        fx_hello(&c[i], "lobby", "listener", NULL, NULL);
     }
     wsc_wait(&world, 1.0, NULL, NULL);
     wsc_connect(&world, &c[3], NULL);
@@ -92,7 +80,7 @@ int main(void)
     /* Audio at 10x real time: 2 s of audio sent in 0.2 s. */
     wsc_client s;
     wsc_connect(&world, &s, NULL);
-    hello(&s, "speaker", "zed");
+    fx_hello(&s, "lobby", "speaker", "zed", NULL);
     wsc_wait(&world, 1.0, NULL, NULL);
     long before = daemon_metric(d.port, "avatar_audio_frames_in_total");
     uint8_t pkt[3] = {0x08, 0xAA, 0x55}; /* SILK 20 ms; the content does not matter here */
@@ -110,7 +98,7 @@ int main(void)
     /* One speaker per room here: a second one is refused. */
     wsc_client s2;
     wsc_connect(&world, &s2, NULL);
-    hello(&s2, "speaker", "yan");
+    fx_hello(&s2, "lobby", "speaker", "yan", NULL);
     wsc_wait(&world, 3, is_closed, &s2);
     CHECK(s2.closed && s2.close_code == 4000 + AVP_ERR_ROOM_FULL &&
               wsc_find(&s2, 0, "\"room_full\"") >= 0,
@@ -123,22 +111,26 @@ int main(void)
     double secs;
     CHECK(daemon_stop(&d, &secs) == 0, "clean exit");
     wsc_world_free(&world);
+}
 
-    /* Idle timeout, per-address connection rate, allowed origins. */
-    snprintf(text, sizeof text,
-             "{\"port\": 0, \"limits\": {\"idle_timeout_s\": 1, \"connections_per_ip\": 6},"
-             " \"allowed_origins\": [\"http://good.example\"], \"rooms\": {\"lobby\": "
-             "{\"controller\": \"%s\", \"model\": \"%s\"}}}",
-             getenv("AVATAR_FIXTURE_CONTROLLER"), getenv("AVATAR_FIXTURE_MODEL"));
-    av_test_write(cfg, text);
-    if (daemon_start(&d, args) != 0) {
+/* Idle timeout, per-address connection rate, allowed origins. */
+static void idle_rate_origins(void)
+{
+    fx_config fc;
+    daemon_proc d;
+    double secs;
+    fx_config_begin(&fc);
+    fx_config_add(&fc, "\"limits\": {\"idle_timeout_s\": 1, \"connections_per_ip\": 6}");
+    fx_config_add(&fc, "\"allowed_origins\": [\"http://good.example\"]");
+    fx_config_room(&fc, "lobby", NULL);
+    if (fx_daemon_start(&d, &fc, "limits") != 0) {
         CHECK(0, "the daemon starts again");
-        return av_test_end();
+        return;
     }
     wsc_world_init(&world, d.port);
     wsc_client idle;
     wsc_connect(&world, &idle, NULL);
-    hello(&idle, "listener", NULL);
+    fx_hello(&idle, "lobby", "listener", NULL, NULL);
     wsc_wait(&world, 3.5, is_closed, &idle);
     CHECK(idle.closed && idle.close_code == 1001 && strcmp(idle.close_reason, "idle") == 0,
           "a silent listener is closed as idle (close %d %s)", idle.close_code, idle.close_reason);
@@ -147,7 +139,7 @@ int main(void)
     wsc_client burst[12];
     for (int i = 0; i < 12; i++) {
         wsc_connect(&world, &burst[i], NULL);
-        hello(&burst[i], "listener", NULL);
+        fx_hello(&burst[i], "lobby", "listener", NULL, NULL);
     }
     wsc_wait(&world, 1.0, NULL, NULL);
     int welcomed = 0;
@@ -168,5 +160,11 @@ int main(void)
     CHECK(upgrade_status(d.port, "http://evil.example") == 403, "another origin is refused (403)");
     CHECK(upgrade_status(d.port, NULL) == 101, "a client without Origin (not a browser) passes");
     CHECK(daemon_stop(&d, &secs) == 0, "clean exit");
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(hello_connections_audio_speakers),
+                                         AV_CASE(idle_rate_origins)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -12,7 +12,7 @@
 #include "av_test.h"
 #include "speech_fixture.h"
 #include "cli_run.h"
-#include "daemon_harness.h"
+#include "daemon_fixture.h"
 #include "ws_client.h"
 
 #include "av_audio_file.h"
@@ -75,14 +75,6 @@ static const char *daemon_log(void)
 
 /* ==== Clients ==== */
 
-static void hello(wsc_client *c, const char *room, const char *role, const char *avatar)
-{
-    char msg[512];
-    snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"%s\",\"role\":\"%s\"%s%s%s}", room,
-             role, avatar ? ",\"avatar\":\"" : "", avatar ? avatar : "", avatar ? "\"" : "");
-    wsc_send_text(c, msg);
-}
-
 typedef struct want { wsc_client *c; const char *needle; int from; } want;
 
 static int has_text(void *ud)
@@ -118,22 +110,6 @@ static int lib_segments(json_t *w)
 /* Real speech (LibriVox, speech_fixture.h), Opus-encoded like a voice client. */
 static av_opus_stream speech;
 static int next_packet;
-
-static void load_speech(void)
-{
-    const char *wav = speech_wav();
-    float *pcm;
-    size_t n;
-    int rate;
-    av_error err;
-    av_opus_options o = AV_OPUS_OPTIONS_DEFAULT;
-    if (av_audio_read_all(wav, 16000, &pcm, &n, &rate, &err) != 0 ||
-        av_opus_encode(pcm, n, &o, &speech, &err) != 0) {
-        fprintf(stderr, "FAIL: %s\n", err.msg);
-        exit(1);
-    }
-    free(pcm);
-}
 
 /* `seconds` of speech at real-time pace, servicing every client meanwhile. */
 static void talk(wsc_client *c, double seconds)
@@ -219,10 +195,10 @@ static int serves_file(const char *url, const char *file)
 
 /* ==== The scenario ==== */
 
-int main(void)
+static void sighup_reload(void)
 {
     setvbuf(stdout, NULL, _IONBF, 0);
-    load_speech();
+    fx_load_speech(&speech, 0);
     snprintf(dir, sizeof dir, "%s", av_test_tmpdir());
     snprintf(cfg_path, sizeof cfg_path, "%s/avatard.json", dir);
     snprintf(ctl_path, sizeof ctl_path, "%s/room.avc", dir);
@@ -233,19 +209,19 @@ int main(void)
     const char *args[] = {"--config", cfg_path, NULL};
     if (daemon_start(&daemon_, args) != 0) {
         CHECK(0, "the daemon starts");
-        return av_test_end();
+        return;
     }
     wsc_world_init(&world, daemon_.port);
     wsc_client L, S, L2, H;
     wsc_connect(&world, &L, NULL);
     wsc_connect(&world, &S, NULL);
-    hello(&L, "lobby", "listener", NULL);
-    hello(&S, "lobby", "speaker", "alice");
+    fx_hello(&L, "lobby", "listener", NULL, NULL);
+    fx_hello(&S, "lobby", "speaker", "alice", NULL);
     json_t *w1 = welcome_at(&L, wait_text(&L, 0, "\"welcome\"", 5));
     json_t *ws = welcome_at(&S, wait_text(&S, 0, "\"welcome\"", 5));
     CHECK(w1 && ws, "listener and speaker are welcomed");
     if (!w1 || !ws)
-        return av_test_end();
+        return;
     uint32_t alice = (uint32_t)json_integer_value(json_object_get(ws, "avatar_id"));
     int seg1 = lib_segments(w1);
     char hash1[200];
@@ -261,7 +237,7 @@ int main(void)
     json_t *w2 = welcome_at(&L, i2);
     CHECK(w2 != NULL, "the listener is welcomed again with the new library");
     if (!w2)
-        return av_test_end();
+        return;
     int seg2 = lib_segments(w2);
     snprintf(path, sizeof path, "%s/lib2/manifest.json", dir);
     CHECK(strcmp(lib_str(w2, "hash"), hash1) != 0 && seg2 != seg1,
@@ -282,7 +258,7 @@ int main(void)
     CHECK(metric("avatar_controller_switches_total") == 1, "the speaker switched controller");
     CHECK(serves_file("/library/lobby/manifest.json", path), "the room's URL serves the new library");
     wsc_connect(&world, &L2, NULL);
-    hello(&L2, "lobby", "listener", NULL);
+    fx_hello(&L2, "lobby", "listener", NULL, NULL);
     json_t *w3 = welcome_at(&L2, wait_text(&L2, 0, "\"welcome\"", 5));
     CHECK(w3 && strcmp(lib_str(w3, "hash"), lib_str(w2, "hash")) == 0,
           "a new joiner is welcomed with the new library");
@@ -323,7 +299,7 @@ int main(void)
     kill(daemon_.pid, SIGHUP);
     CHECK(wait_reloads("ok", 2), "the config with a new room reloads");
     wsc_connect(&world, &H, NULL);
-    hello(&H, "hall", "listener", NULL);
+    fx_hello(&H, "hall", "listener", NULL, NULL);
     json_t *wh = welcome_at(&H, wait_text(&H, 0, "\"welcome\"", 5));
     CHECK(wh && lib_segments(wh) == seg1, "the new room takes joins, on its own library");
     char hall_url[64];
@@ -349,5 +325,10 @@ int main(void)
     wsc_client_free(&H);
     wsc_world_free(&world);
     av_opus_stream_free(&speech);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(sighup_reload)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -3,7 +3,7 @@
  * answers /healthz, and plain ws:// is refused. The certificate is
  * self-signed, made by the test with openssl. */
 #include "av_test.h"
-#include "daemon_harness.h"
+#include "daemon_fixture.h"
 #include "ws_client.h"
 
 static int got_reply(void *ud)
@@ -12,33 +12,30 @@ static int got_reply(void *ud)
     return c->nmsgs > 0 || c->closed;
 }
 
-int main(void)
+static void tls_listener(void)
 {
     const char *dir = av_test_tmpdir();
-    char cmd[16384], out[65536], cfg[4200], text[20000];
+    char cmd[16384], out[65536];
     snprintf(cmd, sizeof cmd, "openssl req -x509 -newkey rsa:2048 -nodes -keyout %s/key.pem "
              "-out %s/cert.pem -days 1 -subj /CN=127.0.0.1 2>&1", dir, dir);
     if (av_test_run(cmd, out, sizeof out) != 0) {
         CHECK(0, "openssl makes a self-signed certificate: %s", out);
-        return av_test_end();
+        return;
     }
-    snprintf(cfg, sizeof cfg, "%s/tls.json", dir);
-    snprintf(text, sizeof text, "{\"port\": 0, \"tls\": {\"cert\": \"%s/cert.pem\", \"key\": "
-             "\"%s/key.pem\"}, \"rooms\": {\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"}}}",
-             dir, dir, daemon_fixture("AVATAR_FIXTURE_CONTROLLER"),
-             daemon_fixture("AVATAR_FIXTURE_MODEL"));
-    av_test_write(cfg, text);
+    fx_config fc;
+    fx_config_begin(&fc);
+    fx_config_add(&fc, "\"tls\": {\"cert\": \"%s/cert.pem\", \"key\": \"%s/key.pem\"}", dir, dir);
+    fx_config_room(&fc, "lobby", NULL);
     daemon_proc d;
-    const char *args[] = {"--config", cfg, NULL};
-    if (daemon_start(&d, args) != 0) {
+    if (fx_daemon_start(&d, &fc, "tls") != 0) {
         CHECK(0, "the daemon starts with TLS");
-        return av_test_end();
+        return;
     }
     wsc_world w;
     wsc_world_init_tls(&w, d.port, 1);
     wsc_client c;
     wsc_connect(&w, &c, NULL);
-    wsc_send_text(&c, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"listener\"}");
+    fx_hello(&c, "lobby", "listener", NULL, NULL);
     wsc_wait(&w, 5, got_reply, &c);
     CHECK(wsc_find(&c, 0, "\"welcome\"") >= 0, "a wss:// client is welcomed");
     wsc_close(&c);
@@ -54,11 +51,16 @@ int main(void)
 
     wsc_world_init(&w, d.port);
     wsc_connect(&w, &c, NULL);
-    wsc_send_text(&c, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"listener\"}");
+    fx_hello(&c, "lobby", "listener", NULL, NULL);
     wsc_wait(&w, 3, got_reply, &c);
     CHECK(wsc_find(&c, 0, "\"welcome\"") < 0, "plain ws:// gets nowhere on the TLS listener");
     wsc_client_free(&c);
     wsc_world_free(&w);
     CHECK(daemon_stop(&d, NULL) == 0, "clean exit");
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(tls_listener)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -7,7 +7,7 @@
  * slow listener is coalesced then cut; SIGTERM closes everyone with 4024. */
 #include "av_test.h"
 #include "speech_fixture.h"
-#include "daemon_harness.h"
+#include "daemon_fixture.h"
 #include "ws_client.h"
 #include "gesture_events.h"
 
@@ -25,16 +25,15 @@ static daemon_proc daemon_;
 
 /* ==== Fixture ==== */
 
-static void write_config(const char *path, const char *extra)
+static int start_daemon(void)
 {
-    char text[8192];
-    snprintf(text, sizeof text,
-             "{\"port\": 0, \"look_ahead_ms\": 150, \"workers\": 2,"
-             " \"limits\": {\"max_message_bytes\": 8192, \"send_queue_bytes\": 65536,"
-             " \"audio_burst_ms\": 60000},"  /* the slow-listener flood must get through */
-             " \"rooms\": {\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"}}%s}",
-             daemon_fixture("AVATAR_FIXTURE_CONTROLLER"), daemon_fixture("AVATAR_FIXTURE_MODEL"), extra);
-    av_test_write(path, text);
+    fx_config c;
+    fx_config_begin(&c);
+    fx_config_add(&c, "\"look_ahead_ms\": 150, \"workers\": 2");
+    fx_config_add(&c, "\"limits\": {\"max_message_bytes\": 8192, \"send_queue_bytes\": 65536,"
+                  " \"audio_burst_ms\": 60000}"); /* the slow-listener flood must get through */
+    fx_config_room(&c, "lobby", NULL);
+    return fx_daemon_start(&daemon_, &c, "avatard");
 }
 
 /* ==== Helpers ==== */
@@ -56,17 +55,6 @@ static int wait_text(wsc_client *c, const char *needle, double secs)
 
 static int is_closed(void *ud) { return ((wsc_client *)ud)->closed; }
 
-static void hello(wsc_client *c, const char *role, const char *avatar, int telemetry)
-{
-    char msg[512];
-    if (avatar)
-        snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"%s\","
-                 "\"avatar\":\"%s\",\"telemetry\":%s}", role, avatar, telemetry ? "true" : "false");
-    else
-        snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"%s\"}", role);
-    wsc_send_text(c, msg);
-}
-
 static json_t *welcome_of(wsc_client *c)
 {
     int i = wait_text(c, "\"welcome\"", 5);
@@ -75,26 +63,6 @@ static json_t *welcome_of(wsc_client *c)
 
 /* Real speech, Opus-encoded like a voice client (24 kb/s, 20 ms). */
 static av_opus_stream speech;
-
-static void load_speech(void)
-{
-    const char *wav = speech_wav();
-    float *pcm;
-    size_t n;
-    int rate;
-    av_error err;
-    if (av_audio_read_all(wav, 16000, &pcm, &n, &rate, &err) != 0) {
-        /* any recording of speech will do */
-        fprintf(stderr, "%s\n", err.msg);
-        exit(1);
-    }
-    av_opus_options o = AV_OPUS_OPTIONS_DEFAULT;
-    if (av_opus_encode(pcm, n, &o, &speech, &err) != 0) {
-        fprintf(stderr, "%s\n", err.msg);
-        exit(1);
-    }
-    free(pcm);
-}
 
 /* Sends `count` packets at real-time pace (20 ms each), servicing meanwhile. */
 static void talk(wsc_client *c, int first, int count)
@@ -253,16 +221,16 @@ static void test_conversation(manifest *m)
     wsc_client L1, S, LL[NLANE_LISTENERS];
     wsc_connect(&world, &L1, NULL);
     wsc_connect(&world, &S, NULL);
-    hello(&L1, "listener", NULL, 0);
+    fx_hello(&L1, "lobby", "listener", NULL, NULL);
     for (int i = 0; i < NLANE_LISTENERS; i++) {
         wsc_connect(&world, &LL[i], NULL);
-        hello(&LL[i], "listener", NULL, 0);
+        fx_hello(&LL[i], "lobby", "listener", NULL, NULL);
     }
     /* every listener in the room before alice: all of them hear her first event */
     json_t *wl = welcome_of(&L1);
     for (int i = 0; i < NLANE_LISTENERS; i++)
         wait_text(&LL[i], "\"welcome\"", 5);
-    hello(&S, "speaker", "alice", 0);
+    fx_hello(&S, "lobby", "speaker", "alice", "\"telemetry\":false");
     json_t *ws = welcome_of(&S);
     CHECK(wl && ws, "listener and speaker are welcomed");
     if (!wl || !ws)
@@ -301,7 +269,7 @@ static void test_conversation(manifest *m)
     /* A late joiner sees alice and her current segment. */
     wsc_client L2;
     wsc_connect(&world, &L2, NULL);
-    hello(&L2, "listener", NULL, 0);
+    fx_hello(&L2, "lobby", "listener", NULL, NULL);
     json_t *w2 = welcome_of(&L2);
     json_t *avs = w2 ? json_object_get(json_object_get(w2, "room"), "avatars") : NULL;
     int found = 0;
@@ -314,7 +282,7 @@ static void test_conversation(manifest *m)
     /* A second speaker, not listening, is welcomed with its own avatar only. */
     wsc_client S2;
     wsc_connect(&world, &S2, NULL);
-    hello(&S2, "speaker", "bob", 0);
+    fx_hello(&S2, "lobby", "speaker", "bob", "\"telemetry\":false");
     json_t *wb = welcome_of(&S2);
     json_t *bavs = wb ? json_object_get(json_object_get(wb, "room"), "avatars") : NULL;
     uint32_t bob = (uint32_t)json_integer_value(json_object_get(wb, "avatar_id"));
@@ -366,7 +334,7 @@ static void expect_error(const char *label, void (*act)(wsc_client *), const cha
 static void act_binary_first(wsc_client *c) { wsc_send(c, "\x01\x00\xc0\x03\x00\x00\x00\x00", 8, 1); }
 static void act_unknown_type(wsc_client *c)
 {
-    hello(c, "listener", NULL, 0);
+    fx_hello(c, "lobby", "listener", NULL, NULL);
     wsc_send_text(c, "{\"type\":\"teleport\"}");
 }
 static void act_wrong_room(wsc_client *c)
@@ -375,14 +343,14 @@ static void act_wrong_room(wsc_client *c)
 }
 static void act_oversized(wsc_client *c)
 {
-    hello(c, "speaker", "bob", 0);
+    fx_hello(c, "lobby", "speaker", "bob", "\"telemetry\":false");
     static uint8_t big[10000];
     big[0] = AVP_FRAME_AUDIO;
     wsc_send(c, big, sizeof big, 1);
 }
 static void act_garbage_opus(wsc_client *c)
 {
-    hello(c, "speaker", "carol", 0);
+    fx_hello(c, "lobby", "speaker", "carol", "\"telemetry\":false");
     /* A valid TOC (SILK 20 ms mono, code 1: two equal frames, 40 ms) that
      * frames an odd number of bytes, which no decoder accepts. */
     uint8_t pkt[8] = {0x09, 1, 2, 3, 4, 5, 6, 7};
@@ -392,7 +360,7 @@ static void act_garbage_opus(wsc_client *c)
 }
 static void act_listener_audio(wsc_client *c)
 {
-    hello(c, "listener", NULL, 0);
+    fx_hello(c, "lobby", "listener", NULL, NULL);
     wsc_send_audio(c, speech.data, (size_t)speech.len[0], 0, 0, 960);
 }
 
@@ -400,7 +368,7 @@ static void test_errors(void)
 {
     wsc_client other;
     wsc_connect(&world, &other, NULL);
-    hello(&other, "listener", NULL, 0);
+    fx_hello(&other, "lobby", "listener", NULL, NULL);
     CHECK(welcome_of(&other) != NULL, "a bystander joins");
     expect_error("binary before hello", act_binary_first, "binary_before_hello", 1);
     expect_error("unknown JSON type", act_unknown_type, "unknown_type", 0);
@@ -425,9 +393,9 @@ static void test_slow_listener(void)
     wsc_connect(&world, &slow, NULL);
     wsc_connect(&world, &ok, NULL);
     wsc_connect(&world, &S, NULL);
-    hello(&slow, "listener", NULL, 0);
-    hello(&ok, "listener", NULL, 0);
-    hello(&S, "speaker", "dave", 0);
+    fx_hello(&slow, "lobby", "listener", NULL, NULL);
+    fx_hello(&ok, "lobby", "listener", NULL, NULL);
+    fx_hello(&S, "lobby", "speaker", "dave", "\"telemetry\":false");
     welcome_of(&slow);
     welcome_of(&ok);
     welcome_of(&S);
@@ -477,8 +445,8 @@ static void test_sigterm(void)
     wsc_client a, b;
     wsc_connect(&world, &a, NULL);
     wsc_connect(&world, &b, NULL);
-    hello(&a, "listener", NULL, 0);
-    hello(&b, "speaker", "erin", 0);
+    fx_hello(&a, "lobby", "listener", NULL, NULL);
+    fx_hello(&b, "lobby", "speaker", "erin", "\"telemetry\":false");
     welcome_of(&a);
     welcome_of(&b);
     kill(daemon_.pid, SIGTERM);
@@ -547,13 +515,13 @@ static void test_text_batches(void)
     wsc_connect(&world, &lis_plain, "avatar.v1");
     wsc_send_text(&lis_batch, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"listener\","
                               "\"batch\":true}");
-    hello(&lis_plain, "listener", NULL, 0);
+    fx_hello(&lis_plain, "lobby", "listener", NULL, NULL);
     uint32_t ids[3];
     for (int i = 0; i < 3; i++) {
         char name[16];
         snprintf(name, sizeof name, "batch%d", i);
         wsc_connect(&world, &spk[i], "avatar.v1");
-        hello(&spk[i], "speaker", name, 0);
+        fx_hello(&spk[i], "lobby", "speaker", name, "\"telemetry\":false");
         ids[i] = avatar_id_of(&spk[i]);
     }
     CHECK(wait_text(&lis_batch, "\"welcome\"", 5) >= 0 && wait_text(&lis_plain, "\"welcome\"", 5) >= 0,
@@ -596,34 +564,34 @@ static void test_text_batches(void)
     wsc_client_free(&lis_plain);
 }
 
-int main(void)
+static manifest m;
+
+/* One daemon for every case, the speech and the room's manifest. */
+static void setup(void)
 {
     setvbuf(stdout, NULL, _IONBF, 0);
-    load_speech();
-    const char *dir = av_test_tmpdir();
-    char cfg[4200];
-    snprintf(cfg, sizeof cfg, "%s/avatard.json", dir);
-    write_config(cfg, "");
-    const char *args[] = {"--config", cfg, NULL};
-    if (daemon_start(&daemon_, args) != 0) {
-        CHECK(0, "the daemon starts");
-        return av_test_end();
-    }
+    fx_load_speech(&speech, 0);
+    REQUIRE(start_daemon() == 0, "the daemon starts");
     wsc_world_init(&world, daemon_.port);
-    manifest m = {0};
-    if (fetch_manifest(&m) != 0) {
-        CHECK(0, "the room's library manifest is served");
-        return av_test_end();
-    }
-    test_conversation(&m);
-    test_errors();
-    test_text_batches();
-    test_slow_listener();
-    test_sigterm();
+    REQUIRE(fetch_manifest(&m) == 0, "the room's library manifest is served");
+}
+
+static void teardown(void)
+{
     free(m.dur);
     free(m.rows);
     free(m.nend);
     wsc_world_free(&world);
     av_opus_stream_free(&speech);
-    return av_test_end();
+}
+
+static void conversation(void) { test_conversation(&m); }
+
+int main(int argc, char **argv)
+{
+    /* test_sigterm stops the daemon: last */
+    static const av_test_case cases[] = {AV_CASE(conversation), AV_CASE(test_errors),
+                                         AV_CASE(test_text_batches), AV_CASE(test_slow_listener),
+                                         AV_CASE(test_sigterm)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, teardown);
 }

@@ -8,7 +8,7 @@
 #include "av_test.h"
 #include "speech_fixture.h"
 #include "cli_run.h"
-#include "daemon_harness.h"
+#include "daemon_fixture.h"
 
 #include <jansson.h>
 #include <math.h>
@@ -119,26 +119,30 @@ static void bad_inputs(int port, const char *wav, const char *dir)
     CHECK_ERR(out, "has no --rttm");
 }
 
-int main(void)
+static char wav[4200], rttm[4200];
+static const char *dir;
+static daemon_proc d;
+
+/* One daemon for both cases. */
+static void setup(void)
 {
-    char wav[4200], rttm[4200];
     snprintf(wav, sizeof wav, "%s", speech_wav());
     snprintf(rttm, sizeof rttm, "%s", speech_rttm());
-    const char *dir = av_test_tmpdir();
-    char cfg[4200], text[8192];
-    snprintf(cfg, sizeof cfg, "%s/daemon.json", dir);
-    snprintf(text, sizeof text, "{\"port\": 0, \"look_ahead_ms\": 150, \"workers\": 2, \"rooms\": "
-             "{\"lobby\": {\"controller\": \"%s\", \"model\": \"%s\"}}}",
-             daemon_fixture("AVATAR_FIXTURE_CONTROLLER"), daemon_fixture("AVATAR_FIXTURE_MODEL"));
-    av_test_write(cfg, text);
-    daemon_proc d;
-    const char *args[] = {"--config", cfg, NULL};
-    int started = daemon_start(&d, args) == 0;
-    CHECK(started, "the daemon did not start");
-    if (!started)
-        return av_test_end();
-    short_run(d.port, wav, rttm);
-    bad_inputs(d.port, wav, dir);
-    CHECK(daemon_stop(&d, NULL) == 0, "daemon exit");
-    return av_test_end();
+    dir = av_test_tmpdir();
+    fx_config c;
+    fx_config_begin(&c);
+    fx_config_add(&c, "\"look_ahead_ms\": 150, \"workers\": 2");
+    fx_config_room(&c, "lobby", NULL);
+    int started = fx_daemon_start(&d, &c, "daemon") == 0;
+    REQUIRE(started, "the daemon did not start");
+}
+
+static void teardown(void) { CHECK(daemon_stop(&d, NULL) == 0, "daemon exit"); }
+static void conversation(void) { short_run(d.port, wav, rttm); }
+static void refused_inputs(void) { bad_inputs(d.port, wav, dir); }
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(conversation), AV_CASE(refused_inputs)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, teardown);
 }

@@ -8,7 +8,7 @@
  * Speech: a LibriVox recording from pocketsphinx-testdata. */
 #include "av_test.h"
 #include "cli_run.h"
-#include "daemon_harness.h"
+#include "daemon_fixture.h"
 
 #include <jansson.h>
 
@@ -20,14 +20,14 @@ static long num(json_t *o, const char *key)
     return json_is_number(v) ? (long)json_number_value(v) : -1;
 }
 
-int main(void)
+static void loadtest_refusals(void)
 {
     if (access(VOICE, R_OK) != 0)
         av_test_skip(VOICE " is missing (apt-get install pocketsphinx-testdata)");
     daemon_proc d;
     if (daemon_start_lobby(&d, "refused", "\"workers\": 1, \"limits\": {\"connections_per_ip\": 10}, ") != 0) {
         CHECK(0, "the daemon starts");
-        return av_test_end();
+        return;
     }
     static char cmd[8192], out[1 << 16];
     snprintf(cmd, sizeof cmd, "%s loadtest --url ws://127.0.0.1:%d/ --speakers 30 --listeners 1 "
@@ -67,5 +67,10 @@ int main(void)
               strstr(out, "rate_limited (HTTP 429)"),
           "the text summary lists the refusals and why (exit %d): %.600s", rc, out);
     CHECK(daemon_stop(&d, NULL) == 0, "the daemon stops cleanly");
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(loadtest_refusals)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -143,7 +143,7 @@ static void check_default_model(const char *bin, const char *dir)
     printf("default model rebuilt from the source root: %s", o2);
 }
 
-int main(void)
+static void train_on_real_data(void)
 {
     char bvh[4096], wav[4096];
     snprintf(bvh, sizeof bvh, "%s", av_test_data("cospeech/beat2_scott_0_1_1.bvh"));
@@ -187,5 +187,10 @@ int main(void)
     check_default_model(bin, dir);
     json_decref(ev);
     json_decref(ev2);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(train_on_real_data)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -1,10 +1,19 @@
-/* config: loading and validating avatard's configuration (see config.h). */
+/* config: loading and validating avatard's configuration (see config.h).
+ *
+ * Every key is one row of KEYS below: its name, type, place in the struct,
+ * bounds, default and a line of documentation. Defaults, parsing and
+ * validation all read that row, so a key is added in one place (and in
+ * configs/README.md, which tests/unit/test_config_keys.c holds to the table).
+ * What no single row can say (a section's keys that need each other, a
+ * room's required files, the Redis URL) is checked after its section.
+ */
 #include "config.h"
 #include "av_config.h"
 #include "av_fileio.h"
 #include "av_proto_msg.h"
 
 #include <jansson.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -19,36 +28,23 @@ static void set_str(char **dst, const char *s)
     *dst = dup_or_null(s);
 }
 
+/* The table's defaults for a room (voice_relay, keyword_threshold, ...). */
+static void room_defaults(avd_room_config *r);
+static void top_defaults(avd_config *cfg);
+
 void avd_config_default(avd_config *cfg)
 {
     memset(cfg, 0, sizeof *cfg);
-    cfg->listen = strdup("127.0.0.1");
-    cfg->port = 8080;
-    cfg->web_root = strdup(AV_SOURCE_ROOT "/client-web");
-    cfg->look_ahead_ms = 150;
-    cfg->event_batch_ms = 40;
-    cfg->log_level = AVD_LOG_INFO;
-    cfg->max_connections = 4096;
-    cfg->max_speakers_per_room = 1024;
-    cfg->max_message_bytes = 64 * 1024;
-    cfg->send_queue_bytes = 1 << 20;
-    cfg->hello_timeout_ms = 10000;
-    cfg->audio_burst_ms = 1000;
-    cfg->idle_timeout_s = 300;
-    cfg->connections_per_ip = 20;
-    cfg->cluster.presence_ttl_s = 5;
-    cfg->cluster.state_ttl_s = 3600;
+    top_defaults(cfg);
     cfg->default_room.controller = strdup(AV_BUILD_ROOT "/configs/default-controller.avc");
     cfg->default_room.model = strdup(AV_SOURCE_ROOT "/configs/default/model.avm");
-    cfg->default_room.voice_relay = 1;
-    cfg->default_room.keyword_threshold = AVD_KEYWORD_THRESHOLD;
+    room_defaults(&cfg->default_room);
     cfg->nrooms = 1;
     avd_room_config *r = &cfg->rooms[0];
     r->name = strdup("lobby");
     r->controller = strdup(cfg->default_room.controller);
     r->model = strdup(cfg->default_room.model);
-    r->voice_relay = 1;
-    r->keyword_threshold = AVD_KEYWORD_THRESHOLD;
+    room_defaults(r);
 }
 
 static void keywords_free(avd_room_config *r)
@@ -224,7 +220,195 @@ static int get_keyword_thresholds(loader *L, json_t *v, const char *key, avd_roo
     return 0;
 }
 
+/* ==== The keys ==== */
+
+#define TOP(field) offsetof(avd_config, field)
+#define ROOM(field) offsetof(avd_room_config, field)
+#define INT(name, field, lo, hi, def, doc) \
+    {name, AVD_SCOPE_TOP, AVD_KEY_INT, TOP(field), lo, hi, def, NULL, doc}
+#define BOOL(scope, name, off, def, doc) {name, scope, AVD_KEY_BOOL, off, 0, 1, def, NULL, doc}
+
+static const avd_config_key KEYS[] = {
+    {"listen", AVD_SCOPE_TOP, AVD_KEY_STRING, TOP(listen), 0, 0, 0, "127.0.0.1",
+     "address to listen on"},
+    INT("port", port, 0, 65535, 8080, "port for HTTP and WebSockets; 0 picks a free one"),
+    INT("workers", workers, 0, 256, 0, "gesture controller threads; 0: one per core"),
+    {"web_root", AVD_SCOPE_TOP, AVD_KEY_PATH, TOP(web_root), 0, 0, 0, AV_SOURCE_ROOT "/client-web",
+     "static files served at /"},
+    INT("look_ahead_ms", look_ahead_ms, 0, 2000, 150,
+        "decisions this long before they play; the voice relay's playout delay"),
+    INT("event_batch_ms", event_batch_ms, 0, 1000, 40, "the longest a room's events wait to share a frame"),
+    {"log_level", AVD_SCOPE_TOP, AVD_KEY_LOG_LEVEL, TOP(log_level), 0, 3, AVD_LOG_INFO, NULL,
+     "what goes to stderr: error, warn, info or debug"},
+    {"tls.cert", AVD_SCOPE_TOP, AVD_KEY_PATH, TOP(tls_cert), 0, 0, 0, NULL, "PEM certificate"},
+    {"tls.key", AVD_SCOPE_TOP, AVD_KEY_PATH, TOP(tls_key), 0, 0, 0, NULL, "PEM private key"},
+    BOOL(AVD_SCOPE_TOP, "auth.enabled", TOP(auth_enabled), 0, "require a token in hello"),
+    {"auth.secret", AVD_SCOPE_TOP, AVD_KEY_STRING, TOP(auth_secret), 0, 0, 0, NULL,
+     "the tokens' HMAC key, at least 16 characters"},
+    INT("limits.max_connections", max_connections, 1, 1000000, 4096, "sockets at once"),
+    INT("limits.max_speakers_per_room", max_speakers_per_room, 1, 100000, 1024,
+        "speakers in one room, local and remote"),
+    /* not below the protocol's floor: a hello must always fit (PROTOCOL.md) */
+    INT("limits.max_message_bytes", max_message_bytes, AVP_MESSAGE_MIN, 16 << 20, 64 * 1024,
+        "the largest WebSocket message accepted"),
+    INT("limits.send_queue_bytes", send_queue_bytes, 4096, 1 << 30, 1 << 20,
+        "per-client send queue before coalescing, then disconnecting"),
+    INT("limits.hello_timeout_ms", hello_timeout_ms, 100, 600000, 10000,
+        "a session must say hello within this"),
+    INT("limits.audio_burst_ms", audio_burst_ms, 100, 60000, 1000,
+        "audio accepted ahead of real time"),
+    INT("limits.idle_timeout_s", idle_timeout_s, 1, 86400, 300,
+        "a session silent this long is closed"),
+    INT("limits.connections_per_ip", connections_per_ip, 1, 100000, 20,
+        "new connections per second from one address"),
+    {"allowed_origins", AVD_SCOPE_TOP, AVD_KEY_ORIGINS, TOP(origins), 0, 32, 0, NULL,
+     "browsers' Origin must be one of these (empty: any)"},
+    BOOL(AVD_SCOPE_TOP, "cluster.enabled", TOP(cluster.enabled), 0, "cluster mode over Redis"),
+    {"cluster.redis", AVD_SCOPE_TOP, AVD_KEY_STRING, TOP(cluster.redis), 0, 0, 0, NULL,
+     "redis://HOST[:PORT]"},
+    {"cluster.node", AVD_SCOPE_TOP, AVD_KEY_STRING, TOP(cluster.node), 0, 0, 0, NULL,
+     "this node's unique name"},
+    INT("cluster.node_id", cluster.node_id, 0, 1023, 0, "the high bits of this node's avatar ids"),
+    INT("cluster.presence_ttl_s", cluster.presence_ttl_s, 2, 3600, 5,
+        "a node silent this long is dead"),
+    INT("cluster.state_ttl_s", cluster.state_ttl_s, 10, 30 * 86400, 3600,
+        "room state hashes expire this long after their last write"),
+    BOOL(AVD_SCOPE_TOP, "create_rooms", TOP(create_rooms), 0,
+         "hello may create rooms, from default_room"),
+    {"default_room", AVD_SCOPE_TOP, AVD_KEY_ROOM, TOP(default_room), 0, 0, 0, NULL,
+     "the template for created rooms"},
+    {"rooms", AVD_SCOPE_TOP, AVD_KEY_ROOMS, TOP(rooms), 0, AVD_MAX_ROOMS, 0, NULL,
+     "the rooms served from the start"},
+    {"controller", AVD_SCOPE_ROOM, AVD_KEY_PATH, ROOM(controller), 0, 0, 0, NULL,
+     "controller file (required)"},
+    {"model", AVD_SCOPE_ROOM, AVD_KEY_PATH, ROOM(model), 0, 0, 0, NULL,
+     "the model file the controller was built for (required)"},
+    {"library", AVD_SCOPE_ROOM, AVD_KEY_PATH, ROOM(library), 0, 0, 0, NULL,
+     "library directory (default: the controller's)"},
+    BOOL(AVD_SCOPE_ROOM, "voice_relay", ROOM(voice_relay), 1, "relay speakers' Opus to listeners"),
+    {"keywords", AVD_SCOPE_ROOM, AVD_KEY_KEYWORDS, ROOM(keywords), 0, AVD_MAX_KEYWORDS, 0, NULL,
+     "spoken words to spot -> the gestures that carry them"},
+    {"keyword_threshold", AVD_SCOPE_ROOM, AVD_KEY_THRESHOLD, ROOM(keyword_threshold), 0, 0,
+     AVD_KEYWORD_THRESHOLD, NULL, "the spotting threshold of words without their own"},
+    {"keyword_thresholds", AVD_SCOPE_ROOM, AVD_KEY_KEYWORD_THRESHOLDS, ROOM(keywords), 0, 0, 0, NULL,
+     "per-word spotting thresholds"},
+};
+
+#define NKEYS ((int)(sizeof KEYS / sizeof *KEYS))
+
+const avd_config_key *avd_config_keys(int *n)
+{
+    *n = NKEYS;
+    return KEYS;
+}
+
+static void *field(void *base, const avd_config_key *k) { return (char *)base + k->offset; }
+
+/* The row for `name` (dotted) in `scope`, or NULL. */
+static const avd_config_key *find_key(avd_key_scope scope, const char *name)
+{
+    for (int i = 0; i < NKEYS; i++)
+        if (KEYS[i].scope == scope && strcmp(KEYS[i].name, name) == 0)
+            return &KEYS[i];
+    return NULL;
+}
+
+/* Whether `name` is a section: some key is "name.something". */
+static int is_section(const char *name)
+{
+    size_t n = strlen(name);
+    for (int i = 0; i < NKEYS; i++)
+        if (KEYS[i].scope == AVD_SCOPE_TOP && strncmp(KEYS[i].name, name, n) == 0 &&
+            KEYS[i].name[n] == '.')
+            return 1;
+    return 0;
+}
+
+/* Every row's default in scope, into base (an avd_config or an avd_room_config). */
+static void scope_defaults(avd_key_scope scope, void *base)
+{
+    for (int i = 0; i < NKEYS; i++) {
+        const avd_config_key *k = &KEYS[i];
+        if (k->scope != scope)
+            continue;
+        switch (k->type) {
+        case AVD_KEY_INT:
+        case AVD_KEY_BOOL:
+            *(int *)field(base, k) = (int)k->def;
+            break;
+        case AVD_KEY_LOG_LEVEL:
+            *(avd_log_level *)field(base, k) = (avd_log_level)k->def;
+            break;
+        case AVD_KEY_THRESHOLD:
+            *(double *)field(base, k) = k->def;
+            break;
+        case AVD_KEY_STRING:
+        case AVD_KEY_PATH:
+            if (k->def_str) /* none: the field stays as it is (NULL, or the embedded default's) */
+                set_str((char **)field(base, k), k->def_str);
+            break;
+        default: /* objects: empty */
+            break;
+        }
+    }
+}
+
+static void room_defaults(avd_room_config *r) { scope_defaults(AVD_SCOPE_ROOM, r); }
+static void top_defaults(avd_config *cfg) { scope_defaults(AVD_SCOPE_TOP, cfg); }
+
 /* ==== Sections ==== */
+
+static int load_room(loader *L, json_t *o, const char *ctx, avd_room_config *r);
+static int load_rooms(loader *L, json_t *o, avd_config *cfg);
+
+static int get_origins(loader *L, json_t *v, avd_config *cfg)
+{
+    if (!json_is_array(v) || json_array_size(v) > 32)
+        return av_error_set(L->err, "%s: 'allowed_origins' must be an array of up to 32 "
+                            "origins", L->path);
+    for (size_t i = 0; i < json_array_size(v); i++) {
+        json_t *o = json_array_get(v, i);
+        if (!json_is_string(o))
+            return av_error_set(L->err, "%s: allowed_origins[%zu] must be a string", L->path, i);
+        cfg->origins[cfg->norigins++] = strdup(json_string_value(o));
+    }
+    return 0;
+}
+
+/* One value by its row: `key` is its full dotted name for messages, base the
+ * struct the row's offset is in; cfg for the keys that fill several fields. */
+static int load_value(loader *L, const avd_config_key *k, json_t *v, const char *key, void *base,
+                      avd_config *cfg)
+{
+    switch (k->type) {
+    case AVD_KEY_INT:
+        return get_int(L, v, key, (int)k->min, (int)k->max, field(base, k));
+    case AVD_KEY_BOOL:
+        return get_bool(L, v, key, field(base, k));
+    case AVD_KEY_STRING:
+        return get_str(L, v, key, field(base, k));
+    case AVD_KEY_PATH:
+        return get_path(L, v, key, field(base, k));
+    case AVD_KEY_THRESHOLD:
+        return get_threshold(L, v, key, field(base, k));
+    case AVD_KEY_LOG_LEVEL:
+        if (!json_is_string(v) || avd_log_level_parse(json_string_value(v), field(base, k)))
+            return av_error_set(L->err, "%s: key '%s' must be error, warn, info or debug",
+                                L->path, key);
+        return 0;
+    case AVD_KEY_ORIGINS:
+        return get_origins(L, v, cfg);
+    case AVD_KEY_KEYWORDS:
+        return get_keywords(L, v, key, base);
+    case AVD_KEY_KEYWORD_THRESHOLDS:
+        return get_keyword_thresholds(L, v, key, base);
+    case AVD_KEY_ROOM:
+        return load_room(L, v, key, field(base, k));
+    case AVD_KEY_ROOMS:
+        return load_rooms(L, v, cfg);
+    }
+    return av_error_set(L->err, "%s: key '%s' has no loader", L->path, key);
+}
 
 static int load_room(loader *L, json_t *o, const char *ctx, avd_room_config *r)
 {
@@ -235,24 +419,11 @@ static int load_room(loader *L, json_t *o, const char *ctx, avd_room_config *r)
     char key[256];
     json_object_foreach(o, k, v) {
         snprintf(key, sizeof key, "%s.%s", ctx, k);
-        int rc;
-        if (strcmp(k, "controller") == 0)
-            rc = get_path(L, v, key, &r->controller);
-        else if (strcmp(k, "model") == 0)
-            rc = get_path(L, v, key, &r->model);
-        else if (strcmp(k, "library") == 0)
-            rc = get_path(L, v, key, &r->library);
-        else if (strcmp(k, "voice_relay") == 0)
-            rc = get_bool(L, v, key, &r->voice_relay);
-        else if (strcmp(k, "keywords") == 0)
-            rc = get_keywords(L, v, key, r);
-        else if (strcmp(k, "keyword_threshold") == 0)
-            rc = get_threshold(L, v, key, &r->keyword_threshold);
-        else if (strcmp(k, "keyword_thresholds") == 0)
-            rc = 0; /* after the loop: they name words of "keywords" */
-        else
-            rc = av_error_set(L->err, "%s: unknown key '%s'", L->path, key);
-        if (rc)
+        const avd_config_key *row = find_key(AVD_SCOPE_ROOM, k);
+        if (!row)
+            return av_error_set(L->err, "%s: unknown key '%s'", L->path, key);
+        /* thresholds after the loop: they name words of "keywords" */
+        if (row->type != AVD_KEY_KEYWORD_THRESHOLDS && load_value(L, row, v, key, r, NULL) != 0)
             return -1;
     }
     json_t *thr = json_object_get(o, "keyword_thresholds");
@@ -277,8 +448,7 @@ static int load_rooms(loader *L, json_t *o, avd_config *cfg)
             return av_error_set(L->err, "%s: room names must be 1 to 64 characters", L->path);
         avd_room_config *r = &cfg->rooms[cfg->nrooms++];
         r->name = strdup(name);
-        r->voice_relay = 1;
-        r->keyword_threshold = AVD_KEYWORD_THRESHOLD;
+        room_defaults(r);
         char ctx[128];
         snprintf(ctx, sizeof ctx, "rooms.%s", name);
         if (load_room(L, v, ctx, r) != 0)
@@ -290,81 +460,18 @@ static int load_rooms(loader *L, json_t *o, avd_config *cfg)
     return 0;
 }
 
-static int load_limits(loader *L, json_t *o, avd_config *cfg)
-{
-    if (!json_is_object(o))
-        return av_error_set(L->err, "%s: 'limits' must be an object", L->path);
-    const char *k;
-    json_t *v;
-    json_object_foreach(o, k, v) {
-        char key[128];
-        snprintf(key, sizeof key, "limits.%s", k);
-        int rc;
-        if (strcmp(k, "max_connections") == 0)
-            rc = get_int(L, v, key, 1, 1000000, &cfg->max_connections);
-        else if (strcmp(k, "max_speakers_per_room") == 0)
-            rc = get_int(L, v, key, 1, 100000, &cfg->max_speakers_per_room);
-        else if (strcmp(k, "max_message_bytes") == 0)
-            /* not below the protocol's floor: a hello must always fit (PROTOCOL.md) */
-            rc = get_int(L, v, key, AVP_MESSAGE_MIN, 16 << 20, &cfg->max_message_bytes);
-        else if (strcmp(k, "send_queue_bytes") == 0)
-            rc = get_int(L, v, key, 4096, 1 << 30, &cfg->send_queue_bytes);
-        else if (strcmp(k, "hello_timeout_ms") == 0)
-            rc = get_int(L, v, key, 100, 600000, &cfg->hello_timeout_ms);
-        else if (strcmp(k, "audio_burst_ms") == 0)
-            rc = get_int(L, v, key, 100, 60000, &cfg->audio_burst_ms);
-        else if (strcmp(k, "idle_timeout_s") == 0)
-            rc = get_int(L, v, key, 1, 86400, &cfg->idle_timeout_s);
-        else if (strcmp(k, "connections_per_ip") == 0)
-            rc = get_int(L, v, key, 1, 100000, &cfg->connections_per_ip);
-        else
-            rc = av_error_set(L->err, "%s: unknown key '%s'", L->path, key);
-        if (rc)
-            return -1;
-    }
-    return 0;
-}
+/* ==== What a section's keys say together ==== */
 
-static int load_auth(loader *L, json_t *o, avd_config *cfg)
+static int check_auth(loader *L, avd_config *cfg)
 {
-    if (!json_is_object(o))
-        return av_error_set(L->err, "%s: 'auth' must be an object", L->path);
-    const char *k;
-    json_t *v;
-    json_object_foreach(o, k, v) {
-        int rc;
-        if (strcmp(k, "enabled") == 0)
-            rc = get_bool(L, v, "auth.enabled", &cfg->auth_enabled);
-        else if (strcmp(k, "secret") == 0)
-            rc = get_str(L, v, "auth.secret", &cfg->auth_secret);
-        else
-            rc = av_error_set(L->err, "%s: unknown key 'auth.%s'", L->path, k);
-        if (rc)
-            return -1;
-    }
     if (cfg->auth_enabled && (!cfg->auth_secret || strlen(cfg->auth_secret) < 16))
         return av_error_set(L->err, "%s: auth is enabled but 'auth.secret' is missing or "
                             "shorter than 16 characters", L->path);
     return 0;
 }
 
-static int load_tls(loader *L, json_t *o, avd_config *cfg)
+static int check_tls(loader *L, avd_config *cfg)
 {
-    if (!json_is_object(o))
-        return av_error_set(L->err, "%s: 'tls' must be an object", L->path);
-    const char *k;
-    json_t *v;
-    json_object_foreach(o, k, v) {
-        int rc;
-        if (strcmp(k, "cert") == 0)
-            rc = get_path(L, v, "tls.cert", &cfg->tls_cert);
-        else if (strcmp(k, "key") == 0)
-            rc = get_path(L, v, "tls.key", &cfg->tls_key);
-        else
-            rc = av_error_set(L->err, "%s: unknown key 'tls.%s'", L->path, k);
-        if (rc)
-            return -1;
-    }
     if (!cfg->tls_cert != !cfg->tls_key)
         return av_error_set(L->err, "%s: 'tls' needs both 'cert' and 'key'", L->path);
     return 0;
@@ -397,34 +504,9 @@ static int parse_redis_url(loader *L, avd_cluster_config *c)
     return 0;
 }
 
-static int load_cluster(loader *L, json_t *o, avd_config *cfg)
+static int check_cluster(loader *L, avd_config *cfg)
 {
-    if (!json_is_object(o))
-        return av_error_set(L->err, "%s: 'cluster' must be an object", L->path);
     avd_cluster_config *c = &cfg->cluster;
-    const char *k;
-    json_t *v;
-    json_object_foreach(o, k, v) {
-        char key[128];
-        snprintf(key, sizeof key, "cluster.%s", k);
-        int rc;
-        if (strcmp(k, "enabled") == 0)
-            rc = get_bool(L, v, key, &c->enabled);
-        else if (strcmp(k, "redis") == 0)
-            rc = get_str(L, v, key, &c->redis);
-        else if (strcmp(k, "node") == 0)
-            rc = get_str(L, v, key, &c->node);
-        else if (strcmp(k, "node_id") == 0)
-            rc = get_int(L, v, key, 0, 1023, &c->node_id);
-        else if (strcmp(k, "presence_ttl_s") == 0)
-            rc = get_int(L, v, key, 2, 3600, &c->presence_ttl_s);
-        else if (strcmp(k, "state_ttl_s") == 0)
-            rc = get_int(L, v, key, 10, 30 * 86400, &c->state_ttl_s);
-        else
-            rc = av_error_set(L->err, "%s: unknown key '%s'", L->path, key);
-        if (rc)
-            return -1;
-    }
     if (!c->enabled)
         return 0;
     if (!c->redis || !c->node)
@@ -437,52 +519,41 @@ static int load_cluster(loader *L, json_t *o, avd_config *cfg)
     return parse_redis_url(L, c);
 }
 
+static const struct {
+    const char *section;
+    int (*check)(loader *L, avd_config *cfg);
+} SECTION_CHECKS[] = {{"auth", check_auth}, {"tls", check_tls}, {"cluster", check_cluster}};
+
+/* A section's members by their rows ("limits.max_connections"), then what
+ * they must say together. */
+static int load_section(loader *L, const char *section, json_t *o, avd_config *cfg)
+{
+    if (!json_is_object(o))
+        return av_error_set(L->err, "%s: '%s' must be an object", L->path, section);
+    const char *k;
+    json_t *v;
+    json_object_foreach(o, k, v) {
+        char key[128];
+        snprintf(key, sizeof key, "%s.%s", section, k);
+        const avd_config_key *row = find_key(AVD_SCOPE_TOP, key);
+        if (!row)
+            return av_error_set(L->err, "%s: unknown key '%s'", L->path, key);
+        if (load_value(L, row, v, key, cfg, cfg) != 0)
+            return -1;
+    }
+    for (size_t i = 0; i < sizeof SECTION_CHECKS / sizeof *SECTION_CHECKS; i++)
+        if (strcmp(SECTION_CHECKS[i].section, section) == 0)
+            return SECTION_CHECKS[i].check(L, cfg);
+    return 0;
+}
+
 static int load_top(loader *L, const char *k, json_t *v, avd_config *cfg)
 {
-    if (strcmp(k, "listen") == 0)
-        return get_str(L, v, k, &cfg->listen);
-    if (strcmp(k, "port") == 0)
-        return get_int(L, v, k, 0, 65535, &cfg->port);
-    if (strcmp(k, "workers") == 0)
-        return get_int(L, v, k, 0, 256, &cfg->workers);
-    if (strcmp(k, "web_root") == 0)
-        return get_path(L, v, k, &cfg->web_root);
-    if (strcmp(k, "look_ahead_ms") == 0)
-        return get_int(L, v, k, 0, 2000, &cfg->look_ahead_ms);
-    if (strcmp(k, "event_batch_ms") == 0)
-        return get_int(L, v, k, 0, 1000, &cfg->event_batch_ms);
-    if (strcmp(k, "log_level") == 0) {
-        if (!json_is_string(v) || avd_log_level_parse(json_string_value(v), &cfg->log_level))
-            return av_error_set(L->err, "%s: key 'log_level' must be error, warn, info or debug",
-                                L->path);
-        return 0;
-    }
-    if (strcmp(k, "create_rooms") == 0)
-        return get_bool(L, v, k, &cfg->create_rooms);
-    if (strcmp(k, "default_room") == 0)
-        return load_room(L, v, "default_room", &cfg->default_room);
-    if (strcmp(k, "rooms") == 0)
-        return load_rooms(L, v, cfg);
-    if (strcmp(k, "limits") == 0)
-        return load_limits(L, v, cfg);
-    if (strcmp(k, "auth") == 0)
-        return load_auth(L, v, cfg);
-    if (strcmp(k, "tls") == 0)
-        return load_tls(L, v, cfg);
-    if (strcmp(k, "cluster") == 0)
-        return load_cluster(L, v, cfg);
-    if (strcmp(k, "allowed_origins") == 0) {
-        if (!json_is_array(v) || json_array_size(v) > 32)
-            return av_error_set(L->err, "%s: 'allowed_origins' must be an array of up to 32 "
-                                "origins", L->path);
-        for (size_t i = 0; i < json_array_size(v); i++) {
-            json_t *o = json_array_get(v, i);
-            if (!json_is_string(o))
-                return av_error_set(L->err, "%s: allowed_origins[%zu] must be a string", L->path, i);
-            cfg->origins[cfg->norigins++] = strdup(json_string_value(o));
-        }
-        return 0;
-    }
+    const avd_config_key *row = find_key(AVD_SCOPE_TOP, k);
+    if (row && !strchr(row->name, '.')) /* "tls.cert" is only a key inside "tls" */
+        return load_value(L, row, v, k, cfg, cfg);
+    if (is_section(k))
+        return load_section(L, k, v, cfg);
     if (k[0] == '_')
         return 0; /* "_comment" and friends */
     return av_error_set(L->err, "%s: unknown key '%s'", L->path, k);

@@ -11,6 +11,8 @@
 
 #include "av_error.h"
 
+#include <stddef.h>
+
 #define AVD_MAX_ROOMS 256
 
 /* A spoken keyword and the library's gestures that carry its meaning (issue 10). */
@@ -77,6 +79,41 @@ typedef struct avd_config {
     int nrooms;
     avd_room_config rooms[AVD_MAX_ROOMS];
 } avd_config;
+
+/* One config key: the one description its default, parsing, validation and
+ * configs/README.md follow (config.c's table). */
+typedef enum avd_key_type {
+    AVD_KEY_INT,       /* integer in [min, max] */
+    AVD_KEY_BOOL,
+    AVD_KEY_STRING,
+    AVD_KEY_PATH,      /* non-empty; relative to the config file */
+    AVD_KEY_THRESHOLD, /* number in (0, 1e100] */
+    AVD_KEY_LOG_LEVEL, /* error, warn, info, debug */
+    AVD_KEY_ORIGINS,   /* array of at most max strings */
+    AVD_KEY_KEYWORDS,  /* object: word -> array of gesture names */
+    AVD_KEY_KEYWORD_THRESHOLDS, /* object: word of "keywords" -> threshold */
+    AVD_KEY_ROOM,      /* a room object */
+    AVD_KEY_ROOMS,     /* object: room name -> room object */
+} avd_key_type;
+
+typedef enum avd_key_scope {
+    AVD_SCOPE_TOP,     /* a key of the file ("port") or of a section ("limits.max_connections") */
+    AVD_SCOPE_ROOM,    /* a key of a room object ("controller") */
+} avd_key_scope;
+
+typedef struct avd_config_key {
+    const char *name;     /* dotted for a section's keys */
+    avd_key_scope scope;
+    avd_key_type type;
+    size_t offset;        /* of its field in avd_config, or in avd_room_config */
+    long min, max;        /* bounds of an integer; most entries of a list */
+    double def;           /* default of a number, boolean or log level */
+    const char *def_str;  /* default of a string or path; NULL: none */
+    const char *doc;      /* what it does, in a line (configs/README.md says more) */
+} avd_config_key;
+
+/* Every key, in configs/README.md's order. */
+const avd_config_key *avd_config_keys(int *n);
 
 /* The embedded default: 127.0.0.1:8080, a "lobby" room on the default
  * controller built by setup under the build directory. */

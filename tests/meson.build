@@ -91,6 +91,12 @@ test('event_lanes', executable('test_event_lanes',
     include_directories : [test_inc, config_inc, include_directories('../server')],
     dependencies : [libavatar_dep, avproto_dep]),
   suite : 'unit', env : test_env)
+# server/config.c's table of keys against configs/README.md and its parser.
+test('config_keys', executable('test_config_keys',
+    ['unit' / 'test_config_keys.c', meson.project_source_root() / 'server' / 'config.c'],
+    include_directories : [test_inc, config_inc, include_directories('../server')],
+    dependencies : [libavatar_dep, avproto_dep, jansson_dep]),
+  suite : 'unit', env : test_env)
 # server/poll_modify.c and write_first.c on real sockets, each also with
 # itself turned off (every request then goes to epoll as libuv would).
 poll_sources = [meson.project_source_root() / 'server' / 'poll_modify.c',

@@ -254,7 +254,13 @@ static void test_style_speed(wsc_client *lis)
     wsc_client_free(&slow);
 }
 
-static void style_and_gesture_inputs(void)
+static wsc_client lis, spk;
+static json_t *welcome;
+static double offset;
+static uint32_t ada;
+
+/* One daemon, a listener and a speaker (ada) joined, for every case. */
+static void setup(void)
 {
     setvbuf(stdout, NULL, _IONBF, 0);
     fx_load_speech(&speech, TALK_S);
@@ -264,31 +270,29 @@ static void style_and_gesture_inputs(void)
     fx_config_begin(&c);
     fx_config_add(&c, "\"workers\": 2, \"limits\": {\"audio_burst_ms\": 60000}");
     fx_config_room(&c, "lobby", NULL);
-    if (fx_daemon_start(&daemon_, &c, "avatard") != 0) {
-        CHECK(0, "the daemon starts");
-        return;
-    }
+    REQUIRE(fx_daemon_start(&daemon_, &c, "avatard") == 0, "the daemon starts");
     wsc_world_init(&world, daemon_.port);
-    wsc_client lis = {0}, spk = {0};
     join(&lis, "listener", NULL);
     int wi = wait_text_from(&lis, 0, "\"welcome\"", 5);
-    json_t *w = message(&lis, wi);
-    CHECK(w != NULL, "the listener is welcomed");
+    welcome = message(&lis, wi);
+    CHECK(welcome != NULL, "the listener is welcomed");
     /* server clock (µs) = local clock (s) + offset, to within the welcome's trip */
-    double offset = wi >= 0 ? json_integer_value(json_object_get(w, "server_time")) * 1e-6 -
-                                  lis.msgs[wi].at : 0;
-    test_welcome(&lis, w);
-    json_decref(w);
+    offset = wi >= 0 ? json_integer_value(json_object_get(welcome, "server_time")) * 1e-6 -
+                           lis.msgs[wi].at : 0;
     join(&spk, "speaker", "ada");
-    uint32_t ada = joined_id(&lis, 0, "ada");
+    ada = joined_id(&lis, 0, "ada");
     CHECK(ada && wait_text_from(&spk, 0, "\"welcome\"", 5) >= 0, "a speaker joins");
     wsc_wait(&world, 0.5, NULL, NULL);
-    test_requests(&lis, &spk, ada, offset);
-    test_refusals(&lis, &spk);
-    wsc_close(&spk);
-    wsc_wait(&world, 0.2, NULL, NULL);
+}
+
+static void teardown(void)
+{
+    json_decref(welcome);
+    if (!spk.closed) {
+        wsc_close(&spk);
+        wsc_wait(&world, 0.2, NULL, NULL);
+    }
     wsc_client_free(&spk);
-    test_style_speed(&lis);
     wsc_close(&lis);
     wsc_wait(&world, 0.3, NULL, NULL);
     wsc_client_free(&lis);
@@ -298,8 +302,21 @@ static void style_and_gesture_inputs(void)
     ge_library_free(&glib);
 }
 
+static void welcome_lists_inputs(void) { test_welcome(&lis, welcome); }
+static void requests(void) { test_requests(&lis, &spk, ada, offset); }
+static void refusals(void) { test_refusals(&lis, &spk); }
+
+/* After the speaker has left (its last style must not linger). */
+static void style_speed(void)
+{
+    wsc_close(&spk);
+    wsc_wait(&world, 0.2, NULL, NULL);
+    test_style_speed(&lis);
+}
+
 int main(int argc, char **argv)
 {
-    static const av_test_case cases[] = {AV_CASE(style_and_gesture_inputs)};
-    return AV_TEST_RUN(argc, argv, cases);
+    static const av_test_case cases[] = {AV_CASE(welcome_lists_inputs), AV_CASE(requests),
+                                         AV_CASE(refusals), AV_CASE(style_speed)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, teardown);
 }

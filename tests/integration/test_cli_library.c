@@ -127,12 +127,26 @@ static void progress_only_on_tty(const char *bin, const char *dir)
     }
 }
 
-static void library_commands(void)
-{
-    const char *bin = cli_bin();
-    const char *dir = av_test_tmpdir();
-    char cmd[16384], out[65536], clip[4200], lib[4200];
+static const char *bin, *dir;
+static char clip[4200], lib[4200];
 
+/* The tool, a clip and the library built from it, for every case. */
+static void setup(void)
+{
+    bin = cli_bin();
+    dir = av_test_tmpdir();
+    char cmd[16384], out[65536];
+    snprintf(clip, sizeof clip, "%s/wave.bvh", dir);
+    snprintf(lib, sizeof lib, "%s/lib", dir);
+    write_clip(clip);
+    snprintf(cmd, sizeof cmd, "%s library build -o %s %s 2>&1", bin, lib, clip);
+    int rc = av_test_run(cmd, out, sizeof out);
+    CHECK(rc == 0, "library build exit %d: %s", rc, out);
+}
+
+static void help_and_usage(void)
+{
+    char cmd[16384], out[65536];
     snprintf(cmd, sizeof cmd, "%s --help 2>&1", bin);
     CHECK(av_test_run(cmd, out, sizeof out) == 0 && strstr(out, "library"), "avatar --help lists library");
     snprintf(cmd, sizeof cmd, "%s library build --help 2>&1", bin);
@@ -144,15 +158,13 @@ static void library_commands(void)
           "unknown command: exit 2 and a message, got: %s", out);
     snprintf(cmd, sizeof cmd, "%s library build x.bvh 2>&1", bin);
     CHECK(av_test_run(cmd, out, sizeof out) == 2 && strstr(out, "-o DIR is required"), "missing -o");
+}
 
-    snprintf(clip, sizeof clip, "%s/wave.bvh", dir);
-    snprintf(lib, sizeof lib, "%s/lib", dir);
-    write_clip(clip);
-    snprintf(cmd, sizeof cmd, "%s library build -o %s %s 2>&1", bin, lib, clip);
-    int rc = av_test_run(cmd, out, sizeof out);
-    CHECK(rc == 0, "library build exit %d: %s", rc, out);
+static void info_json(void)
+{
+    char cmd[16384], out[65536];
     snprintf(cmd, sizeof cmd, "%s library info --json %s", bin, lib);
-    rc = av_test_run(cmd, out, sizeof out);
+    int rc = av_test_run(cmd, out, sizeof out);
     CHECK(rc == 0, "library info exit %d", rc);
     json_error_t jerr;
     json_t *o = json_loads(out, 0, &jerr);
@@ -173,10 +185,16 @@ static void library_commands(void)
             CHECK(json_is_number(json_object_get(m, names[i])), "params_mean.%s", names[i]);
         json_decref(o);
     }
-    same_bytes_anywhere(bin, dir, clip);
-    group_help(bin);
-    progress_only_on_tty(bin, dir);
-    /* Explicit hands, and a wrong one. */
+}
+
+static void same_bytes(void) { same_bytes_anywhere(bin, dir, clip); }
+static void groups_help(void) { group_help(bin); }
+static void progress(void) { progress_only_on_tty(bin, dir); }
+
+/* Explicit hands, and a wrong one. */
+static void hands(void)
+{
+    char cmd[16384], out[65536];
     snprintf(cmd, sizeof cmd, "%s library build -o %s/lib2 --hands L_Wrist,R_Wrist --units cm %s 2>&1",
              bin, dir, clip);
     CHECK(av_test_run(cmd, out, sizeof out) == 0, "explicit --hands: %s", out);
@@ -184,7 +202,12 @@ static void library_commands(void)
              dir, clip);
     CHECK(av_test_run(cmd, out, sizeof out) == 1 && strstr(out, "no joint named 'Tail'"),
           "bad --hands: exit 1 with the joint named: %s", out);
-    /* A damaged library file fails info with exit 1 and the file named. */
+}
+
+/* A damaged library file fails info with exit 1 and the file named. */
+static void damaged_library(void)
+{
+    char cmd[16384], out[65536];
     snprintf(cmd, sizeof cmd, "truncate -s 100 %s/library.avl && %s library info %s 2>&1", lib,
              bin, lib);
     CHECK(av_test_run(cmd, out, sizeof out) == 1 && strstr(out, "library.avl") && strstr(out, "truncated"),
@@ -193,6 +216,10 @@ static void library_commands(void)
 
 int main(int argc, char **argv)
 {
-    static const av_test_case cases[] = {AV_CASE(library_commands)};
-    return AV_TEST_RUN(argc, argv, cases);
+    /* damaged_library truncates the library: last */
+    static const av_test_case cases[] = {AV_CASE(help_and_usage), AV_CASE(info_json),
+                                         AV_CASE(same_bytes), AV_CASE(groups_help),
+                                         AV_CASE(progress), AV_CASE(hands),
+                                         AV_CASE(damaged_library)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, NULL);
 }

@@ -186,10 +186,14 @@ static void expect_fail(int want, const char *fragment, const char *what)
           want, fragment, rc, out);
 }
 
-static void model_commands(void)
+static const char *bin, *dir;
+static char bvh[4200], wav[4200], model[4200], shortwav[4200], man[4200];
+
+/* A take (motion and audio), a short recording and a model trained on the take. */
+static void setup(void)
 {
-    const char *bin = cli_bin(), *dir = av_test_tmpdir();
-    char bvh[4200], wav[4200], model[4200], shortwav[4200], man[4200];
+    bin = cli_bin();
+    dir = av_test_tmpdir();
     snprintf(bvh, sizeof bvh, "%s/take.bvh", dir);
     snprintf(wav, sizeof wav, "%s/take.wav", dir);
     snprintf(shortwav, sizeof shortwav, "%s/short.wav", dir);
@@ -197,18 +201,25 @@ static void model_commands(void)
     write_bvh(bvh, SECONDS);
     write_wav(wav, SECONDS);
     write_wav(shortwav, 6);
+    /* Train, describe, evaluate. */
+    snprintf(cmd, sizeof cmd, "%s model train -o %s --states 2 --clusters 2 --pair %s %s 2>&1",
+             bin, model, bvh, wav);
+    int rc = av_test_run(cmd, out, sizeof out);
+    CHECK(rc == 0, "train: exit %d: %s", rc, out);
+}
 
+static void help(void)
+{
     snprintf(cmd, sizeof cmd, "%s model --help 2>&1", bin);
     CHECK(av_test_run(cmd, out, sizeof out) == 0 && strstr(out, "train") && strstr(out, "eval"),
           "model --help lists its subcommands");
     snprintf(cmd, sizeof cmd, "%s model train --help", bin);
     CHECK(av_test_run(cmd, out, sizeof out) == 0 && strstr(out, "--manifest"), "train --help");
 
-    /* Train, describe, evaluate. */
-    snprintf(cmd, sizeof cmd, "%s model train -o %s --states 2 --clusters 2 --pair %s %s 2>&1",
-             bin, model, bvh, wav);
-    int rc = av_test_run(cmd, out, sizeof out);
-    CHECK(rc == 0, "train: exit %d: %s", rc, out);
+}
+
+static void progress(void)
+{
     /* Progress: on a terminal (script(1) gives it one), none through a pipe. */
     snprintf(cmd, sizeof cmd, "script -qec \"%s model train -o %s/tty.avm --states 2 "
              "--clusters 2 --pair %s %s\" /dev/null 2>&1", bin, dir, bvh, wav);
@@ -220,6 +231,11 @@ static void model_commands(void)
     av_test_run(cmd, out, sizeof out);
     CHECK(strstr(out, "\033[K") == NULL && strchr(out, '\r') == NULL,
           "train piped shows no progress: %s", out);
+}
+
+/* Describe, evaluate. */
+static void info_and_eval(void)
+{
     snprintf(cmd, sizeof cmd, "%s model info --json %s", bin, model);
     json_t *info = run_json("info");
     int train_steps = info ? check_info(info, 2, 2) : 0;
@@ -235,17 +251,27 @@ static void model_commands(void)
     json_decref(ev);
     json_decref(ev2);
 
+}
+
+static void manifest(void)
+{
     /* The same through a manifest with relative paths and settings. */
     snprintf(man, sizeof man, "%s/corpus.json", dir);
     av_test_write(man, "{\"pairs\": [{\"motion\": \"take.bvh\", \"audio\": \"take.wav\"}],"
                        " \"states\": 3, \"clusters\": 2}");
     snprintf(cmd, sizeof cmd, "%s model train -o %s/m3.avm --manifest %s --json 2>/dev/null",
              bin, dir, man);
-    info = run_json("train --manifest --json");
+    json_t *info = run_json("train --manifest --json");
     if (info)
         check_info(info, 3, 2);
     json_decref(info);
 
+}
+
+/* Ends by truncating the model. */
+static void bad_inputs(void)
+{
+    snprintf(man, sizeof man, "%s/corpus.json", dir);
     /* Bad inputs: the file named, exit 1; bad usage, exit 2. */
     snprintf(cmd, sizeof cmd, "%s model train -o %s/x.avm --pair %s/none.bvh %s 2>&1", bin, dir,
              dir, wav);
@@ -276,13 +302,16 @@ static void model_commands(void)
     expect_fail(1, "none.avm", "info on a missing model");
     snprintf(cmd, sizeof cmd, "truncate -s 200 %s && %s model eval %s 2>&1", model, bin, model);
     expect_fail(1, "m.avm", "eval on a truncated model");
-    check_npy(bin, dir, bvh, wav);
 }
+
+static void npy_takes(void) { check_npy(bin, dir, bvh, wav); }
 
 int main(int argc, char **argv)
 {
-    static const av_test_case cases[] = {AV_CASE(model_commands)};
-    return AV_TEST_RUN(argc, argv, cases);
+    static const av_test_case cases[] = {AV_CASE(help), AV_CASE(progress), AV_CASE(info_and_eval),
+                                         AV_CASE(manifest), AV_CASE(bad_inputs),
+                                         AV_CASE(npy_takes)};
+    return AV_TEST_RUN_FIXTURE(argc, argv, cases, setup, NULL);
 }
 
 /* ==== ZEGGS .npy ==== */

@@ -75,11 +75,12 @@ static void synth(void)
     int steps = av_grid_steps((double)n / rate, m.grid.dt);
     av_play *a, *b, *off;
     int na, nb, noff;
-    CHECK(av_synth_online(&m, &ctl, &lib, pcm, n, rate, 0.15, &a, &na, &err) == 0, "online: %s", err.msg);
-    CHECK(av_synth_online(&m, &ctl, &lib, pcm, n, rate, 0.15, &b, &nb, &err) == 0, "online again");
+    /* preconditions: what follows reads the plays */
+    REQUIRE(av_synth_online(&m, &ctl, &lib, pcm, n, rate, 0.15, &a, &na, &err) == 0, "online: %s", err.msg);
+    REQUIRE(av_synth_online(&m, &ctl, &lib, pcm, n, rate, 0.15, &b, &nb, &err) == 0, "online again");
     CHECK(same_plays(a, na, b, nb), "online synthesis of the same audio twice is identical "
           "(%d and %d plays)", na, nb);
-    CHECK(av_synth_offline(&m, &ctl, &lib, pcm, n, rate, &off, &noff, &err) == 0, "offline: %s", err.msg);
+    REQUIRE(av_synth_offline(&m, &ctl, &lib, pcm, n, rate, &off, &noff, &err) == 0, "offline: %s", err.msg);
     check_cover("offline", &lib, off, noff, steps);
     /* Online animation starts one look-ahead late (the daemon's own latency). */
     CHECK(na > 0 && a[0].start_step <= 4, "online starts within the look-ahead");
@@ -88,7 +89,7 @@ static void synth(void)
         ok &= a[i].start_step == a[i - 1].end_step + 1 && a[i].segment < lib.nsegments;
     CHECK(ok, "online: contiguous plays of real segments");
     av_bvh anim;
-    CHECK(av_synth_render(&lib, libdir, off, noff, &anim, &err) == 0, "render: %s", err.msg);
+    REQUIRE(av_synth_render(&lib, libdir, off, noff, &anim, &err) == 0, "render: %s", err.msg);
     double secs = anim.nframes * anim.frame_time;
     CHECK(fabs(secs - (double)n / rate) < 2.5, "the animation lasts %.1f s for %.1f s of audio",
           secs, (double)n / rate);

@@ -115,8 +115,7 @@ static int run(files *f, int guard, int *seg)
 static void controller_never_loops(void)
 {
     files f;
-    if (load_fixture(&f) != 0)
-        return;
+    REQUIRE(load_fixture(&f) == 0, "the default controller, model and library load");
     static int off[MAXEV], on[MAXEV];
     int noff = run(&f, 0, off), non = run(&f, 1, on), poff, pon;
     int roff = worst_repeats(off, noff, &poff), ron = worst_repeats(on, non, &pon);
@@ -131,9 +130,9 @@ static void controller_never_loops(void)
     unload(&f);
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
-    guard_names_the_third_copy();
-    controller_never_loops();
-    return av_test_end();
+    static const av_test_case cases[] = {AV_CASE(guard_names_the_third_copy),
+                                         AV_CASE(controller_never_loops)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

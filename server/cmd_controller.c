@@ -5,8 +5,8 @@
  *   avatar controller tones -o TONES.json --model MODEL --styles DIR...
  *   avatar controller info [--json] CTRL
  *
- * The controller file and what it holds are described in lib/av_controller.h,
- * the value iteration in lib/av_mdp.h.
+ * The controller file and what it holds are described in lib/control/av_controller.h,
+ * the value iteration in lib/control/av_mdp.h.
  */
 #include "cli.h"
 #include "av_controller.h"

@@ -2,7 +2,7 @@
  *
  *   avatar eval coupling [--json] MOTION SPEECH
  *
- * The coupling measure of lib/av_coupling.h on any motion (BVH or ZEGGS
+ * The coupling measure of lib/motion/av_coupling.h on any motion (BVH or ZEGGS
  * .npy: real mocap, or `avatar synth` output) and the speech it goes with:
  * hand speed against loudness, both smoothed over 0.5 s, Pearson r, and the
  * circular-shift null (mean, sd, z). The real ZEGGS takes give r = 0.62 and

@@ -3,7 +3,7 @@
  *   avatar keywords [--json] --words hello,bye=1e-20,... [--threshold T] FILE
  *
  * For tuning a room's keyword thresholds and for tests: the file is read at
- * 16 kHz (any rate and channels, mixed down) and fed to lib/av_keywords.h in
+ * 16 kHz (any rate and channels, mixed down) and fed to lib/audio/av_keywords.h in
  * 20 ms packets, exactly as avatard feeds a speaker's decoded voice, and every
  * spotted keyword is printed with its start and end (seconds).
  */

@@ -5,7 +5,7 @@
  *   avatar library generate --preset humanoid|tentacles [--seed N] [--minutes M] -o DIR
  *   avatar library compare [--json] CANDIDATE REFERENCE
  *
- * The library format and what is in it are described in lib/av_library.h.
+ * The library format and what is in it are described in lib/motion/av_library.h.
  */
 #include "cli.h"
 #include "av_gen.h"
@@ -351,7 +351,7 @@ static void generate_usage(FILE *out)
         "usage: avatar library generate --preset humanoid|tentacles [--seed N]\n"
         "                               [--minutes M] -o DIR\n"
         "\n"
-        "Authors a motion library in code (no mocap needed; lib/av_gen.h): writes the\n"
+        "Authors a motion library in code (no mocap needed; lib/gen/av_gen.h): writes the\n"
         "clips to DIR/src/*.bvh and their labels (kind, hand, stroke frames) to\n"
         "DIR/gestures.json, then builds them into the library directory DIR\n"
         "(library.avl, manifest.json, clips/), as 'avatar library build' would, with\n"

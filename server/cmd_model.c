@@ -5,8 +5,8 @@
  *   avatar model eval [--json] MODEL [--pair MOTION.bvh AUDIO.wav ... | --manifest F]
  *   avatar model info [--json] MODEL
  *
- * The corpus (pairs on the time grid, the held-out split) is lib/av_corpus.h,
- * training and the Fig. 4 evaluation lib/av_train.h, the file lib/av_model.h.
+ * The corpus (pairs on the time grid, the held-out split) is lib/inference/av_corpus.h,
+ * training and the Fig. 4 evaluation lib/inference/av_train.h, the file lib/inference/av_model.h.
  */
 #include "cli.h"
 #include "av_corpus.h"

@@ -2,7 +2,7 @@
  *
  *   avatar prosody [--json] [--pitch opus|pcm|none] [options] FILE
  *
- * Runs the streaming prosody front-end (lib/av_prosody.h) on an audio file.
+ * Runs the streaming prosody front-end (lib/audio/av_prosody.h) on an audio file.
  * With --pitch opus the file is first encoded with libopus as a voice client
  * would (16 kHz, 24 kb/s, 20 ms frames, VOIP) and F0 comes from the decoder,
  * exactly the daemon's live path; with --pitch pcm (the default) from our own

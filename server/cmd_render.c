@@ -2,7 +2,7 @@
  *
  *   avatar render -o OUT.png [--frame F | --frames A:B:STEP] [options] FILE.bvh
  *
- * What is drawn is described in lib/av_render.h (drawn with cairo, which
+ * What is drawn is described in lib/motion/av_render.h (drawn with cairo, which
  * also writes the PNG).
  */
 #include "cli.h"

@@ -89,7 +89,7 @@ export class Stage {
   }
 }
 
-// The two hands by name, as lib/av_trajectory.c finds them (Hand_L,
+// The two hands by name, as lib/motion/av_trajectory.c finds them (Hand_L,
 // LeftHand, L_Wrist, l_hand, ...), or null.
 function findHands(bones) {
   const norm = (n) => n.toLowerCase().replace(/[^a-z0-9]/g, '');

@@ -2,7 +2,7 @@
  *
  * The take (63.5 s, one man talking) is Opus-encoded like a voice client
  * (16 kHz, 24 kb/s, 20 ms) and decoded at 16 kHz, the daemon's path; the
- * spotter (lib/av_keywords.h) hears it in 20 ms packets for a few words that
+ * spotter (lib/audio/av_keywords.h) hears it in 20 ms packets for a few words that
  * occur in it, at a few thresholds. Each detection is matched to an
  * occurrence of its word in the TextGrid's `words` tier (overlapping, each
  * once). Prints per threshold: hits, misses, false alarms; the detected end

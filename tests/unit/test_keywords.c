@@ -1,4 +1,4 @@
-/* Keyword spotting (lib/av_keywords.h) on real speech with known words:
+/* Keyword spotting (lib/audio/av_keywords.h) on real speech with known words:
  * PocketSphinx's "go forward ten meters" and espeak-ng's "hello ... bye".
  * Word order and rough place, packet streaming against one block, stream
  * time placement of spurts, end of talk, and the errors that name inputs. */

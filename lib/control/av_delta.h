@@ -13,16 +13,7 @@
 #define AV_DELTA_H
 
 #include "av_error.h"
-
-/* The hidden states as the control layer sees them: K Gaussians over the
- * `dim`-dimensional normalised kinematic parameters, and the normalised
- * transition matrix T (row i: P(next = j | now = i)). */
-typedef struct av_states {
-    int K, dim;
-    const double *mu;   /* K × dim */
-    const double *cov;  /* K × dim × dim */
-    const double *T;    /* K × K, rows sum to 1 */
-} av_states;
+#include "av_states.h" /* the hidden states, from the inference layer */
 
 #define AV_DELTA_POINTS 512
 

@@ -25,7 +25,7 @@
 #include "av_hmm.h"
 #include "av_kinematics.h"
 #include "av_remap.h"
-#include "av_delta.h"
+#include "av_states.h"
 #include "av_hash.h"
 #include "av_timegrid.h"
 
@@ -95,7 +95,7 @@ int av_model_save(const av_model *m, const char *path, av_error *err);
 int av_model_load(av_model *m, const char *path, av_error *err);
 void av_model_free(av_model *m);
 
-/* What the control layer needs (av_delta.h): K, the kinematic Gaussians
+/* What the control layer needs (av_states.h, for av_delta.h): K, the kinematic Gaussians
  * (μ_i, Σ_i) of the belief basis, and T. Points into m. */
 av_states av_model_state_space(const av_model *m);
 

@@ -30,7 +30,7 @@ static void build_usage(FILE *out)
         "\n"
         "Cuts BVH clips into gesture phases on the hands' mean speed, computes each\n"
         "phase's six kinematic parameters (temporal extent, spatial extent, velocity,\n"
-        "acceleration, curvature, height; METHOD.md section 2) and writes a library\n"
+        "acceleration, curvature, height; lib/README.md, Motion) and writes a library\n"
         "directory: DIR/library.avl, DIR/manifest.json and DIR/clips/*.bvh.\n"
         "Directories are searched recursively for *.bvh.\n"
         "\n"
@@ -51,8 +51,8 @@ static void build_usage(FILE *out)
         "  --max-hold S                longest hold before it is split (default 2.0)\n"
         "  --normalise-from MODEL|LIB  normalise with the W, B (and rest height) of a\n"
         "                              model's training corpus, or of another library,\n"
-        "                              instead of this library's own (METHOD.md\n"
-        "                              section 2); not needed for a controller, which\n"
+        "                              instead of this library's own (lib/README.md,\n"
+        "                              Motion); not needed for a controller, which\n"
         "                              normalises with its model's W, B itself\n"
         "  -h, --help                  this text\n");
 }

@@ -1,6 +1,6 @@
 /* av_audio_file: speech recordings in, as mono float PCM at the rate we need.
  *
- * The prosody front-end (METHOD.md §3) also runs offline on recordings: WAV
+ * The prosody front-end (lib/README.md, "Prosody") also runs offline on recordings: WAV
  * (int16, float32...), FLAC, Ogg Vorbis and Ogg Opus, whatever libsndfile's
  * build reads. This module opens them, mixes the channels down to one (their
  * mean) and converts to the requested rate with av_resample, streaming, so a

@@ -1,6 +1,6 @@
 /* av_opus: speech encoded as the daemon would receive it.
  *
- * The live path of the prosody front-end takes Opus packets (METHOD.md §3).
+ * The live path of the prosody front-end takes Opus packets (lib/README.md, "Prosody").
  * To run that path on recordings — `avatar prosody --pitch opus`, the
  * benchmark, the check of the decoder's pitch against our tracker — we
  * encode them first the way a voice client does: mono, VOIP application,

@@ -1,4 +1,4 @@
-/* av_pitch: our own pitch tracker for PCM input (METHOD.md §3).
+/* av_pitch: our own pitch tracker for PCM input (lib/README.md, "Prosody").
  *
  * On the live path F0 comes free from the Opus decoder; recordings, and the
  * check of that decoder pitch, need a tracker of our own. This is YIN

@@ -1,4 +1,4 @@
-/* av_prosody: the streaming prosody front-end (METHOD.md §3, paper §5.2).
+/* av_prosody: the streaming prosody front-end (lib/README.md, "Prosody"; paper §5.2).
  *
  * The inference layer sees speech only as syllables, each with its mean pitch
  * F̄0, mean intensity Ī and length L (av_syllable.h). This module makes them

@@ -1,6 +1,6 @@
 /* av_resample: sample-rate conversion for audio files, streaming.
  *
- * The prosody front-end works at one rate (16 kHz, METHOD.md §3), but input
+ * The prosody front-end works at one rate (16 kHz, lib/README.md, "Prosody"), but input
  * files come at any rate (8, 22.05, 44.1, 48 kHz...). Pitch is what we measure,
  * so the converter must not alias: libsoxr's high-quality recipe (linear
  * phase, any ratio). Measured (tests/unit/test_audio_file.c): stopband below

@@ -1,4 +1,4 @@
-/* av_syllable: the prosody features of one syllable (METHOD.md §3).
+/* av_syllable: the prosody features of one syllable (lib/README.md, "Prosody").
  *
  * The interface between the prosody front-end (which emits syllables as they
  * complete) and the inference layer (which puts them on its time grid). Kept

@@ -7,13 +7,13 @@
  * the SHA-256 of the model file and of the library file it was built from. A
  * controller is refused with a clear error when used with another model (a
  * stale hash) or another library, and a library normalised with W, B other
- * than the model's is refused at build time (METHOD.md §2).
+ * than the model's is refused at build time (lib/README.md, "Motion").
  *
- * Beyond prosody (METHOD.md §7), a controller may carry named semantic
- * gestures (av_semantic.h: which gestures a keyword or a request can call
- * for, their instances, and where each can be entered from every end point)
- * and tones (av_style.h: one extra value table per tone, blended at run
- * time). Both are added after the neutral build.
+ * Beyond prosody (lib/README.md, "Additional inputs"), a controller may carry named
+ * semantic gestures (av_semantic.h: which gestures a keyword or a request can call
+ * for, their instances, and where each can be entered from every end point) and
+ * tones (av_style.h: one extra value table per tone, blended at run time). Both are
+ * added after the neutral build.
  *
  * File (version 2): av_binfile container, kind "CTRL", sections META (hashes,
  * paths, parameters), TONE (tone names, their δ), SEGS (end points, lengths),

@@ -3,9 +3,9 @@
  * The control layer never sees kinematic parameters at run time: what a
  * segment a costs under belief b is b · δ_a, where
  *     δ_a(i) = ∫ ‖y − y_a‖ N(y; μ_i, Σ_i) dy
- * (paper §7.1, METHOD.md §6). The integral has no closed form; it is computed
- * once per (segment, state) with a fixed quasi-Monte-Carlo rule: a Halton
- * point set mapped through the inverse normal CDF, with antithetic pairs,
+ * (paper §7.1; lib/README.md, "Control layer"). The integral has no closed form; it
+ * is computed once per (segment, state) with a fixed quasi-Monte-Carlo rule: a
+ * Halton point set mapped through the inverse normal CDF, with antithetic pairs,
  * transformed by each state's Cholesky factor. With the default 512 points the
  * error is well under 1 % (checked against a 10^6-sample reference in tests).
  */

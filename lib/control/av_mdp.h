@@ -1,15 +1,15 @@
 /* av_mdp: the control layer's value iteration, culling and run-time policy.
  *
  * Online, the controller must choose the next segment before the speech that
- * it accompanies is known, from the belief α_t alone (paper §7.2, appendix A,
- * METHOD.md §6). The choice is an MDP whose states are (segment a, end point
- * k, hidden state i): a has just reached its k-th end point (an interruption
- * frame or its last frame) and the belief is e_i. Offline, value iteration
- * finds, for every such state, the value Q(a', a, k, i) of each choice a'
+ * it accompanies is known, from the belief α_t alone (paper §7.2, appendix A;
+ * lib/README.md, "Control layer"). The choice is an MDP whose states are (segment
+ * a, end point k, hidden state i): a has just reached its k-th end point (an
+ * interruption frame or its last frame) and the belief is e_i. Offline, value
+ * iteration finds, for every such state, the value Q(a', a, k, i) of each choice a'
  * (switch into a', or continue a); at run time the policy is
  *     a* = argmin_a' Σ_i α(i) Q(a', a, k, i).
  *
- * Structure used (METHOD.md §6): a switch's value splits as
+ * Structure used (lib/README.md, "Control layer"): a switch's value splits as
  * Q = S(a, f_k, a') + U(a', i) with U independent of (a, k), so a sweep needs
  * Ū_ℓ = U·(P^ℓ)ᵀ once per distinct sub-segment length ℓ and then a min-plus
  * product over (rows) × (candidates) × K, in which candidates are visited in

@@ -2,13 +2,13 @@
  *
  * Prosody says how much to move, not what to show. A keyword ("hello",
  * "this", "no") or a user's request calls for a gesture with a meaning — a
- * wave, a point, a head shake (paper §8, METHOD.md §7). The control layer
- * takes it as a label w: a set of the library's named gestures. While w is
- * pending, C_sem(a', w) is large unless a' is one of w's gestures, and a
- * gesture may be entered not only at its first frame but at f'_start, the
- * frame that best matches the current pose among the frames up to a fixed
- * fraction of the gesture's length before its stroke — so the stroke lands
- * close to the word. Once a gesture satisfies w, w resets to none.
+ * wave, a point, a head shake (paper §8; lib/README.md, "Additional inputs"). The
+ * control layer takes it as a label w: a set of the library's named gestures. While
+ * w is pending, C_sem(a', w) is large unless a' is one of w's gestures, and a
+ * gesture may be entered not only at its first frame but at f'_start, the frame
+ * that best matches the current pose among the frames up to a fixed fraction of the
+ * gesture's length before its stroke — so the stroke lands close to the word. Once
+ * a gesture satisfies w, w resets to none.
  *
  * Because w resets after one satisfying choice, the value of a choice under
  * label w is a one-step look-ahead on the neutral (no label) table:

@@ -1,10 +1,10 @@
 /* av_style: tones of motion — happy, sad, tired, active — learned from real
  * styled performances.
  *
- * The same words said happily move more, and faster (paper §8, METHOD.md
- * §7). A tone m is learned from motion performed in that style against the
- * same content performed neutrally: one Gaussian N(μ_m, L_m L_mᵀ) over the
- * segment parameters of the toned motion, one N(μ_0, L_0 L_0ᵀ) over the
+ * The same words said happily move more, and faster (paper §8; lib/README.md,
+ * "Additional inputs"). A tone m is learned from motion performed in that style
+ * against the same content performed neutrally: one Gaussian N(μ_m, L_m L_mᵀ)
+ * over the segment parameters of the toned motion, one N(μ_0, L_0 L_0ᵀ) over the
  * neutral, and the map between them
  *     T_m(y) = μ_m + L_m L_0⁻¹ (y − μ_0).
  * The controller then prices a segment under state i by how far it lies from

@@ -2,7 +2,7 @@
  *
  * Segments may only be entered at their first frame and left at their last
  * frame or at one of their interruption frames (paper §7.1). S prices each
- * such transition (METHOD.md §6):
+ * such transition (lib/README.md, "Control layer"):
  *   - continuing the same segment: 0;
  *   - at the last frame of a: D_s-p(a, b) = D_seg(next(a), b) + D_seg(a, prev(b)),
  *     i.e. how unlike the true successor of a is b, and the true predecessor
@@ -53,7 +53,7 @@ double av_succ_dseg(const av_succ *s, int a, int b);
  * A segment is never interrupted into its own start (INFINITY): in the
  * paper's S a slow segment can do that for the price of a small pose jump,
  * and the policy then restarts it again and again, a stutter no person
- * makes (lib/README.md, "Departures"). Replaying it from its end is left to
+ * makes (lib/README.md, "Control layer"). Replaying it from its end is left to
  * D_s-p as in the paper. */
 double av_succ_switch(const av_succ *s, int a, int k, int b);
 /* Mean joint distance (m) between end point k of a and the first frame of b. */
@@ -67,7 +67,7 @@ double av_succ_pose_distance(const av_succ *s, const float *a, const float *b);
 
 /* Sub-segment lengths in inference steps of Δ = step_s seconds, for every
  * (segment, end point): ell is nseg × AV_MAX_ENDPOINTS, 0 for unused slots.
- * ℓ = max(1, round(frames × frame_time / Δ)) (METHOD.md §4). */
+ * ℓ = max(1, round(frames × frame_time / Δ)) (lib/README.md, "Time grid"). */
 void av_succ_lengths(const av_succ *s, double step_s, int *ell);
 
 #endif

@@ -4,7 +4,7 @@
  * a body with eight tentacles, each a chain of four joints ending in a tip
  * (Tentacle1_Tip .. Tentacle8_Tip), whose tips make gesture-like strokes and
  * holds. The library is built with the eight tips as its effectors, so the
- * kinematic parameters are averaged over them (METHOD.md §2).
+ * kinematic parameters are averaged over them (lib/README.md, "Motion").
  */
 #ifndef AV_GEN_TENTACLES_H
 #define AV_GEN_TENTACLES_H

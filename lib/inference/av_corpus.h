@@ -1,8 +1,8 @@
 /* av_corpus: a training corpus of (motion, speech) pairs on the time grid.
  *
- * What `avatar model train` and `avatar model eval` read (METHOD.md §4–5):
- * each pair is one BVH take and the recording of the speech it goes with.
- * Loading a corpus
+ * What `avatar model train` and `avatar model eval` read (lib/README.md, "Time
+ * grid" and "Inference layer"): each pair is one BVH take and the recording of the
+ * speech it goes with. Loading a corpus
  *   - builds one motion library of all the takes (av_library: one clip per
  *     pair, in the order given), normalised with the W, B the caller gives or
  *     else fitted on the whole corpus — the model stores them;
@@ -19,9 +19,9 @@
  * that could favour one model over another in the evaluation.
  *
  * A motion-only take (audio NULL) adds motion the kinematic HMM, which needs
- * no speech, learns from (METHOD.md §5): its grid has y and no x, all of it
- * in the training part; the prosody clusters and the CRF never see it, and
- * evaluation skips it. At least one pair must have speech.
+ * no speech, learns from (lib/README.md, "Inference layer"): its grid has y and no
+ * x, all of it in the training part; the prosody clusters and the CRF never see it,
+ * and evaluation skips it. At least one pair must have speech.
  *
  * A pair whose motion and audio durations disagree by more than
  * max(1 s, mismatch_fraction × the longer) is rejected: the two files are

@@ -1,8 +1,8 @@
 /* av_crf: the remapped conditional random field, prosody → hidden states.
  *
- * METHOD.md §5, paper §6.2 step two. The HMM Λ_Y fixes a distribution over
- * state sequences Q from the kinematics; the CRF learns P(Q | X) from the
- * prosody cluster memberships φ_t(k) = P(x_t ∈ C_k), with
+ * lib/README.md, "Inference layer", paper §6.2 step two. The HMM Λ_Y fixes a
+ * distribution over state sequences Q from the kinematics; the CRF learns P(Q | X)
+ * from the prosody cluster memberships φ_t(k) = P(x_t ∈ C_k), with
  *
  *   transition features  1{q_{t-1} = i, q_t = j}            weights λ_ij
  *   observation features 1{q_t = i} · φ_{t-o}(k), o < W      weights μ_{i,k,o}

@@ -1,15 +1,15 @@
 /* av_gmm: the input clusters C_k of the prosody features.
  *
- * METHOD.md §5, paper §6.2: the CRF does not see the prosody vector x_t
- * itself but its soft membership φ_t(k) = P(x_t ∈ C_k) in C Gaussian
+ * lib/README.md, "Inference layer", paper §6.2: the CRF does not see the prosody
+ * vector x_t itself but its soft membership φ_t(k) = P(x_t ∈ C_k) in C Gaussian
  * clusters found by EM. This module is that Gaussian mixture, with one twist
- * (METHOD.md §3): a dimension may be missing (NAN). For an unvoiced syllable
- * or a silence F0 is a uniformly distributed random variable, i.e. it is
- * marginalised: the responsibilities use the Gaussian of the observed
- * dimensions only, and EM treats the missing values as latent, filling in
- * their conditional mean and covariance (the exact EM for Gaussian mixtures
- * with data missing at random), so unvoiced steps shape intensity and length
- * without biasing the pitch statistics.
+ * (lib/README.md, "Prosody"): a dimension may be missing (NAN). For an unvoiced
+ * syllable or a silence F0 is a uniformly distributed random variable, i.e. it is
+ * marginalised: the responsibilities use the Gaussian of the observed dimensions
+ * only, and EM treats the missing values as latent, filling in their conditional
+ * mean and covariance (the exact EM for Gaussian mixtures with data missing at
+ * random), so unvoiced steps shape intensity and length without biasing the pitch
+ * statistics.
  *
  * Choices: k-means++ on the standardised, mean-imputed data starts each of
  * `restarts` runs (seeds seed, seed+1, ...), the best log-likelihood wins;

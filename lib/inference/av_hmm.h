@@ -1,10 +1,10 @@
 /* av_hmm: the hidden-state space, learned from gesture kinematics alone.
  *
- * METHOD.md §5, paper §6.2 step one: an HMM Λ_Y with K full-covariance
- * Gaussian states is fitted with EM to the 6-D kinematic parameters Y_t on
- * the time grid. Its states are the belief basis of the whole system: the CRF
- * learns to infer them from prosody, and the control layer plans over them
- * with their Gaussians (μ_i, Σ_i).
+ * lib/README.md, "Inference layer", paper §6.2 step one: an HMM Λ_Y with K
+ * full-covariance Gaussian states is fitted with EM to the 6-D kinematic parameters
+ * Y_t on the time grid. Its states are the belief basis of the whole system: the
+ * CRF learns to infer them from prosody, and the control layer plans over them with
+ * their Gaussians (μ_i, Σ_i).
  *
  * Choices fixed here (all options):
  *  - init: k-means++ on the pooled steps, then covariances and transition
@@ -79,7 +79,7 @@ int av_hmm_posteriors(const av_hmm *h, const double *y, int n, double *gamma, do
                       double *xi, double *loglik, av_error *err);
 
 /* Σ_t log Σ_i w_t(i) N(y_t; μ_i, Σ_i): how well a belief sequence w (n × K,
- * rows summing to 1) explains y. The evaluation of METHOD.md §5. */
+ * rows summing to 1) explains y. The evaluation (lib/README.md, "Inference layer"). */
 double av_hmm_mixture_loglik(const av_hmm *h, const double *w, const double *y, int n);
 
 #endif

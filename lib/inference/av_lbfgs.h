@@ -1,7 +1,7 @@
 /* av_lbfgs: limited-memory BFGS for smooth unconstrained minimisation.
  *
  * The remapped CRF is trained by maximising a concave log-likelihood over a
- * few thousand weights (METHOD.md §5: "use L-BFGS"). This is the standard
+ * few thousand weights (lib/README.md, "Inference layer"). This is the standard
  * algorithm (Nocedal & Wright, Numerical Optimization, 2nd ed., Alg. 7.4 and
  * 7.5): the two-loop recursion over the last m (s, y) pairs with the initial
  * scaling γ = sᵀy / yᵀy, and a line search satisfying the strong Wolfe

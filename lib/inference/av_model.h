@@ -1,13 +1,13 @@
 /* av_model: a trained inference layer, in memory and on disk.
  *
  * What the daemon loads to turn a voice into a belief over gesture states,
- * and what the control layer plans with (METHOD.md §5): the kinematic HMM
- * (its K Gaussians are the belief basis), the prosody GMM (φ), the remapped
- * CRF and its normalised transition matrix T, the W/B/h_rest normalisation
- * of the training corpus (a motion library must be normalised with it), the
- * time grid's Δ and silence mapping, and for evaluation the CRFs for windows
- * 0..5 (0 = prosody-blind) and the remapped-HMM baseline. Provenance: every
- * training file with its role, size and SHA-256, and the training options.
+ * and what the control layer plans with (lib/README.md, "Inference layer"): the
+ * kinematic HMM (its K Gaussians are the belief basis), the prosody GMM (φ), the
+ * remapped CRF and its normalised transition matrix T, the W/B/h_rest normalisation
+ * of the training corpus (a motion library must be normalised with it), the time
+ * grid's Δ and silence mapping, and for evaluation the CRFs for windows 0..5 (0 =
+ * prosody-blind) and the remapped-HMM baseline. Provenance: every training file
+ * with its role, size and SHA-256, and the training options.
  *
  * File: av_binfile container, kind "MODL", version AV_MODEL_VERSION, written
  * atomically. Loading checks sizes against the header's K, C, W, that every
@@ -78,9 +78,9 @@ int av_model_add_source(av_model *m, const char *role, const char *path, av_erro
 int av_model_finish(av_model *m, av_error *err);
 
 /* T, the transition matrix the control layer plans with and the online
- * controller carries the belief forward by (α · T^m). The paper (and
- * METHOD.md §5) take the row-softmax of the CRF's λ. We take the kinematic
- * HMM's A instead (lib/README.md, "Departures"): λ is a log-potential that
+ * controller carries the belief forward by (α · T^m). The paper takes the
+ * row-softmax of the CRF's λ. We take the kinematic
+ * HMM's A instead (lib/README.md, "Control layer"): λ is a log-potential that
  * shares the work of keeping a state with the observation features, so its
  * softmax keeps a state for ~2 steps (self-transitions 0.5-0.6 where the
  * HMM's are 0.94-0.99); planned with it, every belief looks uniform a

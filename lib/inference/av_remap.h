@@ -1,8 +1,8 @@
 /* av_remap: the remapped-HMM baseline (Brand 1999) the CRF is measured against.
  *
- * METHOD.md §5 "Evaluation", paper §6.3: keep the HMM Λ_Y's state space,
- * initial and transition probabilities, but make each state emit the prosody
- * instead of the kinematics, with emissions re-estimated from Λ_Y's
+ * lib/README.md, "Inference layer" (evaluation), paper §6.3: keep the HMM Λ_Y's
+ * state space, initial and transition probabilities, but make each state emit the
+ * prosody instead of the kinematics, with emissions re-estimated from Λ_Y's
  * posteriors on the training data. Choices fixed here:
  *
  *  - the emission is a tied mixture over the same clusters the CRF sees:

@@ -1,6 +1,6 @@
 /* av_timegrid: motion and prosody on one time step Δ.
  *
- * METHOD.md §4. The inference layer works on a fixed step Δ (default 1/15 s)
+ * lib/README.md, "Time grid". The inference layer works on a fixed step Δ (default 1/15 s)
  * shared by both streams; step t covers [tΔ, (t+1)Δ) and takes the values
  * found at its centre (t + ½)Δ:
  *
@@ -10,7 +10,7 @@
  *        relative to the speaker (its running references, av_syllable.h):
  *          x[AV_X_F0] = log(F0 / the speaker's running median F0), NAN when
  *                       unvoiced — NAN means "missing": the GMM
- *                       marginalises it (METHOD.md §3)
+ *                       marginalises it (lib/README.md, "Prosody")
  *          x[AV_X_I]  = mean intensity − the speaker's running level, dB
  *          x[AV_X_L]  = log syllable length, seconds
  *        Logs because F0 and lengths are positive and skewed; the GMM then

@@ -1,11 +1,11 @@
 /* av_train: training and evaluating the inference layer from gridded data.
  *
- * The two-stage training of paper §6.2 / METHOD.md §5 on sequences already
- * on the time grid (av_timegrid): a GMM on the pooled prosody x (φ), an HMM
- * on the pooled kinematics y (γ, ξ), then the remapped CRF on (φ, γ, ξ) by
- * L-BFGS. For evaluation it also trains the CRFs for windows 0..eval_windows
- * (0 is the prosody-blind baseline: transitions alone, trained the same way)
- * and fits the remapped-HMM baseline for windows 1..eval_windows.
+ * The two-stage training (paper §6.2; lib/README.md, "Inference layer") on
+ * sequences already on the time grid (av_timegrid): a GMM on the pooled prosody x
+ * (φ), an HMM on the pooled kinematics y (γ, ξ), then the remapped CRF on (φ, γ, ξ)
+ * by L-BFGS. For evaluation it also trains the CRFs for windows 0..eval_windows (0
+ * is the prosody-blind baseline: transitions alone, trained the same way) and fits
+ * the remapped-HMM baseline for windows 1..eval_windows.
  *
  * Evaluation (paper Fig. 4): on held-out sequences, the mean over steps of
  * log Σ_i P(q_t = i | X_1..t) N(Y_t; μ_i, Σ_i), the filtered (online)

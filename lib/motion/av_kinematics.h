@@ -1,14 +1,14 @@
 /* av_kinematics: velocities, speeds and the six kinematic parameters.
  *
  * The inference layer never sees poses, only six numbers per gesture phase
- * (METHOD.md §2, paper §5.1): temporal extent T, spatial extent D, velocity V,
+ * (lib/README.md, "Motion"; paper §5.1): temporal extent T, spatial extent D, velocity V,
  * acceleration A, curvature C and height H, each on a log scale and z-scored
  * over the training corpus (W, B). This module computes them from an
  * av_traj, along with the mean hand speed that segmentation runs on.
  *
  * With E effectors instead of two hands, norms of the 3E-vectors are scaled by
  * sqrt(2/E) and heights by 2/E, so a two-handed figure and an eight-tentacled
- * one land on the same scale (METHOD.md §2, last point).
+ * one land on the same scale (lib/README.md, "Motion", the parameters).
  */
 #ifndef AV_KINEMATICS_H
 #define AV_KINEMATICS_H
@@ -43,7 +43,7 @@ void av_kin_params_raw(const av_kin *kin, int first, int last, double h_rest,
 
 /* z-scoring: param = W · raw + B. */
 typedef struct av_norm {
-    double h_rest;            /* low reference height (m), see METHOD.md §2 */
+    double h_rest;            /* low reference height (m), see lib/README.md, "Motion" */
     double W[AV_NPARAMS], B[AV_NPARAMS];
 } av_norm;
 

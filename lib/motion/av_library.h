@@ -11,7 +11,7 @@
  *
  * Clips are addressed by name (their file's stem, made unique). A library is
  * normalised with W, B (av_norm): its own corpus's by default, or those of the
- * model it will be used with (METHOD.md §2).
+ * model it will be used with (lib/README.md, "Motion").
  */
 #ifndef AV_LIBRARY_H
 #define AV_LIBRARY_H

@@ -1,6 +1,6 @@
 /* av_motion_stats: how much a synthesized animation moves like the real one.
  *
- * The measures of METHOD.md §8, on hand trajectories in the body frame
+ * The measures (lib/README.md, "Measures") on hand trajectories in the body frame
  * (av_trajectory.h): the hand-speed histogram and the Hellinger distance
  * between two of them (as in the GENEA challenge's numerical evaluation),
  * mean jerk, the largest per-frame hand jump, and beat alignment (motion

@@ -1,8 +1,8 @@
 /* av_segment: cutting a clip into gesture phases.
  *
  * Gesture units are made of active phases (strokes, retractions) and passive
- * ones (holds); the boundaries show in the hands' mean speed (paper §5.1,
- * METHOD.md §2). The mean speed, smoothed over ~0.1 s, is cut where it crosses
+ * ones (holds); the boundaries show in the hands' mean speed (paper §5.1;
+ * lib/README.md, "Motion"). The mean speed, smoothed over ~0.1 s, is cut where it crosses
  * a threshold τ; phases shorter than ~0.1 s are merged away and holds longer
  * than ~2 s are split, so that every phase is a usable motion segment. The
  * phases cover the clip without gaps or overlaps.

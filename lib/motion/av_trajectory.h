@@ -1,6 +1,6 @@
 /* av_trajectory: the hands' paths in the speaker's own frame, in metres.
  *
- * Gesture kinematics (METHOD.md §2) are about the hands relative to the body:
+ * Gesture kinematics (lib/README.md, "Motion") are about the hands relative to the body:
  * a speaker who walks or turns does not "gesture". This module finds the hands
  * (or, for a non-humanoid, any set of hand-like end effectors) by name, runs
  * forward kinematics over a clip, and expresses every position in a frame that

@@ -37,7 +37,7 @@ struct av_gesture {
     int piece_from;              /* clip frame the current piece starts at */
     double piece_end_s;          /* when the current piece ends; < 0: nothing played yet */
     int restart;                 /* the next decision is a fresh start (av_gesture_switch) */
-    /* semantic label (METHOD.md §7) */
+    /* semantic label (lib/README.md, "Additional inputs") */
     int label[MAX_LABEL], nlabel; /* pending gestures; nlabel = 0: none */
     unsigned label_src;
     double label_t;

@@ -1,6 +1,6 @@
 /* av_gesture: one speaker's gesture controller, online.
  *
- * The whole online method for one voice (METHOD.md §1, "Online"): Opus
+ * The whole online method for one voice (lib/README.md, "Two layers, two phases"): Opus
  * packets (or PCM) → prosody → syllables on the time grid → GMM memberships φ
  * → CRF forward filter α_t → at each decision point the policy picks the next
  * (segment, frame). Pure computation: the caller says what time it is.
@@ -14,17 +14,17 @@
  * motion come from the same policy); steps with no audio for longer than a
  * short grace period are taken as silence.
  *
- * Beyond prosody (METHOD.md §7): a keyword or a user's request asks for one
- * of the controller's semantic gestures (av_gesture_request); the label is
- * served at the very next decision point — the current segment's next
+ * Beyond prosody (lib/README.md, "Additional inputs"): a keyword or a user's
+ * request asks for one of the controller's semantic gestures (av_gesture_request);
+ * the label is served at the very next decision point — the current segment's next
  * interruption frame or its end, whichever comes first — by entering the
- * best-fitting instance at f'_start (av_semantic.h), so the gesture blends in
- * and its stroke lands close to the word. A request always wins that
- * decision; a keyword wins unless every member costs more than
- * `keyword_cost` above the best plain choice (then it waits for the next
- * decision, until it is `keyword_expiry_s` old). An entered gesture plays on
- * through its stroke segment before the policy may leave it. The tone
- * (av_gesture_set_style) blends the controller's per-tone value tables.
+ * best-fitting instance at f'_start (av_semantic.h), so the gesture blends in and
+ * its stroke lands close to the word. A request always wins that decision; a
+ * keyword wins unless every member costs more than `keyword_cost` above the best
+ * plain choice (then it waits for the next decision, until it is `keyword_expiry_s`
+ * old). An entered gesture plays on through its stroke segment before the policy
+ * may leave it. The tone (av_gesture_set_style) blends the controller's per-tone
+ * value tables.
  *
  * Not thread-safe: one thread owns an av_gesture. The model, controller and
  * library it refers to are read-only and may be shared by many.

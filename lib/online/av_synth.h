@@ -31,9 +31,9 @@ int av_synth_online(const av_model *m, const av_controller *ctl, const av_librar
                     const float *pcm, size_t n, int rate, double look_ahead_s,
                     av_play **plays, int *nplays, av_error *err);
 
-/* The online path with the additional inputs of METHOD.md §7: a tone (the
- * weights of av_gesture_set_style, NULL = neutral) and labels fed at their
- * times (a keyword spotter's output, or requests). The events are returned
+/* The online path with the additional inputs (lib/README.md, "Additional inputs"):
+ * a tone (the weights of av_gesture_set_style, NULL = neutral) and labels fed at
+ * their times (a keyword spotter's output, or requests). The events are returned
  * too (malloc'd; NULL events: not wanted), for measuring when strokes land. */
 typedef struct av_synth_label {
     double t;              /* stream time: the word's end, or the request */

@@ -1,6 +1,6 @@
-/* bench_semantic: what the additional inputs of METHOD.md §7 do, on the
- * embedded default (committed model, humanoid library, controller with its
- * gestures and tones) and the BEAT2 take's speech.
+/* bench_semantic: what the additional inputs (lib/README.md, "Additional inputs")
+ * do, on the embedded default (committed model, humanoid library, controller with
+ * its gestures and tones) and the BEAT2 take's speech.
  *  1. Tones: the same speech synthesized online once per tone (d = e_m) and
  *     neutral; mean hand speed and spatial extent (RMS distance of the hands
  *     from their mean position) of the rendered motion, and their ratio to

@@ -75,6 +75,11 @@ test('default_controller', executable('test_default_controller',
     'unit' / 'test_default_controller.c',
     include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
   suite : 'unit', env : test_env, depends : [default_controller])
+# Every binary format read and written back is the same bytes (the shipped model,
+# the build's default controller and library).
+test('formats', executable('test_formats', 'unit' / 'test_formats.c',
+    include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
+  suite : 'unit', env : test_env, depends : [default_controller])
 test('gesture_switch', executable('test_gesture_switch', 'unit' / 'test_gesture_switch.c',
     include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
   suite : 'unit', env : test_env, depends : [default_controller])

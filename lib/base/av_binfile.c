@@ -2,6 +2,8 @@
 #include "av_binfile.h"
 #include "av_fileio.h"
 
+#include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <zlib.h>
@@ -344,4 +346,186 @@ uint32_t av_bfc_count(av_bfcur *c, size_t elem_size)
         return 0;
     }
     return n;
+}
+
+/* ==== Records ==== */
+
+static size_t type_bytes(av_bf_type t)
+{
+    switch (t) {
+    case AV_BF_U64: case AV_BF_F64: case AV_BF_LONG_F64: return 8;
+    case AV_BF_BYTE: return 1;
+    case AV_BF_STR: case AV_BF_LITERAL: return 0;
+    default: return 4;
+    }
+}
+
+/* Bytes of one element in memory. */
+static size_t type_mem(av_bf_type t)
+{
+    switch (t) {
+    case AV_BF_I32: case AV_BF_U32: return sizeof(int);
+    case AV_BF_U64: return sizeof(uint64_t);
+    case AV_BF_I64_U32: return sizeof(int64_t);
+    case AV_BF_F32: return sizeof(float);
+    case AV_BF_F64: return sizeof(double);
+    case AV_BF_LONG_F64: return sizeof(long);
+    case AV_BF_BYTE: case AV_BF_CHARS: return 1;
+    case AV_BF_STR: return sizeof(char *);
+    default: return 0;
+    }
+}
+
+static size_t field_count(const av_bf_field *f, const void *rec)
+{
+    return f->count ? f->count(rec) : f->n;
+}
+
+/* Where the field's first element is, NULL for an absent column or array. */
+static unsigned char *field_at(const av_bf_field *f, const void *rec, size_t row)
+{
+    unsigned char *p = (unsigned char *)rec + f->offset;
+    if (f->place == AV_BF_HERE)
+        return p;
+    unsigned char *base;
+    memcpy(&base, p, sizeof base);
+    if (!base || f->place == AV_BF_POINTER)
+        return base;
+    return base + row * f->n * type_mem(f->type);
+}
+
+/* One value of any field type, to move between a record and the file. */
+typedef union bf_value {
+    int i;
+    int64_t i64;
+    uint64_t u64;
+    float f;
+    double d;
+    long l;
+    char *s;
+    unsigned char byte;
+} bf_value;
+
+static void put_one(av_bfw *w, av_bf_type t, const unsigned char *p)
+{
+    bf_value v;
+    memcpy(&v, p, type_mem(t));
+    switch (t) {
+    case AV_BF_I32: av_bfw_i32(w, v.i); break;
+    case AV_BF_U32: av_bfw_u32(w, (uint32_t)v.i); break;
+    case AV_BF_U64:
+        av_bfw_u32(w, (uint32_t)v.u64);
+        av_bfw_u32(w, (uint32_t)(v.u64 >> 32));
+        break;
+    case AV_BF_I64_U32: av_bfw_u32(w, (uint32_t)v.i64); break;
+    case AV_BF_F32: av_bfw_f32(w, v.f); break;
+    case AV_BF_F64: av_bfw_f64(w, v.d); break;
+    case AV_BF_LONG_F64: av_bfw_f64(w, (double)v.l); break;
+    case AV_BF_BYTE: av_bfw_bytes(w, &v.byte, 1); break;
+    case AV_BF_STR: av_bfw_str(w, v.s); break;
+    default: break;
+    }
+}
+
+void av_bfw_record(av_bfw *w, const av_bf_field *table, size_t nfields, const void *rec,
+                   size_t row)
+{
+    static const unsigned char zero[8];
+    for (size_t k = 0; k < nfields; k++) {
+        const av_bf_field *f = &table[k];
+        const unsigned char *p = field_at(f, rec, row);
+        if (f->type == AV_BF_LITERAL) {
+            av_bfw_str(w, f->literal);
+            continue;
+        }
+        if (f->type == AV_BF_CHARS) {
+            av_bfw_str(w, p ? (const char *)p : "");
+            continue;
+        }
+        size_t n = f->place == AV_BF_COLUMN ? 1 : field_count(f, rec);
+        for (size_t e = 0; e < n; e++)
+            put_one(w, f->type, p ? p + e * type_mem(f->type) : zero);
+    }
+}
+
+static int get_one(av_bfcur *c, av_bf_type t, unsigned char *p, unsigned flags)
+{
+    bf_value v;
+    const unsigned char *b;
+    int finite = 1;
+    switch (t) {
+    case AV_BF_I32: v.i = av_bfc_i32(c); break;
+    case AV_BF_U32: v.i = (int)av_bfc_u32(c); break;
+    case AV_BF_U64:
+        v.u64 = av_bfc_u32(c);
+        v.u64 |= (uint64_t)av_bfc_u32(c) << 32;
+        break;
+    case AV_BF_I64_U32: v.i64 = av_bfc_u32(c); break;
+    case AV_BF_F32: v.f = av_bfc_f32(c); finite = isfinite(v.f); break;
+    case AV_BF_F64: v.d = av_bfc_f64(c); finite = isfinite(v.d); break;
+    case AV_BF_LONG_F64: v.l = (long)av_bfc_f64(c); break;
+    case AV_BF_BYTE: b = take(c, 1); v.byte = b ? *b : 0; break;
+    case AV_BF_STR: v.s = av_bfc_str(c); break;
+    default: return 0;
+    }
+    memcpy(p, &v, type_mem(t));
+    if (c->bad)
+        return AV_BF_SHORT;
+    return (flags & AV_BF_FINITE) && !finite ? AV_BF_NONFINITE : 0;
+}
+
+/* A string into a buffer of `size`: it must fit with its NUL, else "". */
+static int get_chars(av_bfcur *c, char *buf, size_t size)
+{
+    char *s = av_bfc_str(c);
+    int fits = s && strlen(s) < size;
+    snprintf(buf, size, "%s", fits ? s : "");
+    free(s);
+    return c->bad ? AV_BF_SHORT : fits ? 0 : AV_BF_TOOLONG;
+}
+
+int av_bfc_record(av_bfcur *c, const av_bf_field *table, size_t nfields, void *rec, size_t row,
+                  unsigned flags, const char **bad_field)
+{
+    for (size_t k = 0; k < nfields; k++) {
+        const av_bf_field *f = &table[k];
+        unsigned char *p = field_at(f, rec, row);
+        int rc = 0;
+        if (f->type == AV_BF_LITERAL) {
+            free(av_bfc_str(c));
+            rc = c->bad ? AV_BF_SHORT : 0;
+        } else if (f->type == AV_BF_CHARS) {
+            rc = p ? get_chars(c, (char *)p, f->n) : AV_BF_SHORT;
+        } else {
+            size_t n = f->place == AV_BF_COLUMN ? 1 : field_count(f, rec);
+            if (n && !p) /* nowhere to put it: the caller did not allocate */
+                c->bad = 1;
+            for (size_t e = 0; e < n && rc == 0 && !c->bad; e++)
+                rc = get_one(c, f->type, p + e * type_mem(f->type), flags);
+            if (rc == 0 && c->bad)
+                rc = AV_BF_SHORT;
+        }
+        if (rc != 0) {
+            if (rc == AV_BF_SHORT)
+                c->bad = 1;
+            if (bad_field)
+                *bad_field = f->name;
+            return rc;
+        }
+    }
+    return 0;
+}
+
+size_t av_bf_record_bytes(const av_bf_field *table, size_t nfields, const void *rec)
+{
+    size_t bytes = 0;
+    for (size_t k = 0; k < nfields; k++) {
+        const av_bf_field *f = &table[k];
+        if (f->type == AV_BF_STR || f->type == AV_BF_CHARS || f->type == AV_BF_LITERAL)
+            bytes += 4;
+        else
+            bytes += type_bytes(f->type) *
+                     (f->place == AV_BF_COLUMN ? 1 : rec || !f->count ? field_count(f, rec) : 0);
+    }
+    return bytes;
 }

@@ -14,6 +14,17 @@
  * is used, and a cursor never reads past its section. So a damaged file fails
  * to load with a message naming the file and the problem, and a file written
  * atomically (av_fileio.h) is either complete or absent.
+ *
+ * Records. What a section holds is described once, as a table of fields
+ * (av_bf_field: a name, its type on disk, where it lives in the C struct):
+ * av_bfw_record writes a record from its table and av_bfc_record reads it back
+ * from the same table, so the writer and the reader of a format cannot
+ * disagree on the order, the types or the presence of a field. A field is
+ * either in the struct itself (a scalar, or an inline array), behind a
+ * pointer in the struct (an array of count(rec) elements), or one row of a
+ * column (a pointer to per-row values, for tables stored as interleaved
+ * columns). Counts and validation stay with each format: a table says how a
+ * record is laid out, not what values make sense.
  */
 #ifndef AV_BINFILE_H
 #define AV_BINFILE_H
@@ -80,6 +91,71 @@ void av_bfc_f32s(av_bfcur *c, float *v, size_t n);
 char *av_bfc_str(av_bfcur *c); /* malloc'd, NULL (and bad) on error */
 /* A count that the rest of the section must be able to hold at elem_size each. */
 uint32_t av_bfc_count(av_bfcur *c, size_t elem_size);
+
+/* ==== Records ==== */
+
+typedef enum av_bf_type {
+    AV_BF_I32,      /* int, as i32 */
+    AV_BF_U32,      /* int, as u32 */
+    AV_BF_U64,      /* uint64_t, as two u32 (low first) */
+    AV_BF_I64_U32,  /* int64_t, as u32 (offsets known to fit) */
+    AV_BF_F32,      /* float */
+    AV_BF_F64,      /* double */
+    AV_BF_LONG_F64, /* long, as f64 */
+    AV_BF_BYTE,     /* unsigned char */
+    AV_BF_STR,      /* char *, as a string (NULL written as ""); read: malloc'd */
+    AV_BF_CHARS,    /* char[n] holding a string, as a string; read: must fit with its NUL */
+    AV_BF_LITERAL,  /* no storage: the string `literal` written, read and discarded */
+} av_bf_type;
+
+typedef enum av_bf_place {
+    AV_BF_HERE,    /* in the record, at offset */
+    AV_BF_POINTER, /* the record holds a pointer, at offset, to the elements */
+    AV_BF_COLUMN,  /* the record holds a pointer, at offset, to one row per index;
+                      a NULL column is written as zeros */
+} av_bf_place;
+
+typedef struct av_bf_field {
+    const char *name;
+    av_bf_type type;
+    av_bf_place place;
+    size_t offset;
+    size_t n;                         /* elements (CHARS: the buffer's size) */
+    size_t (*count)(const void *rec); /* instead of n, when the record says how many */
+    const char *literal;              /* AV_BF_LITERAL */
+} av_bf_field;
+
+#define AV_BF_NFIELDS(table) (sizeof(table) / sizeof((table)[0]))
+#define AV_BF_SIZEOF(T, member) sizeof(((T *)0)->member)
+/* One value in the record; an inline array of n; a char buffer; a pointer to
+ * count(rec) values; a column; a constant string. */
+#define AV_BF_ONE(T, member, type) {#member, type, AV_BF_HERE, offsetof(T, member), 1, NULL, NULL}
+#define AV_BF_INLINE(T, member, type, n) \
+    {#member, type, AV_BF_HERE, offsetof(T, member), n, NULL, NULL}
+#define AV_BF_INLINE_N(T, member, type, count) \
+    {#member, type, AV_BF_HERE, offsetof(T, member), 0, count, NULL}
+#define AV_BF_STRBUF(T, member) \
+    {#member, AV_BF_CHARS, AV_BF_HERE, offsetof(T, member), AV_BF_SIZEOF(T, member), NULL, NULL}
+#define AV_BF_ARRAY(T, member, type, count) \
+    {#member, type, AV_BF_POINTER, offsetof(T, member), 0, count, NULL}
+#define AV_BF_COLUMN_OF(T, member, type) \
+    {#member, type, AV_BF_COLUMN, offsetof(T, member), 1, NULL, NULL}
+#define AV_BF_STRCOLUMN(T, member, size) \
+    {#member, AV_BF_CHARS, AV_BF_COLUMN, offsetof(T, member), size, NULL, NULL}
+#define AV_BF_CONST(name, text) {name, AV_BF_LITERAL, AV_BF_HERE, 0, 1, NULL, text}
+
+/* What av_bfc_record found wrong (0: nothing); `*bad_field` names the field. */
+enum { AV_BF_SHORT = -1, AV_BF_NONFINITE = -2, AV_BF_TOOLONG = -3 };
+/* Reading checks that every f64 and f32 is finite. */
+#define AV_BF_FINITE 1u
+
+/* Writes (reads) the record at rec, row `row` of its columns, field by field. */
+void av_bfw_record(av_bfw *w, const av_bf_field *table, size_t nfields, const void *rec,
+                   size_t row);
+int av_bfc_record(av_bfcur *c, const av_bf_field *table, size_t nfields, void *rec, size_t row,
+                  unsigned flags, const char **bad_field);
+/* The bytes a record takes on disk (its strings as empty), for size checks. */
+size_t av_bf_record_bytes(const av_bf_field *table, size_t nfields, const void *rec);
 
 /* CRC-32 (IEEE 802.3), zlib's crc32_z. */
 uint32_t av_crc32(const void *data, size_t len);

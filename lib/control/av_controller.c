@@ -191,32 +191,132 @@ int av_controller_gesture_find(const av_controller *ctl, const char *name)
     return -1;
 }
 
+/* ==== The records (one table each, for saving and loading) ==== */
+
+static const av_bf_field meta_fields[] = {
+    AV_BF_ONE(av_controller, library_path, AV_BF_STR),
+    AV_BF_ONE(av_controller, library_name, AV_BF_STR),
+    AV_BF_STRBUF(av_controller, library_hash),
+    AV_BF_STRBUF(av_controller, model_hash),
+    AV_BF_ONE(av_controller, succ.w_length, AV_BF_F64),
+    AV_BF_ONE(av_controller, succ.w_pose, AV_BF_F64),
+    AV_BF_ONE(av_controller, succ.w_signature, AV_BF_F64),
+    AV_BF_ONE(av_controller, succ.interrupt_penalty, AV_BF_F64),
+    AV_BF_ONE(av_controller, succ.missing_neighbour, AV_BF_F64),
+    AV_BF_ONE(av_controller, mdp.eta, AV_BF_F64),
+    AV_BF_ONE(av_controller, mdp.step_s, AV_BF_F64),
+    AV_BF_ONE(av_controller, mdp.tolerance, AV_BF_F64),
+    AV_BF_ONE(av_controller, N, AV_BF_I32),
+    AV_BF_ONE(av_controller, K, AV_BF_I32),
+    AV_BF_ONE(av_controller, policy.sweeps, AV_BF_I32),
+    AV_BF_ONE(av_controller, policy.residual, AV_BF_F64),
+    AV_BF_ONE(av_controller, policy.seconds, AV_BF_F64),
+    AV_BF_ONE(av_controller, policy.entries_before, AV_BF_LONG_F64),
+    AV_BF_ONE(av_controller, policy.entries_after, AV_BF_LONG_F64),
+};
+
+/* TONE: the count, a name per tone (a row), then every tone's δ. */
+static const av_bf_field tone_name_fields[] = {
+    AV_BF_STRCOLUMN(av_controller, tone_names, AV_TONE_NAME_MAX),
+};
+static size_t tone_cells(const void *c)
+{
+    const av_controller *ctl = c;
+    return (size_t)ctl->ntones * (size_t)ctl->N * (size_t)ctl->K;
+}
+static const av_bf_field tone_delta_fields[] = {
+    AV_BF_ARRAY(av_controller, tone_delta, AV_BF_F64, tone_cells),
+};
+
+/* SEGS: end points per segment (a row per segment), then per (segment, end
+ * point) row its frame and sub-segment length. */
+static const av_bf_field nend_fields[] = {AV_BF_COLUMN_OF(av_policy, nend, AV_BF_I32)};
+static const av_bf_field endpoint_fields[] = {
+    AV_BF_COLUMN_OF(av_policy, end_frame, AV_BF_I32),
+    AV_BF_COLUMN_OF(av_policy, ell, AV_BF_I32),
+};
+
+static size_t delta_cells(const void *c)
+{
+    return (size_t)((const av_controller *)c)->N * (size_t)((const av_controller *)c)->K;
+}
+static const av_bf_field delta_fields[] = {
+    AV_BF_ARRAY(av_controller, delta, AV_BF_F64, delta_cells),
+};
+
+static size_t policy_rows(const av_policy *p) { return (size_t)p->N * E; }
+static size_t u_cells(const void *v)
+{
+    const av_policy *p = v;
+    return (size_t)p->ntables * (size_t)p->N * (size_t)p->K;
+}
+static size_t cont_cells(const void *v)
+{
+    const av_policy *p = v;
+    return (size_t)p->ntables * policy_rows(p) * (size_t)p->K;
+}
+static size_t cont_rows(const void *v) { return policy_rows(v); }
+static const av_bf_field value_fields[] = {
+    AV_BF_ARRAY(av_policy, U, AV_BF_F32, u_cells),
+    AV_BF_ARRAY(av_policy, cont, AV_BF_F32, cont_cells),
+    AV_BF_ARRAY(av_policy, cont_ok, AV_BF_BYTE, cont_rows),
+};
+
+/* CAND: the total, the offset of each row (rows + 1), each candidate. */
+static const av_bf_field row_start_fields[] = {
+    AV_BF_COLUMN_OF(av_policy, row_start, AV_BF_I64_U32),
+};
+static const av_bf_field cand_fields[] = {
+    AV_BF_COLUMN_OF(av_policy, cand, AV_BF_I32),
+    AV_BF_COLUMN_OF(av_policy, cand_S, AV_BF_F32),
+};
+
+/* GEST: the counts, a name per gesture, where each gesture's instances
+ * start (gestures + 1), the instances, the entry table (rows × instances). */
+static const av_bf_field gesture_head_fields[] = {
+    AV_BF_ONE(av_semantic, ngestures, AV_BF_I32),
+    AV_BF_ONE(av_semantic, ninst, AV_BF_I32),
+    AV_BF_ONE(av_semantic, nrows, AV_BF_I32),
+    AV_BF_ONE(av_semantic, window_fraction, AV_BF_F64),
+};
+static const av_bf_field gesture_name_fields[] = {
+    AV_BF_STRCOLUMN(av_semantic, names, AV_SEM_NAME_MAX),
+};
+static const av_bf_field inst_start_fields[] = {
+    AV_BF_COLUMN_OF(av_semantic, inst_start, AV_BF_I32),
+};
+static const av_bf_field instance_fields[] = {
+    AV_BF_ONE(av_sem_instance, gesture, AV_BF_I32),
+    AV_BF_ONE(av_sem_instance, clip, AV_BF_I32),
+    AV_BF_ONE(av_sem_instance, stroke_frame, AV_BF_I32),
+    AV_BF_ONE(av_sem_instance, stroke_segment, AV_BF_I32),
+    AV_BF_ONE(av_sem_instance, window_first, AV_BF_I32),
+};
+static const av_bf_field entry_fields[] = {
+    AV_BF_COLUMN_OF(av_semantic, entry_frame, AV_BF_I32),
+    AV_BF_COLUMN_OF(av_semantic, entry_S, AV_BF_F32),
+};
+
+#define PUT_ROW(w, table, rec, row) av_bfw_record(w, table, AV_BF_NFIELDS(table), rec, row)
+#define GET_ROW(c, table, rec, row) \
+    av_bfc_record(c, table, AV_BF_NFIELDS(table), rec, row, 0, NULL)
+#define BYTES(table, rec) av_bf_record_bytes(table, AV_BF_NFIELDS(table), rec)
+
 /* ==== Save ==== */
 
 static void write_gestures(av_bfw *w, const av_semantic *sem)
 {
     av_bfw_section(w, SEC_GESTURES);
-    av_bfw_i32(w, sem->ngestures);
-    av_bfw_i32(w, sem->ninst);
-    av_bfw_i32(w, sem->nrows);
-    av_bfw_f64(w, sem->window_fraction);
+    PUT_ROW(w, gesture_head_fields, sem, 0);
     for (int g = 0; g < sem->ngestures; g++)
-        av_bfw_str(w, sem->names[g]);
+        PUT_ROW(w, gesture_name_fields, sem, g);
     for (int g = 0; g <= sem->ngestures; g++)
-        av_bfw_i32(w, sem->inst_start ? sem->inst_start[g] : 0);
-    for (int q = 0; q < sem->ninst; q++) {
-        const av_sem_instance *in = &sem->inst[q];
-        av_bfw_i32(w, in->gesture);
-        av_bfw_i32(w, in->clip);
-        av_bfw_i32(w, in->stroke_frame);
-        av_bfw_i32(w, in->stroke_segment);
-        av_bfw_i32(w, in->window_first);
-    }
+        PUT_ROW(w, inst_start_fields, sem, g);
+    for (int q = 0; q < sem->ninst; q++)
+        PUT_ROW(w, instance_fields, &sem->inst[q], 0);
     size_t cells = (size_t)sem->nrows * sem->ninst;
-    for (size_t q = 0; q < cells; q++) {
-        av_bfw_i32(w, sem->entry_frame[q]);
-        av_bfw_f32(w, sem->entry_S[q]);
-    }
+    for (size_t q = 0; q < cells; q++)
+        PUT_ROW(w, entry_fields, sem, q);
 }
 
 int av_controller_save(const av_controller *ctl, const char *path, av_error *err)
@@ -226,93 +326,40 @@ int av_controller_save(const av_controller *ctl, const char *path, av_error *err
     av_bfw w;
     av_bfw_init(&w, KIND_CONTROLLER, AV_CONTROLLER_VERSION);
     av_bfw_section(&w, SEC_META);
-    av_bfw_str(&w, ctl->library_path);
-    av_bfw_str(&w, ctl->library_name);
-    av_bfw_str(&w, ctl->library_hash);
-    av_bfw_str(&w, ctl->model_hash);
-    av_bfw_f64(&w, ctl->succ.w_length);
-    av_bfw_f64(&w, ctl->succ.w_pose);
-    av_bfw_f64(&w, ctl->succ.w_signature);
-    av_bfw_f64(&w, ctl->succ.interrupt_penalty);
-    av_bfw_f64(&w, ctl->succ.missing_neighbour);
-    av_bfw_f64(&w, ctl->mdp.eta);
-    av_bfw_f64(&w, ctl->mdp.step_s);
-    av_bfw_f64(&w, ctl->mdp.tolerance);
-    av_bfw_i32(&w, ctl->N);
-    av_bfw_i32(&w, ctl->K);
-    av_bfw_i32(&w, p->sweeps);
-    av_bfw_f64(&w, p->residual);
-    av_bfw_f64(&w, p->seconds);
-    av_bfw_f64(&w, (double)p->entries_before);
-    av_bfw_f64(&w, (double)p->entries_after);
-
+    PUT_ROW(&w, meta_fields, ctl, 0);
     av_bfw_section(&w, SEC_TONES);
     av_bfw_i32(&w, ctl->ntones);
     for (int m = 0; m < ctl->ntones; m++)
-        av_bfw_str(&w, ctl->tone_names[m]);
-    av_bfw_f64s(&w, ctl->tone_delta, (size_t)ctl->ntones * ctl->N * ctl->K);
-
+        PUT_ROW(&w, tone_name_fields, ctl, m);
+    PUT_ROW(&w, tone_delta_fields, ctl, 0);
     av_bfw_section(&w, SEC_SEGS);
     for (int a = 0; a < ctl->N; a++)
-        av_bfw_i32(&w, p->nend[a]);
-    for (int r = 0; r < R; r++) {
-        av_bfw_i32(&w, p->end_frame[r]);
-        av_bfw_i32(&w, p->ell[r]);
-    }
+        PUT_ROW(&w, nend_fields, p, a);
+    for (int r = 0; r < R; r++)
+        PUT_ROW(&w, endpoint_fields, p, r);
     av_bfw_section(&w, SEC_DELTA);
-    av_bfw_f64s(&w, ctl->delta, (size_t)ctl->N * ctl->K);
+    PUT_ROW(&w, delta_fields, ctl, 0);
     av_bfw_section(&w, SEC_VALUES);
-    av_bfw_f32s(&w, p->U, (size_t)p->ntables * ctl->N * ctl->K);
-    av_bfw_f32s(&w, p->cont, (size_t)p->ntables * R * ctl->K);
-    av_bfw_bytes(&w, p->cont_ok, (size_t)R);
+    PUT_ROW(&w, value_fields, p, 0);
     av_bfw_section(&w, SEC_CANDS);
     av_bfw_u32(&w, (uint32_t)p->row_start[R]);
     for (int r = 0; r <= R; r++)
-        av_bfw_u32(&w, (uint32_t)p->row_start[r]);
-    for (int64_t c = 0; c < p->row_start[R]; c++) {
-        av_bfw_i32(&w, p->cand[c]);
-        av_bfw_f32(&w, p->cand_S[c]);
-    }
+        PUT_ROW(&w, row_start_fields, p, r);
+    for (int64_t c = 0; c < p->row_start[R]; c++)
+        PUT_ROW(&w, cand_fields, p, (size_t)c);
     write_gestures(&w, &ctl->sem);
     return av_bfw_commit(&w, path, err);
 }
 
 /* ==== Load ==== */
 
-static int copy_hash(char *out, char *s)
-{
-    int ok = s && strlen(s) < AV_HASH_HEX;
-    snprintf(out, AV_HASH_HEX, "%s", ok ? s : "");
-    free(s);
-    return ok ? 0 : -1;
-}
-
 static int read_meta(av_bfcur *c, av_controller *ctl)
 {
-    ctl->library_path = av_bfc_str(c);
-    ctl->library_name = av_bfc_str(c);
-    int bad = copy_hash(ctl->library_hash, av_bfc_str(c));
-    bad |= copy_hash(ctl->model_hash, av_bfc_str(c));
-    ctl->succ.w_length = av_bfc_f64(c);
-    ctl->succ.w_pose = av_bfc_f64(c);
-    ctl->succ.w_signature = av_bfc_f64(c);
-    ctl->succ.interrupt_penalty = av_bfc_f64(c);
-    ctl->succ.missing_neighbour = av_bfc_f64(c);
-    ctl->mdp.eta = av_bfc_f64(c);
-    ctl->mdp.step_s = av_bfc_f64(c);
-    ctl->mdp.tolerance = av_bfc_f64(c);
-    ctl->N = av_bfc_i32(c);
-    ctl->K = av_bfc_i32(c);
+    int rc = GET_ROW(c, meta_fields, ctl, 0);
     av_policy *p = &ctl->policy;
-    p->sweeps = av_bfc_i32(c);
-    p->residual = av_bfc_f64(c);
-    p->seconds = av_bfc_f64(c);
-    p->entries_before = (long)av_bfc_f64(c);
-    p->entries_after = (long)av_bfc_f64(c);
     p->N = ctl->N;
     p->K = ctl->K;
-    return (c->bad || bad || ctl->N < 1 || ctl->K < 1 || ctl->K > 64 || ctl->N > 10000000)
-               ? -1 : 0;
+    return (rc != 0 || ctl->N < 1 || ctl->K < 1 || ctl->K > 64 || ctl->N > 10000000) ? -1 : 0;
 }
 
 static int read_tones(const av_bfr *r, av_controller *ctl, av_error *err)
@@ -329,19 +376,13 @@ static int read_tones(const av_bfr *r, av_controller *ctl, av_error *err)
     ctl->tone_delta = malloc((size_t)(M ? M : 1) * ctl->N * ctl->K * sizeof *ctl->tone_delta);
     if (!ctl->tone_names || !ctl->tone_delta)
         return av_error_set(err, "%s: out of memory", r->path);
-    for (int m = 0; m < M; m++) {
-        char *name = av_bfc_str(&c);
-        int ok = name && strlen(name) < AV_TONE_NAME_MAX;
-        if (ok)
-            snprintf(ctl->tone_names[m], AV_TONE_NAME_MAX, "%s", name);
-        free(name);
-        if (!ok)
+    for (int m = 0; m < M; m++)
+        if (GET_ROW(&c, tone_name_fields, ctl, m) != 0)
             return av_error_set(err, "%s: corrupted controller: bad tone name", r->path);
-    }
-    if ((size_t)(c.end - c.p) != 8 * (size_t)M * ctl->N * ctl->K)
+    if ((size_t)(c.end - c.p) != BYTES(tone_delta_fields, ctl))
         return av_error_set(err, "%s: corrupted controller: tone δ table has the wrong size",
                             r->path);
-    av_bfc_f64s(&c, ctl->tone_delta, (size_t)M * ctl->N * ctl->K);
+    GET_ROW(&c, tone_delta_fields, ctl, 0);
     return 0;
 }
 
@@ -351,11 +392,8 @@ static int read_gestures(const av_bfr *r, av_controller *ctl, av_error *err)
     av_bfcur c;
     if (av_bfr_section(r, SEC_GESTURES, &c, err) != 0)
         return -1;
-    sem->ngestures = av_bfc_i32(&c);
-    sem->ninst = av_bfc_i32(&c);
-    sem->nrows = av_bfc_i32(&c);
-    sem->window_fraction = av_bfc_f64(&c);
-    if (c.bad || sem->ngestures < 0 || sem->ninst < 0 || sem->ngestures > 100000 ||
+    int rc = GET_ROW(&c, gesture_head_fields, sem, 0);
+    if (rc != 0 || sem->ngestures < 0 || sem->ninst < 0 || sem->ngestures > 100000 ||
         sem->ninst > 100000 || (sem->ngestures && sem->nrows != ctl->N * E))
         return av_error_set(err, "%s: corrupted controller: bad gesture counts", r->path);
     size_t cells = (size_t)sem->nrows * sem->ninst;
@@ -366,32 +404,23 @@ static int read_gestures(const av_bfr *r, av_controller *ctl, av_error *err)
     sem->entry_S = malloc((cells + 1) * sizeof *sem->entry_S);
     if (!sem->names || !sem->inst_start || !sem->inst || !sem->entry_frame || !sem->entry_S)
         return av_error_set(err, "%s: out of memory", r->path);
-    for (int g = 0; g < sem->ngestures; g++) {
-        char *name = av_bfc_str(&c);
-        int ok = name && name[0] && strlen(name) < AV_SEM_NAME_MAX;
-        if (ok)
-            snprintf(sem->names[g], AV_SEM_NAME_MAX, "%s", name);
-        free(name);
-        if (!ok)
+    for (int g = 0; g < sem->ngestures; g++)
+        if (GET_ROW(&c, gesture_name_fields, sem, g) != 0 || !sem->names[g][0])
             return av_error_set(err, "%s: corrupted controller: bad gesture name", r->path);
-    }
     for (int g = 0; g <= sem->ngestures; g++) {
-        sem->inst_start[g] = av_bfc_i32(&c);
+        GET_ROW(&c, inst_start_fields, sem, g);
         if (sem->inst_start[g] < (g ? sem->inst_start[g - 1] : 0) ||
             sem->inst_start[g] > sem->ninst)
             return av_error_set(err, "%s: corrupted controller: gesture instances out of order",
                                 r->path);
     }
-    if ((size_t)(c.end - c.p) != 20 * (size_t)sem->ninst + 8 * cells)
+    if ((size_t)(c.end - c.p) !=
+        BYTES(instance_fields, NULL) * (size_t)sem->ninst + BYTES(entry_fields, NULL) * cells)
         return av_error_set(err, "%s: corrupted controller: gesture table has the wrong size",
                             r->path);
     for (int q = 0; q < sem->ninst; q++) {
         av_sem_instance *in = &sem->inst[q];
-        in->gesture = av_bfc_i32(&c);
-        in->clip = av_bfc_i32(&c);
-        in->stroke_frame = av_bfc_i32(&c);
-        in->stroke_segment = av_bfc_i32(&c);
-        in->window_first = av_bfc_i32(&c);
+        GET_ROW(&c, instance_fields, in, 0);
         if (in->gesture < 0 || in->gesture >= sem->ngestures || in->clip < 0 ||
             in->stroke_segment < 0 || in->stroke_segment >= ctl->N ||
             in->window_first > in->stroke_frame || in->window_first < 0)
@@ -399,8 +428,7 @@ static int read_gestures(const av_bfr *r, av_controller *ctl, av_error *err)
                                 "range", r->path, q);
     }
     for (size_t q = 0; q < cells; q++) {
-        sem->entry_frame[q] = av_bfc_i32(&c);
-        sem->entry_S[q] = av_bfc_f32(&c);
+        GET_ROW(&c, entry_fields, sem, q);
         const av_sem_instance *in = &sem->inst[q % (size_t)sem->ninst];
         if (sem->entry_frame[q] < in->window_first || sem->entry_frame[q] > in->stroke_frame)
             return av_error_set(err, "%s: corrupted controller: entry frame out of its "
@@ -416,7 +444,7 @@ static int read_tables(const av_bfr *r, av_controller *ctl, av_error *err)
     av_bfcur c;
     if (av_bfr_section(r, SEC_SEGS, &c, err) != 0)
         return -1;
-    if ((size_t)(c.end - c.p) != 4 * N + 8 * R)
+    if ((size_t)(c.end - c.p) != BYTES(nend_fields, NULL) * N + BYTES(endpoint_fields, NULL) * R)
         return av_error_set(err, "%s: corrupted controller: segment table has the wrong size",
                             r->path);
     p->nend = malloc(N * sizeof *p->nend);
@@ -431,32 +459,30 @@ static int read_tables(const av_bfr *r, av_controller *ctl, av_error *err)
         !p->cont_ok || !p->row_start)
         return av_error_set(err, "%s: out of memory", r->path);
     for (size_t a = 0; a < N; a++) {
-        p->nend[a] = av_bfc_i32(&c);
+        GET_ROW(&c, nend_fields, p, a);
         if (p->nend[a] < 1 || p->nend[a] > E)
             return av_error_set(err, "%s: corrupted controller: segment %zu has %d end points",
                                 r->path, a, p->nend[a]);
     }
-    for (size_t q = 0; q < R; q++) {
-        p->end_frame[q] = av_bfc_i32(&c);
-        p->ell[q] = av_bfc_i32(&c);
-    }
+    for (size_t q = 0; q < R; q++)
+        GET_ROW(&c, endpoint_fields, p, q);
     if (av_bfr_section(r, SEC_DELTA, &c, err) != 0)
         return -1;
-    if ((size_t)(c.end - c.p) != 8 * N * K)
+    if ((size_t)(c.end - c.p) != BYTES(delta_fields, ctl))
         return av_error_set(err, "%s: corrupted controller: δ table has the wrong size", r->path);
-    av_bfc_f64s(&c, ctl->delta, N * K);
+    GET_ROW(&c, delta_fields, ctl, 0);
     if (av_bfr_section(r, SEC_VALUES, &c, err) != 0)
         return -1;
-    if ((size_t)(c.end - c.p) != nt * (4 * N * K + 4 * R * K) + R)
+    if ((size_t)(c.end - c.p) != BYTES(value_fields, p))
         return av_error_set(err, "%s: corrupted controller: value table has the wrong size",
                             r->path);
-    av_bfc_f32s(&c, p->U, nt * N * K);
-    av_bfc_f32s(&c, p->cont, nt * R * K);
-    memcpy(p->cont_ok, c.p, R);
+    GET_ROW(&c, value_fields, p, 0);
     if (av_bfr_section(r, SEC_CANDS, &c, err) != 0)
         return -1;
-    uint32_t total = av_bfc_count(&c, 8);
-    if (c.bad || (size_t)(c.end - c.p) != 4 * (R + 1) + 8 * (size_t)total)
+    size_t per_cand = BYTES(cand_fields, NULL);
+    uint32_t total = av_bfc_count(&c, per_cand);
+    if (c.bad ||
+        (size_t)(c.end - c.p) != BYTES(row_start_fields, NULL) * (R + 1) + per_cand * total)
         return av_error_set(err, "%s: corrupted controller: candidate table has the wrong size",
                             r->path);
     p->cand = malloc((total ? total : 1) * sizeof *p->cand);
@@ -464,14 +490,13 @@ static int read_tables(const av_bfr *r, av_controller *ctl, av_error *err)
     if (!p->cand || !p->cand_S)
         return av_error_set(err, "%s: out of memory", r->path);
     for (size_t q = 0; q <= R; q++) {
-        p->row_start[q] = av_bfc_u32(&c);
+        GET_ROW(&c, row_start_fields, p, q);
         if (p->row_start[q] > total || (q && p->row_start[q] < p->row_start[q - 1]))
             return av_error_set(err, "%s: corrupted controller: candidate offsets out of order",
                                 r->path);
     }
     for (uint32_t q = 0; q < total; q++) {
-        p->cand[q] = av_bfc_i32(&c);
-        p->cand_S[q] = av_bfc_f32(&c);
+        GET_ROW(&c, cand_fields, p, q);
         if (p->cand[q] < 0 || (size_t)p->cand[q] >= N)
             return av_error_set(err, "%s: corrupted controller: candidate %u out of range",
                                 r->path, q);

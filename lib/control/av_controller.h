@@ -19,7 +19,9 @@
  * paths, parameters), TONE (tone names, their δ), SEGS (end points, lengths),
  * DELT (δ), VALU (U, continue values of every table), CAND (surviving
  * candidates, the union over tables), GEST (gesture names, instances, the
- * entry table). Version 1 files are refused: rebuild them.
+ * entry table). Version 1 files are refused: rebuild them. Each record is
+ * laid out by one field table in av_controller.c, which saving and loading
+ * both follow (av_binfile.h).
  */
 #ifndef AV_CONTROLLER_H
 #define AV_CONTROLLER_H

@@ -103,67 +103,108 @@ void av_model_free(av_model *m)
     memset(m, 0, sizeof *m);
 }
 
+/* ==== The records (one table each, for writing and reading) ==== */
+
+static const av_bf_field meta_fields[] = {
+    AV_BF_ONE(av_model, K, AV_BF_U32),
+    AV_BF_ONE(av_model, C, AV_BF_U32),
+    AV_BF_ONE(av_model, W, AV_BF_U32),
+    AV_BF_ONE(av_model, grid.dt, AV_BF_F64),
+    AV_BF_ONE(av_model, grid.silence_db, AV_BF_F64),
+    AV_BF_ONE(av_model, grid.silence_margin_db, AV_BF_F64),
+    AV_BF_ONE(av_model, grid.max_gap_s, AV_BF_F64),
+    AV_BF_ONE(av_model, info.holdout, AV_BF_F64),
+    AV_BF_ONE(av_model, info.train_steps, AV_BF_I32),
+    AV_BF_ONE(av_model, info.train_seconds, AV_BF_F64),
+    AV_BF_ONE(av_model, info.hmm_loglik, AV_BF_F64),
+    AV_BF_ONE(av_model, info.gmm_loglik, AV_BF_F64),
+    AV_BF_ONE(av_model, info.crf_expected_ll, AV_BF_F64),
+    AV_BF_ONE(av_model, info.hmm_restarts, AV_BF_I32),
+    AV_BF_ONE(av_model, info.hmm_iterations, AV_BF_I32),
+    AV_BF_ONE(av_model, info.crf_iterations, AV_BF_I32),
+    AV_BF_ONE(av_model, info.hmm_ridge, AV_BF_F64),
+    AV_BF_ONE(av_model, info.hmm_trans_prior, AV_BF_F64),
+    AV_BF_ONE(av_model, info.gmm_ridge, AV_BF_F64),
+    AV_BF_ONE(av_model, info.crf_rho, AV_BF_F64),
+    AV_BF_ONE(av_model, info.remap_pseudo, AV_BF_F64),
+    AV_BF_ONE(av_model, info.seed, AV_BF_U64),
+};
+
+static const av_bf_field norm_fields[] = {
+    AV_BF_ONE(av_norm, h_rest, AV_BF_F64),
+    AV_BF_INLINE(av_norm, W, AV_BF_F64, AV_NPARAMS),
+    AV_BF_INLINE(av_norm, B, AV_BF_F64, AV_NPARAMS),
+};
+
+static size_t hmm_k(const void *h) { return (size_t)((const av_hmm *)h)->K; }
+static size_t hmm_kk(const void *h) { return hmm_k(h) * hmm_k(h); }
+static size_t hmm_kd(const void *h) { return hmm_k(h) * (size_t)((const av_hmm *)h)->D; }
+static size_t hmm_kdd(const void *h) { return hmm_kd(h) * (size_t)((const av_hmm *)h)->D; }
+
+static const av_bf_field hmm_fields[] = {
+    AV_BF_ARRAY(av_hmm, pi, AV_BF_F64, hmm_k),
+    AV_BF_ARRAY(av_hmm, A, AV_BF_F64, hmm_kk),
+    AV_BF_ARRAY(av_hmm, mean, AV_BF_F64, hmm_kd),
+    AV_BF_ARRAY(av_hmm, cov, AV_BF_F64, hmm_kdd),
+};
+
+static size_t gmm_c(const void *g) { return (size_t)((const av_gmm *)g)->C; }
+static size_t gmm_cd(const void *g) { return gmm_c(g) * (size_t)((const av_gmm *)g)->D; }
+static size_t gmm_cdd(const void *g) { return gmm_cd(g) * (size_t)((const av_gmm *)g)->D; }
+
+static const av_bf_field gmm_fields[] = {
+    AV_BF_ARRAY(av_gmm, weight, AV_BF_F64, gmm_c),
+    AV_BF_ARRAY(av_gmm, mean, AV_BF_F64, gmm_cd),
+    AV_BF_ARRAY(av_gmm, cov, AV_BF_F64, gmm_cdd),
+};
+
+/* A CRF is its window, then (once allocated for it) its weights. */
+static const av_bf_field crf_head_fields[] = {AV_BF_ONE(av_crf, W, AV_BF_U32)};
+static size_t crf_ntheta(const void *c) { return (size_t)((const av_crf *)c)->ntheta; }
+static const av_bf_field crf_fields[] = {AV_BF_ARRAY(av_crf, theta, AV_BF_F64, crf_ntheta)};
+
+/* The remapped HMM: its window (0: absent), then its tables when present. */
+static const av_bf_field remap_head_fields[] = {AV_BF_ONE(av_remap, W, AV_BF_U32)};
+static size_t remap_kwc(const void *r)
+{
+    const av_remap *m = r;
+    return (size_t)m->K * (size_t)m->W * (size_t)m->C;
+}
+static size_t remap_c(const void *r) { return (size_t)((const av_remap *)r)->C; }
+static const av_bf_field remap_fields[] = {
+    AV_BF_ARRAY(av_remap, w, AV_BF_F64, remap_kwc),
+    AV_BF_ARRAY(av_remap, prior, AV_BF_F64, remap_c),
+};
+
+static const av_bf_field source_fields[] = {
+    AV_BF_ONE(av_model_source, role, AV_BF_STR),
+    AV_BF_ONE(av_model_source, path, AV_BF_STR),
+    AV_BF_STRBUF(av_model_source, sha256),
+    AV_BF_ONE(av_model_source, bytes, AV_BF_U64),
+};
+
+#define PUT(w, table, rec) av_bfw_record(w, table, AV_BF_NFIELDS(table), rec, 0)
+
 /* ==== Writing ==== */
-
-static void put_u64(av_bfw *w, uint64_t v)
-{
-    av_bfw_u32(w, (uint32_t)v);
-    av_bfw_u32(w, (uint32_t)(v >> 32));
-}
-
-static void write_meta(av_bfw *w, const av_model *m)
-{
-    const av_model_info *in = &m->info;
-    av_bfw_section(w, SEC_META);
-    av_bfw_u32(w, (uint32_t)m->K);
-    av_bfw_u32(w, (uint32_t)m->C);
-    av_bfw_u32(w, (uint32_t)m->W);
-    av_bfw_f64(w, m->grid.dt);
-    av_bfw_f64(w, m->grid.silence_db);
-    av_bfw_f64(w, m->grid.silence_margin_db);
-    av_bfw_f64(w, m->grid.max_gap_s);
-    av_bfw_f64(w, in->holdout);
-    av_bfw_i32(w, in->train_steps);
-    av_bfw_f64(w, in->train_seconds);
-    av_bfw_f64(w, in->hmm_loglik);
-    av_bfw_f64(w, in->gmm_loglik);
-    av_bfw_f64(w, in->crf_expected_ll);
-    av_bfw_i32(w, in->hmm_restarts);
-    av_bfw_i32(w, in->hmm_iterations);
-    av_bfw_i32(w, in->crf_iterations);
-    av_bfw_f64(w, in->hmm_ridge);
-    av_bfw_f64(w, in->hmm_trans_prior);
-    av_bfw_f64(w, in->gmm_ridge);
-    av_bfw_f64(w, in->crf_rho);
-    av_bfw_f64(w, in->remap_pseudo);
-    put_u64(w, in->seed);
-}
 
 static void write_crf(av_bfw *w, const av_crf *c)
 {
-    av_bfw_u32(w, (uint32_t)c->W);
-    av_bfw_f64s(w, c->theta, (size_t)c->ntheta);
+    PUT(w, crf_head_fields, c);
+    PUT(w, crf_fields, c);
 }
 
 int av_model_save(const av_model *m, const char *path, av_error *err)
 {
-    size_t K = (size_t)m->K, D = AV_NPARAMS, C = (size_t)m->C, X = AV_NX;
     av_bfw w;
     av_bfw_init(&w, KIND_MODEL, AV_MODEL_VERSION);
-    write_meta(&w, m);
+    av_bfw_section(&w, SEC_META);
+    PUT(&w, meta_fields, m);
     av_bfw_section(&w, SEC_NORM);
-    av_bfw_f64(&w, m->norm.h_rest);
-    av_bfw_f64s(&w, m->norm.W, AV_NPARAMS);
-    av_bfw_f64s(&w, m->norm.B, AV_NPARAMS);
+    PUT(&w, norm_fields, &m->norm);
     av_bfw_section(&w, SEC_HMM);
-    av_bfw_f64s(&w, m->hmm.pi, K);
-    av_bfw_f64s(&w, m->hmm.A, K * K);
-    av_bfw_f64s(&w, m->hmm.mean, K * D);
-    av_bfw_f64s(&w, m->hmm.cov, K * D * D);
+    PUT(&w, hmm_fields, &m->hmm);
     av_bfw_section(&w, SEC_GMM);
-    av_bfw_f64s(&w, m->gmm.weight, C);
-    av_bfw_f64s(&w, m->gmm.mean, C * X);
-    av_bfw_f64s(&w, m->gmm.cov, C * X * X);
+    PUT(&w, gmm_fields, &m->gmm);
     av_bfw_section(&w, SEC_CRF);
     write_crf(&w, &m->crf);
     av_bfw_section(&w, SEC_VARIANTS);
@@ -171,19 +212,13 @@ int av_model_save(const av_model *m, const char *path, av_error *err)
     for (int v = 0; v < m->nvariants; v++)
         write_crf(&w, &m->variants[v]);
     av_bfw_section(&w, SEC_REMAP);
-    av_bfw_u32(&w, (uint32_t)m->remap.W);
-    if (m->remap.W > 0) {
-        av_bfw_f64s(&w, m->remap.w, K * (size_t)m->remap.W * C);
-        av_bfw_f64s(&w, m->remap.prior, C);
-    }
+    PUT(&w, remap_head_fields, &m->remap);
+    if (m->remap.W > 0)
+        PUT(&w, remap_fields, &m->remap);
     av_bfw_section(&w, SEC_SOURCES);
     av_bfw_u32(&w, (uint32_t)m->nsources);
-    for (int i = 0; i < m->nsources; i++) {
-        av_bfw_str(&w, m->sources[i].role);
-        av_bfw_str(&w, m->sources[i].path);
-        av_bfw_str(&w, m->sources[i].sha256);
-        put_u64(&w, m->sources[i].bytes);
-    }
+    for (int i = 0; i < m->nsources; i++)
+        PUT(&w, source_fields, &m->sources[i]);
     return av_bfw_commit(&w, path, err);
 }
 
@@ -207,17 +242,19 @@ static int corrupt(reader *rd, const char *section, const char *what)
                         what);
 }
 
-/* Reads n finite doubles; the section must hold them. */
-static int read_f64s(reader *rd, double *v, size_t n, const char *section)
+/* Reads one record; with `finite`, its numbers must be finite. */
+static int get_record(reader *rd, const av_bf_field *table, size_t n, void *rec, int finite,
+                      const char *section)
 {
-    if ((size_t)(rd->c.end - rd->c.p) / 8 < n)
-        return corrupt(rd, section, "cut short");
-    av_bfc_f64s(&rd->c, v, n);
-    for (size_t i = 0; i < n; i++)
-        if (!isfinite(v[i]))
-            return corrupt(rd, section, "non-finite number");
-    return 0;
+    int rc = av_bfc_record(&rd->c, table, n, rec, 0, finite ? AV_BF_FINITE : 0, NULL);
+    if (rc == AV_BF_NONFINITE)
+        return corrupt(rd, section, "non-finite number");
+    if (rc == AV_BF_TOOLONG && table == source_fields)
+        return corrupt(rd, section, "a hash is not 64 hex digits");
+    return rc != 0 ? corrupt(rd, section, "cut short") : 0;
 }
+#define GET(rd, table, rec, finite, section) \
+    get_record(rd, table, AV_BF_NFIELDS(table), rec, finite, section)
 
 static int section_end(reader *rd, const char *section)
 {
@@ -237,68 +274,33 @@ static int stochastic(const double *p, int n)
     return fabs(s - 1) < 1e-6;
 }
 
-static uint64_t get_u64(av_bfcur *c)
-{
-    uint64_t lo = av_bfc_u32(c);
-    return lo | (uint64_t)av_bfc_u32(c) << 32;
-}
-
 static int read_meta(reader *rd, av_model *m)
 {
-    if (open_section(rd, SEC_META) != 0)
+    if (open_section(rd, SEC_META) != 0 || GET(rd, meta_fields, m, 0, "META") != 0 ||
+        section_end(rd, "META") != 0)
         return -1;
-    av_bfcur *c = &rd->c;
-    av_model_info *in = &m->info;
-    uint32_t K = av_bfc_u32(c), C = av_bfc_u32(c), W = av_bfc_u32(c);
-    m->grid.dt = av_bfc_f64(c);
-    m->grid.silence_db = av_bfc_f64(c);
-    m->grid.silence_margin_db = av_bfc_f64(c);
-    m->grid.max_gap_s = av_bfc_f64(c);
-    in->holdout = av_bfc_f64(c);
-    in->train_steps = av_bfc_i32(c);
-    in->train_seconds = av_bfc_f64(c);
-    in->hmm_loglik = av_bfc_f64(c);
-    in->gmm_loglik = av_bfc_f64(c);
-    in->crf_expected_ll = av_bfc_f64(c);
-    in->hmm_restarts = av_bfc_i32(c);
-    in->hmm_iterations = av_bfc_i32(c);
-    in->crf_iterations = av_bfc_i32(c);
-    in->hmm_ridge = av_bfc_f64(c);
-    in->hmm_trans_prior = av_bfc_f64(c);
-    in->gmm_ridge = av_bfc_f64(c);
-    in->crf_rho = av_bfc_f64(c);
-    in->remap_pseudo = av_bfc_f64(c);
-    in->seed = get_u64(c);
-    if (section_end(rd, "META") != 0)
-        return -1;
-    if (K < 1 || K > AV_MODEL_MAX_STATES || C < 1 || C > AV_MODEL_MAX_CLUSTERS ||
-        W > AV_MODEL_MAX_WINDOW)
+    /* K, C, W are u32 on disk: one past INT_MAX reads as negative here */
+    if (m->K < 1 || m->K > AV_MODEL_MAX_STATES || m->C < 1 || m->C > AV_MODEL_MAX_CLUSTERS ||
+        m->W < 0 || m->W > AV_MODEL_MAX_WINDOW)
         return corrupt(rd, "META", "states, clusters or window out of range");
     if (!(m->grid.dt > 0) || !isfinite(m->grid.silence_db) || !(m->grid.max_gap_s > 0))
         return corrupt(rd, "META", "time grid settings invalid");
-    m->K = (int)K;
-    m->C = (int)C;
-    m->W = (int)W;
     return 0;
 }
 
 static int read_norm(reader *rd, av_model *m)
 {
-    if (open_section(rd, SEC_NORM) != 0 || read_f64s(rd, &m->norm.h_rest, 1, "NORM") != 0 ||
-        read_f64s(rd, m->norm.W, AV_NPARAMS, "NORM") != 0 ||
-        read_f64s(rd, m->norm.B, AV_NPARAMS, "NORM") != 0)
+    if (open_section(rd, SEC_NORM) != 0 || GET(rd, norm_fields, &m->norm, 1, "NORM") != 0)
         return -1;
     return section_end(rd, "NORM");
 }
 
 static int read_hmm(reader *rd, av_model *m)
 {
-    size_t K = (size_t)m->K, D = AV_NPARAMS;
+    size_t K = (size_t)m->K;
     if (open_section(rd, SEC_HMM) != 0 || av_hmm_alloc(&m->hmm, m->K, AV_NPARAMS, rd->err))
         return -1;
-    if (read_f64s(rd, m->hmm.pi, K, "HMM_") || read_f64s(rd, m->hmm.A, K * K, "HMM_") ||
-        read_f64s(rd, m->hmm.mean, K * D, "HMM_") ||
-        read_f64s(rd, m->hmm.cov, K * D * D, "HMM_") || section_end(rd, "HMM_"))
+    if (GET(rd, hmm_fields, &m->hmm, 1, "HMM_") || section_end(rd, "HMM_"))
         return -1;
     int ok = stochastic(m->hmm.pi, m->K);
     for (int i = 0; i < m->K; i++)
@@ -312,11 +314,9 @@ static int read_hmm(reader *rd, av_model *m)
 
 static int read_gmm(reader *rd, av_model *m)
 {
-    size_t C = (size_t)m->C, X = AV_NX;
     if (open_section(rd, SEC_GMM) != 0 || av_gmm_alloc(&m->gmm, m->C, AV_NX, rd->err))
         return -1;
-    if (read_f64s(rd, m->gmm.weight, C, "GMM_") || read_f64s(rd, m->gmm.mean, C * X, "GMM_") ||
-        read_f64s(rd, m->gmm.cov, C * X * X, "GMM_") || section_end(rd, "GMM_"))
+    if (GET(rd, gmm_fields, &m->gmm, 1, "GMM_") || section_end(rd, "GMM_"))
         return -1;
     if (!stochastic(m->gmm.weight, m->C))
         return corrupt(rd, "GMM_", "weights do not sum to 1");
@@ -331,14 +331,14 @@ static int read_gmm(reader *rd, av_model *m)
 /* One CRF: its window, then its weights; want_w < 0 accepts the stored one. */
 static int read_crf(reader *rd, av_model *m, av_crf *crf, int want_w, const char *section)
 {
-    uint32_t W = av_bfc_u32(&rd->c);
-    if (rd->c.bad)
-        return corrupt(rd, section, "cut short");
-    if ((want_w >= 0 && W != (uint32_t)want_w) || W > AV_MODEL_MAX_WINDOW)
-        return corrupt(rd, section, "CRF window does not match");
-    if (av_crf_alloc(crf, m->K, m->C, (int)W, rd->err) != 0)
+    av_crf head = {0};
+    if (GET(rd, crf_head_fields, &head, 0, section) != 0)
         return -1;
-    return read_f64s(rd, crf->theta, (size_t)crf->ntheta, section);
+    if ((want_w >= 0 && head.W != want_w) || head.W < 0 || head.W > AV_MODEL_MAX_WINDOW)
+        return corrupt(rd, section, "CRF window does not match");
+    if (av_crf_alloc(crf, m->K, m->C, head.W, rd->err) != 0)
+        return -1;
+    return GET(rd, crf_fields, crf, 1, section);
 }
 
 static int read_crfs(reader *rd, av_model *m)
@@ -362,16 +362,17 @@ static int read_crfs(reader *rd, av_model *m)
 
 static int read_remap(reader *rd, av_model *m)
 {
+    av_remap head = {0};
     if (open_section(rd, SEC_REMAP) != 0)
         return -1;
-    uint32_t W = av_bfc_u32(&rd->c);
-    if (rd->c.bad || W > AV_MODEL_MAX_WINDOW)
+    int rc = av_bfc_record(&rd->c, remap_head_fields, AV_BF_NFIELDS(remap_head_fields), &head,
+                           0, 0, NULL);
+    if (rc != 0 || head.W < 0 || head.W > AV_MODEL_MAX_WINDOW)
         return corrupt(rd, "RMAP", "window out of range");
-    if (W > 0) {
-        size_t rows = (size_t)m->K * W;
-        if (av_remap_alloc(&m->remap, m->K, m->C, (int)W, rd->err) != 0 ||
-            read_f64s(rd, m->remap.w, rows * m->C, "RMAP") != 0 ||
-            read_f64s(rd, m->remap.prior, (size_t)m->C, "RMAP") != 0)
+    if (head.W > 0) {
+        size_t rows = (size_t)m->K * head.W;
+        if (av_remap_alloc(&m->remap, m->K, m->C, head.W, rd->err) != 0 ||
+            GET(rd, remap_fields, &m->remap, 1, "RMAP") != 0)
             return -1;
         for (size_t r = 0; r < rows; r++)
             if (!stochastic(m->remap.w + r * m->C, m->C))
@@ -384,24 +385,18 @@ static int read_sources(reader *rd, av_model *m)
 {
     if (open_section(rd, SEC_SOURCES) != 0)
         return -1;
-    uint32_t n = av_bfc_count(&rd->c, 20);
+    uint32_t n = av_bfc_count(&rd->c, av_bf_record_bytes(source_fields,
+                                                         AV_BF_NFIELDS(source_fields), NULL));
     m->sources = calloc(n ? n : 1, sizeof *m->sources);
     if (!m->sources)
         return av_error_set(rd->err, "%s: out of memory", rd->path);
     for (uint32_t i = 0; i < n && !rd->c.bad; i++) {
         av_model_source *s = &m->sources[i];
         m->nsources = (int)i + 1;
-        s->role = av_bfc_str(&rd->c);
-        s->path = av_bfc_str(&rd->c);
-        char *hex = av_bfc_str(&rd->c);
-        s->bytes = get_u64(&rd->c);
-        if (!rd->c.bad && (!hex || strlen(hex) != AV_HASH_HEX - 1)) {
-            free(hex);
+        if (GET(rd, source_fields, s, 0, "SRCS") != 0)
+            return -1;
+        if (strlen(s->sha256) != AV_HASH_HEX - 1)
             return corrupt(rd, "SRCS", "a hash is not 64 hex digits");
-        }
-        if (hex)
-            memcpy(s->sha256, hex, AV_HASH_HEX);
-        free(hex);
     }
     return section_end(rd, "SRCS");
 }

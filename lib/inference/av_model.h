@@ -14,7 +14,8 @@
  * number is finite, that probabilities sum to one and covariances are
  * positive definite, and fails with a message naming the file and the
  * section otherwise (wrong version, truncation and corruption are caught by
- * the container first).
+ * the container first). Each record is laid out by one field table in
+ * av_model.c, which saving and loading both follow (av_binfile.h).
  */
 #ifndef AV_MODEL_H
 #define AV_MODEL_H

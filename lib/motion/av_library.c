@@ -298,67 +298,97 @@ static char *recorded_source(const av_clip *c, const char *dir)
     return rel ? rel : strdup(c->source);
 }
 
+/* ==== The records (one table each, for saving and loading) ==== */
+
+static const av_bf_field meta_fields[] = {
+    AV_BF_ONE(av_library, name, AV_BF_STR),
+    AV_BF_CONST("manifest", AV_LIBRARY_MANIFEST), /* fixed for version 1 */
+    AV_BF_ONE(av_library, norm.h_rest, AV_BF_F64),
+    AV_BF_INLINE(av_library, norm.W, AV_BF_F64, AV_NPARAMS),
+    AV_BF_INLINE(av_library, norm.B, AV_BF_F64, AV_NPARAMS),
+    AV_BF_ONE(av_library, norm_fitted, AV_BF_U32),
+    AV_BF_ONE(av_library, seg.threshold, AV_BF_F64),
+    AV_BF_ONE(av_library, seg.threshold_fraction, AV_BF_F64),
+    AV_BF_ONE(av_library, seg.smooth_s, AV_BF_F64),
+    AV_BF_ONE(av_library, seg.min_s, AV_BF_F64),
+    AV_BF_ONE(av_library, seg.max_hold_s, AV_BF_F64),
+};
+
+/* A clip: its sizes, then (once they are checked) its effectors and joints. */
+static const av_bf_field clip_fields[] = {
+    AV_BF_ONE(av_clip, name, AV_BF_STR),
+    AV_BF_ONE(av_clip, file, AV_BF_STR),
+    AV_BF_ONE(av_clip, source, AV_BF_STR),
+    AV_BF_ONE(av_clip, nframes, AV_BF_I32),
+    AV_BF_ONE(av_clip, frame_time, AV_BF_F64),
+    AV_BF_ONE(av_clip, njoints, AV_BF_I32),
+    AV_BF_ONE(av_clip, unit_scale, AV_BF_F64),
+    AV_BF_ONE(av_clip, threshold, AV_BF_F64),
+    AV_BF_ONE(av_clip, first_segment, AV_BF_I32),
+    AV_BF_ONE(av_clip, nsegments, AV_BF_I32),
+    AV_BF_ONE(av_clip, pose_dim, AV_BF_I32),
+    AV_BF_ONE(av_clip, neff, AV_BF_I32),
+};
+static size_t clip_neff(const void *c) { return (size_t)((const av_clip *)c)->neff; }
+static size_t clip_njoints(const void *c) { return (size_t)((const av_clip *)c)->njoints; }
+static const av_bf_field clip_effector_fields[] = {
+    AV_BF_INLINE_N(av_clip, effector, AV_BF_I32, clip_neff),
+};
+static const av_bf_field clip_joint_fields[] = {
+    AV_BF_ARRAY(av_clip, joint_parent, AV_BF_I32, clip_njoints),
+};
+
+static const av_bf_field segment_fields[] = {
+    AV_BF_ONE(av_lib_segment, clip, AV_BF_I32),
+    AV_BF_ONE(av_lib_segment, first, AV_BF_I32),
+    AV_BF_ONE(av_lib_segment, last, AV_BF_I32),
+    AV_BF_ONE(av_lib_segment, active, AV_BF_I32),
+    AV_BF_INLINE(av_lib_segment, interrupt, AV_BF_I32, AV_NINTERRUPT),
+    AV_BF_ONE(av_lib_segment, next, AV_BF_I32),
+    AV_BF_ONE(av_lib_segment, prev, AV_BF_I32),
+    AV_BF_INLINE(av_lib_segment, raw, AV_BF_F64, AV_NPARAMS),
+    AV_BF_INLINE(av_lib_segment, param, AV_BF_F64, AV_NPARAMS),
+};
+
+static size_t clip_pose_values(const void *c)
+{
+    return (size_t)((const av_clip *)c)->nframes * (size_t)((const av_clip *)c)->pose_dim;
+}
+static const av_bf_field pose_fields[] = {
+    AV_BF_ARRAY(av_clip, pose, AV_BF_F32, clip_pose_values),
+};
+
+#define PUT(w, table, rec) av_bfw_record(w, table, AV_BF_NFIELDS(table), rec, 0)
+#define GET(c, table, rec) av_bfc_record(c, table, AV_BF_NFIELDS(table), rec, 0, 0, NULL)
+#define BYTES(table, rec) av_bf_record_bytes(table, AV_BF_NFIELDS(table), rec)
+
 static void write_binary(const av_library *lib, const char *dir, av_bfw *w)
 {
     av_bfw_init(w, KIND_LIBRARY, AV_LIBRARY_VERSION);
     av_bfw_section(w, SEC_META);
-    av_bfw_str(w, lib->name);
-    av_bfw_str(w, AV_LIBRARY_MANIFEST);
-    av_bfw_f64(w, lib->norm.h_rest);
-    av_bfw_f64s(w, lib->norm.W, AV_NPARAMS);
-    av_bfw_f64s(w, lib->norm.B, AV_NPARAMS);
-    av_bfw_u32(w, (uint32_t)lib->norm_fitted);
-    av_bfw_f64(w, lib->seg.threshold);
-    av_bfw_f64(w, lib->seg.threshold_fraction);
-    av_bfw_f64(w, lib->seg.smooth_s);
-    av_bfw_f64(w, lib->seg.min_s);
-    av_bfw_f64(w, lib->seg.max_hold_s);
+    PUT(w, meta_fields, lib);
 
     av_bfw_section(w, SEC_CLIPS);
     av_bfw_u32(w, (uint32_t)lib->nclips);
     for (int i = 0; i < lib->nclips; i++) {
-        const av_clip *c = &lib->clips[i];
-        av_bfw_str(w, c->name);
-        av_bfw_str(w, c->file);
-        char *source = recorded_source(c, dir);
-        av_bfw_str(w, source ? source : c->source);
+        av_clip c = lib->clips[i]; /* a copy: the source is recorded relative to dir */
+        char *source = recorded_source(&c, dir);
+        if (source)
+            c.source = source;
+        PUT(w, clip_fields, &c);
+        PUT(w, clip_effector_fields, &c);
+        PUT(w, clip_joint_fields, &c);
         free(source);
-        av_bfw_i32(w, c->nframes);
-        av_bfw_f64(w, c->frame_time);
-        av_bfw_i32(w, c->njoints);
-        av_bfw_f64(w, c->unit_scale);
-        av_bfw_f64(w, c->threshold);
-        av_bfw_i32(w, c->first_segment);
-        av_bfw_i32(w, c->nsegments);
-        av_bfw_i32(w, c->pose_dim);
-        av_bfw_i32(w, c->neff);
-        for (int e = 0; e < c->neff; e++)
-            av_bfw_i32(w, c->effector[e]);
-        for (int j = 0; j < c->njoints; j++)
-            av_bfw_i32(w, c->joint_parent[j]);
     }
 
     av_bfw_section(w, SEC_SEGMENTS);
     av_bfw_u32(w, (uint32_t)lib->nsegments);
-    for (int i = 0; i < lib->nsegments; i++) {
-        const av_lib_segment *g = &lib->segments[i];
-        av_bfw_i32(w, g->clip);
-        av_bfw_i32(w, g->first);
-        av_bfw_i32(w, g->last);
-        av_bfw_i32(w, g->active);
-        for (int k = 0; k < AV_NINTERRUPT; k++)
-            av_bfw_i32(w, g->interrupt[k]);
-        av_bfw_i32(w, g->next);
-        av_bfw_i32(w, g->prev);
-        av_bfw_f64s(w, g->raw, AV_NPARAMS);
-        av_bfw_f64s(w, g->param, AV_NPARAMS);
-    }
+    for (int i = 0; i < lib->nsegments; i++)
+        PUT(w, segment_fields, &lib->segments[i]);
 
     av_bfw_section(w, SEC_POSES);
-    for (int i = 0; i < lib->nclips; i++) {
-        const av_clip *c = &lib->clips[i];
-        av_bfw_f32s(w, c->pose, (size_t)c->nframes * (size_t)c->pose_dim);
-    }
+    for (int i = 0; i < lib->nclips; i++)
+        PUT(w, pose_fields, &lib->clips[i]);
 }
 
 static json_t *manifest_json(const av_library *lib)
@@ -462,62 +492,41 @@ int av_library_save(const av_library *lib, const char *dir, av_error *err)
 
 static int read_meta(av_bfcur *c, av_library *lib)
 {
-    lib->name = av_bfc_str(c);
-    free(av_bfc_str(c)); /* manifest name, fixed for version 1 */
-    lib->norm.h_rest = av_bfc_f64(c);
-    av_bfc_f64s(c, lib->norm.W, AV_NPARAMS);
-    av_bfc_f64s(c, lib->norm.B, AV_NPARAMS);
-    lib->norm_fitted = (int)av_bfc_u32(c);
-    lib->seg.threshold = av_bfc_f64(c);
-    lib->seg.threshold_fraction = av_bfc_f64(c);
-    lib->seg.smooth_s = av_bfc_f64(c);
-    lib->seg.min_s = av_bfc_f64(c);
-    lib->seg.max_hold_s = av_bfc_f64(c);
-    return c->bad ? -1 : 0;
+    return GET(c, meta_fields, lib) == 0 ? 0 : -1;
 }
 
 static int read_clips(av_bfcur *c, av_library *lib, const char *path, av_error *err)
 {
-    uint32_t n = av_bfc_count(c, 56);
+    uint32_t n = av_bfc_count(c, BYTES(clip_fields, NULL));
     lib->clips = calloc(n ? n : 1, sizeof *lib->clips);
     if (!lib->clips)
         return av_error_set(err, "%s: out of memory", path);
     for (uint32_t i = 0; i < n && !c->bad; i++) {
         av_clip *k = &lib->clips[i];
         lib->nclips++;
-        k->name = av_bfc_str(c);
-        k->file = av_bfc_str(c);
-        k->source = av_bfc_str(c);
-        k->nframes = av_bfc_i32(c);
-        k->frame_time = av_bfc_f64(c);
-        k->njoints = av_bfc_i32(c);
-        k->unit_scale = av_bfc_f64(c);
-        k->threshold = av_bfc_f64(c);
-        k->first_segment = av_bfc_i32(c);
-        k->nsegments = av_bfc_i32(c);
-        k->pose_dim = av_bfc_i32(c);
-        k->neff = av_bfc_i32(c);
-        if (!c->bad && (k->nframes < 0 || k->pose_dim != 3 * k->njoints || k->njoints <= 0 ||
-                        k->njoints > (int)((c->end - c->p) / 4) || !(k->frame_time > 0) ||
-                        k->nsegments < 0 || k->first_segment < 0 || k->neff < 1 ||
-                        k->neff > AV_MAX_EFFECTORS))
+        if (GET(c, clip_fields, k) != 0)
+            break;
+        if (k->nframes < 0 || k->pose_dim != 3 * k->njoints || k->njoints <= 0 ||
+            k->njoints > (int)((c->end - c->p) / 4) || !(k->frame_time > 0) ||
+            k->nsegments < 0 || k->first_segment < 0 || k->neff < 1 ||
+            k->neff > AV_MAX_EFFECTORS)
             return av_error_set(err, "%s: corrupted library: clip %u has inconsistent "
                                 "sizes", path, i);
-        for (int e = 0; e < k->neff; e++) {
-            k->effector[e] = av_bfc_i32(c);
-            if (!c->bad && (k->effector[e] < 0 || k->effector[e] >= k->njoints))
+        if (GET(c, clip_effector_fields, k) != 0)
+            break;
+        for (int e = 0; e < k->neff; e++)
+            if (k->effector[e] < 0 || k->effector[e] >= k->njoints)
                 return av_error_set(err, "%s: corrupted library: clip %u effector out of "
                                     "range", path, i);
-        }
         k->joint_parent = malloc((size_t)k->njoints * sizeof *k->joint_parent);
         if (!k->joint_parent)
             return av_error_set(err, "%s: out of memory", path);
-        for (int j = 0; j < k->njoints; j++) {
-            k->joint_parent[j] = av_bfc_i32(c);
-            if (!c->bad && (k->joint_parent[j] < -1 || k->joint_parent[j] >= j))
+        if (GET(c, clip_joint_fields, k) != 0)
+            break;
+        for (int j = 0; j < k->njoints; j++)
+            if (k->joint_parent[j] < -1 || k->joint_parent[j] >= j)
                 return av_error_set(err, "%s: corrupted library: clip %u joint tree is "
                                     "inconsistent", path, i);
-        }
     }
     return c->bad ? av_error_set(err, "%s: corrupted library: clip table cut short", path) : 0;
 }
@@ -544,24 +553,13 @@ static int check_segment(const av_library *lib, int i, const av_lib_segment *g)
 
 static int read_segments(av_bfcur *c, av_library *lib, const char *path, av_error *err)
 {
-    uint32_t n = av_bfc_count(c, 4 * (6 + AV_NINTERRUPT) + 8 * 2 * AV_NPARAMS);
+    uint32_t n = av_bfc_count(c, BYTES(segment_fields, NULL));
     lib->segments = calloc(n ? n : 1, sizeof *lib->segments);
     if (!lib->segments)
         return av_error_set(err, "%s: out of memory", path);
     lib->nsegments = (int)n;
-    for (uint32_t i = 0; i < n; i++) {
-        av_lib_segment *g = &lib->segments[i];
-        g->clip = av_bfc_i32(c);
-        g->first = av_bfc_i32(c);
-        g->last = av_bfc_i32(c);
-        g->active = av_bfc_i32(c);
-        for (int k = 0; k < AV_NINTERRUPT; k++)
-            g->interrupt[k] = av_bfc_i32(c);
-        g->next = av_bfc_i32(c);
-        g->prev = av_bfc_i32(c);
-        av_bfc_f64s(c, g->raw, AV_NPARAMS);
-        av_bfc_f64s(c, g->param, AV_NPARAMS);
-    }
+    for (uint32_t i = 0; i < n && !c->bad; i++)
+        GET(c, segment_fields, &lib->segments[i]);
     if (c->bad)
         return av_error_set(err, "%s: corrupted library: segment table cut short", path);
     for (int i = 0; i < lib->nsegments; i++)
@@ -575,14 +573,14 @@ static int read_poses(av_bfcur *c, av_library *lib, const char *path, av_error *
 {
     for (int i = 0; i < lib->nclips; i++) {
         av_clip *k = &lib->clips[i];
-        size_t n = (size_t)k->nframes * (size_t)k->pose_dim;
-        if ((size_t)(c->end - c->p) / 4 < n)
+        if ((size_t)(c->end - c->p) < BYTES(pose_fields, k))
             return av_error_set(err, "%s: corrupted library: poses of clip '%s' cut short",
                                 path, k->name);
+        size_t n = clip_pose_values(k);
         k->pose = malloc(n ? n * sizeof *k->pose : 1);
         if (!k->pose)
             return av_error_set(err, "%s: out of memory", path);
-        av_bfc_f32s(c, k->pose, n);
+        GET(c, pose_fields, k);
     }
     return c->p == c->end ? 0
                           : av_error_set(err, "%s: corrupted library: stray pose data", path);

@@ -5,7 +5,8 @@
  * clip, plus the pose vectors the transition costs compare. It is stored as a
  * directory, so that a server can hand clients the very clips it refers to:
  *
- *   DIR/library.avl    the binary library (av_binfile container, kind "LIBR")
+ *   DIR/library.avl    the binary library (av_binfile container, kind "LIBR";
+ *                      each record laid out by one field table in av_library.c)
  *   DIR/manifest.json  what a client needs: clips, fps, segment → clip/frames
  *   DIR/clips/NAME.bvh the clips, byte-for-byte copies of the inputs
  *

@@ -5,8 +5,8 @@
  *   avatar controller tones -o TONES.json --model MODEL --styles DIR...
  *   avatar controller info [--json] CTRL
  *
- * The controller file and what it holds are described in lib/av_controller.h,
- * the value iteration in lib/av_mdp.h.
+ * The controller file and what it holds are described in lib/control/av_controller.h,
+ * the value iteration in lib/control/av_mdp.h.
  */
 #include "cli.h"
 #include "av_controller.h"
@@ -30,8 +30,8 @@ static void build_usage(FILE *out)
         "\n"
         "Computes the expected parameter distance of every segment of LIB to every\n"
         "hidden state of MODEL (the delta vectors), runs value iteration of the MDP\n"
-        "over (segment, end point, state) and culls dominated choices (METHOD.md\n"
-        "section 6). Any library works: its raw parameters are normalised with\n"
+        "over (segment, end point, state) and culls dominated choices (lib/README.md,\n"
+        "Control layer). Any library works: its raw parameters are normalised with\n"
         "MODEL's W, B here.\n"
         "\n"
         "Options:\n"
@@ -47,7 +47,8 @@ static void build_usage(FILE *out)
         "  --gestures LIST              semantic gestures keywords and requests can call\n"
         "                               for: comma-separated clip-name prefixes (wave,\n"
         "                               point, shake, ...), 'all' (default: every name\n"
-        "                               but idle and beat) or 'none' (METHOD.md section 7)\n"
+        "                               but idle and beat) or 'none' (lib/README.md,\n"
+        "                               Additional inputs)\n"
         "  --window-fraction X          f'_start at most X of a gesture's length before\n"
         "                               its stroke (default 0.25)\n"
         "  --styles DIR                 fit tones from styled BVH takes under DIR\n"
@@ -294,7 +295,7 @@ int cmd_controller_tones(int argc, char **argv)
         case 'h':
             printf("usage: avatar controller tones -o TONES.json --model MODEL --styles DIR...\n"
                    "       [--tone-list LIST] [--provenance TEXT]\n\n"
-                   "Fits the tones (METHOD.md section 7) from styled takes named\n"
+                   "Fits the tones (lib/README.md, Additional inputs) from styled takes named\n"
                    "DATASET_CONTENT_STYLE_NNN.bvh: per tone a Gaussian over the segment\n"
                    "parameters of its takes and one over the 'normal' takes of the same\n"
                    "datasets, measured like MODEL's corpus. Default tones: %s.\n"

@@ -5,7 +5,7 @@
  *   avatar library generate --preset humanoid|tentacles [--seed N] [--minutes M] -o DIR
  *   avatar library compare [--json] CANDIDATE REFERENCE
  *
- * The library format and what is in it are described in lib/av_library.h.
+ * The library format and what is in it are described in lib/motion/av_library.h.
  */
 #include "cli.h"
 #include "av_gen.h"
@@ -30,7 +30,7 @@ static void build_usage(FILE *out)
         "\n"
         "Cuts BVH clips into gesture phases on the hands' mean speed, computes each\n"
         "phase's six kinematic parameters (temporal extent, spatial extent, velocity,\n"
-        "acceleration, curvature, height; METHOD.md section 2) and writes a library\n"
+        "acceleration, curvature, height; lib/README.md, Motion) and writes a library\n"
         "directory: DIR/library.avl, DIR/manifest.json and DIR/clips/*.bvh.\n"
         "Directories are searched recursively for *.bvh.\n"
         "\n"
@@ -51,8 +51,8 @@ static void build_usage(FILE *out)
         "  --max-hold S                longest hold before it is split (default 2.0)\n"
         "  --normalise-from MODEL|LIB  normalise with the W, B (and rest height) of a\n"
         "                              model's training corpus, or of another library,\n"
-        "                              instead of this library's own (METHOD.md\n"
-        "                              section 2); not needed for a controller, which\n"
+        "                              instead of this library's own (lib/README.md,\n"
+        "                              Motion); not needed for a controller, which\n"
         "                              normalises with its model's W, B itself\n"
         "  -h, --help                  this text\n");
 }
@@ -351,7 +351,7 @@ static void generate_usage(FILE *out)
         "usage: avatar library generate --preset humanoid|tentacles [--seed N]\n"
         "                               [--minutes M] -o DIR\n"
         "\n"
-        "Authors a motion library in code (no mocap needed; lib/av_gen.h): writes the\n"
+        "Authors a motion library in code (no mocap needed; lib/gen/av_gen.h): writes the\n"
         "clips to DIR/src/*.bvh and their labels (kind, hand, stroke frames) to\n"
         "DIR/gestures.json, then builds them into the library directory DIR\n"
         "(library.avl, manifest.json, clips/), as 'avatar library build' would, with\n"

@@ -5,8 +5,8 @@
  *   avatar model eval [--json] MODEL [--pair MOTION.bvh AUDIO.wav ... | --manifest F]
  *   avatar model info [--json] MODEL
  *
- * The corpus (pairs on the time grid, the held-out split) is lib/av_corpus.h,
- * training and the Fig. 4 evaluation lib/av_train.h, the file lib/av_model.h.
+ * The corpus (pairs on the time grid, the held-out split) is lib/inference/av_corpus.h,
+ * training and the Fig. 4 evaluation lib/inference/av_train.h, the file lib/inference/av_model.h.
  */
 #include "cli.h"
 #include "av_corpus.h"
@@ -155,14 +155,15 @@ static void train_usage(FILE *out)
         "usage: avatar model train -o MODEL [options] --pair MOTION.bvh AUDIO.wav ...\n"
         "       avatar model train -o MODEL [options] --manifest FILE.json\n"
         "\n"
-        "Trains the inference layer (METHOD.md sections 4-5) on pairs of a BVH take and\n"
-        "the recording of its speech: the six kinematic parameters of the motion's\n"
-        "gesture phases and the syllables of the speech (PCM pitch tracker) on one time\n"
-        "grid; a GMM on the prosody, an HMM on the kinematics, the remapped CRF from\n"
-        "one to the other, and for evaluation the CRFs for windows 0..5 (0 = prosody-\n"
-        "blind) and the remapped-HMM baseline. The last --holdout fraction of every\n"
-        "pair is left out of training; `avatar model eval` measures on it. W, B (the\n"
-        "parameters' normalisation) are fitted on all the motion and kept in MODEL.\n"
+        "Trains the inference layer (lib/README.md, Time grid and Inference layer) on\n"
+        "pairs of a BVH take and the recording of its speech: the six kinematic\n"
+        "parameters of the motion's gesture phases and the syllables of the speech (PCM\n"
+        "pitch tracker) on one time grid; a GMM on the prosody, an HMM on the\n"
+        "kinematics, the remapped CRF from one to the other, and for evaluation the CRFs\n"
+        "for windows 0..5 (0 = prosody-blind) and the remapped-HMM baseline. The last\n"
+        "--holdout fraction of every pair is left out of training; `avatar model eval`\n"
+        "measures on it. W, B (the parameters' normalisation) are fitted on all the\n"
+        "motion and kept in MODEL.\n"
         "\n"
         "MOTION is a BVH or a ZEGGS .npy. --motion adds a take without speech: the\n"
         "kinematic HMM learns from it too (and W, B cover it); the prosody clusters\n"
@@ -424,10 +425,10 @@ static void eval_usage(FILE *out)
         "usage: avatar model eval [--json] MODEL [--pair MOTION.bvh AUDIO.wav ... |\n"
         "                                         --manifest FILE.json]\n"
         "\n"
-        "The paper's Figure 4 measure (METHOD.md section 5): on the held-out end of\n"
-        "each pair (the same fraction MODEL was trained without), the mean over steps\n"
-        "of log sum_i P(q_t = i | prosody up to t) N(Y_t; mu_i, Sigma_i), the filtered\n"
-        "belief of each model against the kinematic HMM's Gaussians:\n"
+        "The paper's Figure 4 measure (lib/README.md, Inference layer): on the held-out\n"
+        "end of each pair (the same fraction MODEL was trained without), the mean over\n"
+        "steps of log sum_i P(q_t = i | prosody up to t) N(Y_t; mu_i, Sigma_i), the\n"
+        "filtered belief of each model against the kinematic HMM's Gaussians:\n"
         "  crf     the remapped CRF for windows W = 1..5\n"
         "  hmm     the remapped-HMM baseline (Brand 1999) for W = 1..5\n"
         "  blind   the prosody-blind CRF (transitions alone)\n"

@@ -2,7 +2,7 @@
  *
  *   avatar prosody [--json] [--pitch opus|pcm|none] [options] FILE
  *
- * Runs the streaming prosody front-end (lib/av_prosody.h) on an audio file.
+ * Runs the streaming prosody front-end (lib/audio/av_prosody.h) on an audio file.
  * With --pitch opus the file is first encoded with libopus as a voice client
  * would (16 kHz, 24 kb/s, 20 ms frames, VOIP) and F0 comes from the decoder,
  * exactly the daemon's live path; with --pitch pcm (the default) from our own
@@ -29,10 +29,10 @@ static void usage(FILE *out)
         "usage: avatar prosody [--json] [--pitch opus|pcm|none] [options] FILE\n"
         "\n"
         "Prints the syllables of a recording (WAV, FLAC, Ogg Vorbis/Opus; any rate,\n"
-        "channels mixed down) as the prosody front-end finds them (METHOD.md section 3):\n"
-        "start, end and peak time (s), F0 (Hz, exp of the mean log F0 of the voiced\n"
-        "hops; null when unvoiced), mean intensity (dB re full scale) and length (s).\n"
-        "The summary: count, seconds of audio, voiced_fraction (share of syllables\n"
+        "channels mixed down) as the prosody front-end finds them (lib/README.md,\n"
+        "Prosody): start, end and peak time (s), F0 (Hz, exp of the mean log F0 of the\n"
+        "voiced hops; null when unvoiced), mean intensity (dB re full scale) and length\n"
+        "(s). The summary: count, seconds of audio, voiced_fraction (share of syllables\n"
         "with an F0), syllables_per_second, f0_median_hz (over voiced syllables).\n"
         "\n"
         "Options:\n"

@@ -43,7 +43,10 @@ static int refused(const char *text, const char *name)
 static void gauges_follow_sessions(void)
 {
     daemon_proc d;
-    if (daemon_start_lobby(&d, "gauges", "\"limits\": {\"max_speakers_per_room\": 2}, ") != 0) {
+    /* about 21 connections and /metrics reads in a second: above the
+     * per-address rate (20 a second), which is not what this test is about */
+    if (daemon_start_lobby(&d, "gauges", "\"limits\": {\"max_speakers_per_room\": 2, "
+                           "\"connections_per_ip\": 1000}, ") != 0) {
         CHECK(0, "the daemon starts");
         return;
     }

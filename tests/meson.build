@@ -61,6 +61,13 @@ unit_tests = {
   'render' : [],
   'rttm' : [],
   'keywords' : [],
+  # these need the build's default controller, model and library:
+  'default_controller' : [], # the embedded default fits together
+  'formats' : [],            # every binary format read and written back is the same bytes
+  'gesture_switch' : [],
+  'gesture_due' : [],
+  'gesture_listens' : [],
+  'loop_guard' : [],
 }
 
 foreach name, extra_deps : unit_tests
@@ -73,28 +80,6 @@ foreach name, extra_deps : unit_tests
     depends : [speech, default_controller])
 endforeach
 
-# The embedded default fits together (needs the build's default controller).
-test('default_controller', executable('test_default_controller',
-    'unit' / 'test_default_controller.c',
-    include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
-  suite : 'unit', env : test_env, depends : [default_controller])
-# Every binary format read and written back is the same bytes (the shipped model,
-# the build's default controller and library).
-test('formats', executable('test_formats', 'unit' / 'test_formats.c',
-    include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
-  suite : 'unit', env : test_env, depends : [default_controller])
-test('gesture_switch', executable('test_gesture_switch', 'unit' / 'test_gesture_switch.c',
-    include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
-  suite : 'unit', env : test_env, depends : [default_controller])
-test('gesture_due', executable('test_gesture_due', 'unit' / 'test_gesture_due.c',
-    include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
-  suite : 'unit', env : test_env, depends : [default_controller])
-test('gesture_listens', executable('test_gesture_listens', 'unit' / 'test_gesture_listens.c',
-    include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
-  suite : 'unit', env : test_env, depends : [default_controller])
-test('loop_guard', executable('test_loop_guard', 'unit' / 'test_loop_guard.c',
-    include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
-  suite : 'unit', env : test_env, depends : [default_controller])
 # A server part that is pure computation: the queue behind a room's flush lanes.
 test('event_lanes', executable('test_event_lanes', 'unit' / 'test_event_lanes.c',
     include_directories : [test_inc], dependencies : [avd_dep]),

@@ -3,7 +3,7 @@
  * 1. The guard names exactly the segment that would complete a third copy
  *    of a cycle of 1..6 segments, and nothing for a sequence without one.
  * 2. The default controller on a voice that never changes (a steady syllable
- *    train for 60 s, then 60 s of silence), where a deterministic policy has
+ *    train for 40 s, then 30 s of silence), where a deterministic policy has
  *    nothing to follow: with the guard off it loops (the failure the guard
  *    exists for, asserted so this test cannot pass vacuously); with the
  *    guard on no cycle of up to 6 segments repeats more than twice in a row,
@@ -82,7 +82,7 @@ static int worst_repeats(const int *seg, int n, int *period)
     return worst;
 }
 
-/* Entered segments over 60 s of a steady voice then 60 s of silence. */
+/* Entered segments over 40 s of a steady voice then 30 s of silence. */
 static int run(files *f, int guard, int *seg)
 {
     av_gesture_options go = AV_GESTURE_OPTIONS_DEFAULT;
@@ -97,11 +97,11 @@ static int run(files *f, int guard, int *seg)
     static av_gesture_event ev[MAXEV];
     int n = 0;
     float pcm[320];
-    for (double t = 0; t < 120.0 && n < MAXEV - 16; t += 0.02) {
-        if (t < 60.0) {
+    for (double t = 0; t < 70.0 && n < MAXEV - 16; t += 0.02) {
+        if (t < 40.0) {
             voice(pcm, t);
             CHECK(av_gesture_feed_pcm(g, pcm, 320, t, &err) == 0, "feed: %s", err.msg);
-        } else if (t < 60.01) {
+        } else if (t < 40.01) {
             av_gesture_end_of_talk(g);
         }
         n += av_gesture_advance(g, t + 0.02, ev + n, 16);

@@ -123,6 +123,20 @@ int av_gesture_feed_opus(av_gesture *g, const unsigned char *pkt, int len, doubl
     return 0;
 }
 
+int av_gesture_feed_opus_lost(av_gesture *g, const unsigned char *next, int next_len,
+                              double duration_s, double t, av_error *err)
+{
+    if (place_audio(g, t, 1, err) != 0)
+        return -1;
+    long long before = av_prosody_hops(g->pro);
+    int samples = (int)(duration_s * g->opt.rate + 0.5);
+    if (av_prosody_feed_opus_fec(g->pro, next, next_len, samples, err) != 0)
+        return -1;
+    g->audio_end_s += (av_prosody_hops(g->pro) - before) * AV_PROSODY_HOP_S;
+    settle(g);
+    return 0;
+}
+
 int av_gesture_feed_pcm(av_gesture *g, const float *pcm, size_t n, double t, av_error *err)
 {
     if (place_audio(g, t, 0, err) != 0)

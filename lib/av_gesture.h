@@ -82,6 +82,11 @@ void av_gesture_free(av_gesture *g);
  * does not decode is an error and changes nothing. */
 int av_gesture_feed_opus(av_gesture *g, const unsigned char *pkt, int len, double t,
                          av_error *err);
+/* A lost packet of duration_s at stream time t, concealed from the next
+ * packet's in-band FEC (next, fed afterwards as usual) or, next NULL, by
+ * Opus PLC (RTP ingest). */
+int av_gesture_feed_opus_lost(av_gesture *g, const unsigned char *next, int next_len,
+                              double duration_s, double t, av_error *err);
 /* PCM at opt->rate starting at stream time t (pitch from our tracker). */
 int av_gesture_feed_pcm(av_gesture *g, const float *pcm, size_t n, double t, av_error *err);
 /* End of a talk spurt: finishes its last syllable now. */

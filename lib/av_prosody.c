@@ -537,33 +537,51 @@ int av_prosody_feed_pcm(av_prosody *p, const float *pcm, size_t n, av_error *err
     return 0;
 }
 
-int av_prosody_feed_opus(av_prosody *p, const unsigned char *data, int len, av_error *err)
+/* Decodes one packet of len bytes, or conceals `len` lost samples: from
+ * the in-band FEC of data (fec_len bytes: the packet after the lost one)
+ * or, data NULL, by PLC. */
+static int decode_packet(av_prosody *p, const unsigned char *data, int len, int fec_len,
+                         av_error *err)
 {
     if (p->finished)
         return av_error_set(err, "prosody: a packet fed after the end of the stream");
     if (!p->dec)
         return av_error_set(err, "prosody: not an Opus stream (F0 source is not AV_F0_OPUS)");
     float pcm[MAX_FRAME];
-    int n;
-    if (data) {
+    int n, lost = !data || fec_len;
+    if (!lost) {
         if (len <= 0)
             return av_error_set(err, "prosody: Opus packet %lld is empty", p->packets);
         n = opus_decode_float(p->dec, data, len, pcm, MAX_FRAME, 0);
     } else {
         if (len <= 0 || len > MAX_FRAME)
             return av_error_set(err, "prosody: lost packet %lld of %d samples", p->packets, len);
-        n = opus_decode_float(p->dec, NULL, 0, pcm, len, 0);
+        n = fec_len ? opus_decode_float(p->dec, data, fec_len, pcm, len, 1)
+                : opus_decode_float(p->dec, NULL, 0, pcm, len, 0);
     }
     if (n < 0)
-        return av_error_set(err, "prosody: %s packet %lld (%d %s): %s", data ? "Opus" : "lost",
-                            p->packets, len, data ? "bytes" : "samples", opus_strerror(n));
+        return av_error_set(err, "prosody: %s packet %lld (%d %s): %s", lost ? "lost" : "Opus",
+                            p->packets, len, lost ? "samples" : "bytes", opus_strerror(n));
     p->packets++;
     opus_int32 lag = 0;
-    if (data)
+    if (!lost)
         opus_decoder_ctl(p->dec, OPUS_GET_PITCH(&lag));
     p->cur_f0 = lag > 0 ? 48000.0f / lag : 0;
     feed_samples(p, pcm, (size_t)n);
     return 0;
+}
+
+int av_prosody_feed_opus(av_prosody *p, const unsigned char *data, int len, av_error *err)
+{
+    return decode_packet(p, data, len, 0, err);
+}
+
+int av_prosody_feed_opus_fec(av_prosody *p, const unsigned char *next, int next_len,
+                             int samples, av_error *err)
+{
+    if (next && next_len <= 0)
+        return av_error_set(err, "prosody: the packet after lost packet %lld is empty", p->packets);
+    return decode_packet(p, next, samples, next ? next_len : 0, err);
 }
 
 void av_syllable_list_add(void *list, const av_syllable *syl)

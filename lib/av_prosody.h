@@ -107,6 +107,11 @@ int av_prosody_feed_pcm(av_prosody *p, const float *pcm, size_t n, av_error *err
 /* One Opus packet (AV_F0_OPUS streams); data NULL: a lost packet, concealed
  * for `len` samples at opt->rate (its hops unvoiced). */
 int av_prosody_feed_opus(av_prosody *p, const unsigned char *data, int len, av_error *err);
+/* A lost packet of `samples` at opt->rate, concealed from the in-band FEC
+ * of the packet after it (`next`, which is then fed on its own as usual),
+ * or by PLC when next is NULL (RTP ingest, issue 20). */
+int av_prosody_feed_opus_fec(av_prosody *p, const unsigned char *next, int next_len,
+                             int samples, av_error *err);
 
 /* End of stream: finishes the last hops and emits the last syllable. */
 void av_prosody_flush(av_prosody *p);

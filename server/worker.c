@@ -52,6 +52,8 @@ typedef struct cmd {
     uint64_t stamp_us, arrival_us;
     uint32_t duration_us, seq;
     int end_of_talk;
+    int lost;                        /* CMD_AUDIO: conceal duration_us; data: the next
+                                      * packet (its FEC) or nothing (PLC); issue 20 */
     size_t len;                      /* CMD_REQUEST: data is the name; CMD_STYLE: len weights;
                                       * CMD_KEYWORDS: len avd_kws_hit for speaker `seq` */
     int pooled;                      /* from the worker's free list, POOLED_BYTES of data */
@@ -265,7 +267,10 @@ static void handle_audio(worker *w, cmd *c)
     double t0 = avd_mono_s();
     av_error err;
     /* A bare END_OF_TALK marker (PROTOCOL.md, "Audio") carries no audio. */
-    int rc = c->len ? av_gesture_feed_opus(s->g, c->data, (int)c->len, stream_s(s, c->stamp_us),
+    int rc = c->lost ? av_gesture_feed_opus_lost(s->g, c->len ? c->data : NULL, (int)c->len,
+                                                 c->duration_us * 1e-6, stream_s(s, c->stamp_us),
+                                                 &err)
+           : c->len ? av_gesture_feed_opus(s->g, c->data, (int)c->len, stream_s(s, c->stamp_us),
                                            &err) : 0;
     if (rc != 0) {
         atomic_fetch_add(&avd_stats.bad_frames, 1);
@@ -286,7 +291,7 @@ static void handle_audio(worker *w, cmd *c)
     s->speaking = !c->end_of_talk;
     if (c->end_of_talk)
         av_gesture_end_of_talk(s->g);
-    if (s->spot && rc == 0)
+    if (s->spot && rc == 0 && !c->lost)
         avd_spot_audio(w->pool->spotters, s->spot, c->data, c->len, stream_s(s, c->stamp_us),
                        c->end_of_talk);
 }
@@ -687,9 +692,9 @@ void avd_workers_remove(avd_workers *p, avd_speaker *s)
 /* Audio commands come from the worker's free list when the packet fits
  * (one lock for taking and queueing), so the steady state allocates nothing
  * per packet; the pool grows to the most packets ever waiting at once. */
-void avd_workers_audio(avd_workers *p, avd_speaker *s, const uint8_t *opus, size_t len,
-                       uint64_t stamp_us, uint64_t arrival_us, uint32_t duration_us, uint32_t seq,
-                       int end_of_talk)
+static void queue_audio(avd_workers *p, avd_speaker *s, const uint8_t *opus, size_t len,
+                        uint64_t stamp_us, uint64_t arrival_us, uint32_t duration_us, uint32_t seq,
+                        int end_of_talk, int lost)
 {
     worker *w = &p->w[s->worker];
     int pooled = len <= POOLED_BYTES;
@@ -711,10 +716,26 @@ void avd_workers_audio(avd_workers *p, avd_speaker *s, const uint8_t *opus, size
     c->duration_us = duration_us;
     c->seq = seq;
     c->end_of_talk = end_of_talk;
+    c->lost = lost;
     c->len = len;
     c->pooled = pooled;
-    memcpy(c->data, opus, len);
+    if (len)
+        memcpy(c->data, opus, len);
     enqueue(w, c);
+}
+
+void avd_workers_audio(avd_workers *p, avd_speaker *s, const uint8_t *opus, size_t len,
+                       uint64_t stamp_us, uint64_t arrival_us, uint32_t duration_us, uint32_t seq,
+                       int end_of_talk)
+{
+    queue_audio(p, s, opus, len, stamp_us, arrival_us, duration_us, seq, end_of_talk, 0);
+}
+
+/* RTP ingest (issue 20, rtp_ingest.c): a packet given up by the reorder window. */
+void avd_workers_lost(avd_workers *p, avd_speaker *s, const uint8_t *next, size_t next_len,
+                      uint64_t stamp_us, uint64_t arrival_us, uint32_t duration_us, uint32_t seq)
+{
+    queue_audio(p, s, next, next ? next_len : 0, stamp_us, arrival_us, duration_us, seq, 0, 1);
 }
 
 void avd_workers_switch(avd_workers *p, avd_speaker *s, avd_resources *res)

@@ -79,6 +79,11 @@ void avd_workers_remove(avd_workers *w, avd_speaker *s);
 void avd_workers_audio(avd_workers *w, avd_speaker *s, const uint8_t *opus, size_t len,
                        uint64_t stamp_us, uint64_t arrival_us, uint32_t duration_us, uint32_t seq,
                        int end_of_talk);
+/* A lost packet of duration_us at stamp_us (RTP ingest, issue 20): concealed
+ * from the in-band FEC of next (the packet after it, sent on its own too),
+ * or by PLC when next is NULL. */
+void avd_workers_lost(avd_workers *w, avd_speaker *s, const uint8_t *next, size_t next_len,
+                      uint64_t stamp_us, uint64_t arrival_us, uint32_t duration_us, uint32_t seq);
 void avd_results_free(avd_result *list);
 /* Asks for the controller's gesture `name` at the speaker's next decision
  * (resolved on the worker against the speaker's own controller). */

@@ -90,6 +90,13 @@ test('event_lanes', executable('test_event_lanes',
     include_directories : [test_inc, config_inc, include_directories('../server')],
     dependencies : [libavatar_dep, avproto_dep]),
   suite : 'unit', env : test_env)
+# RTP ingest's pure parts (issue 20): the RTP + Opus parser, the reorder window.
+rtp_pure_sources = [meson.project_source_root() / 'server' / 'rtp_packet.c',
+                    meson.project_source_root() / 'server' / 'rtp_jitter.c']
+test('rtp', executable('test_rtp', ['unit' / 'test_rtp.c'] + rtp_pure_sources,
+    include_directories : [test_inc, config_inc, include_directories('../server')],
+    dependencies : [opus_dep, m_dep]),
+  suite : 'unit', env : test_env)
 # server/poll_modify.c and write_first.c on real sockets, each also with
 # itself turned off (every request then goes to epoll as libuv would).
 poll_sources = [meson.project_source_root() / 'server' / 'poll_modify.c',

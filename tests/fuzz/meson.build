@@ -8,6 +8,8 @@ fuzz_harnesses = {
   'textgrid' : [[], []],
   'rttm' : [[], []],
   'prosody_opus' : [[], []],
+  'rtp' : [[meson.project_source_root() / 'server' / 'rtp_packet.c',
+            meson.project_source_root() / 'server' / 'rtp_jitter.c'], [opus_dep]],
   'config' : [[meson.project_source_root() / 'server' / 'config.c',
                meson.project_source_root() / 'server' / 'log.c'], [avproto_dep]],
 }

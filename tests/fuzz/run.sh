@@ -100,10 +100,13 @@ TG
 corpus[rttm]=$(seed rttm "$data"/speech/ami/*.rttm); maxlen[rttm]=8192
 corpus[prosody_opus]=$(seed prosody_opus); maxlen[prosody_opus]=4096
 corpus[config]=$(seed config "$src/configs/avatard.json.in"); maxlen[config]=8192
+corpus[rtp]=$(seed rtp); maxlen[rtp]=4096
+# two datagrams, each a length byte then RTP (seq 65535, 0) with a 20 ms SILK frame
+printf '\017\200\157\377\377\000\000\000\000\000\000\000\001\010\001\002\017\200\157\000\000\000\000\003\300\000\000\000\001\010\001\002' > "${corpus[rtp]}/two.bin"
 status=0
 printf '%-14s %14s %10s  %s\n' harness executions exec/s result
 if [ -n "${FUZZ_RUNS:-}" ]; then limit=(-runs="$FUZZ_RUNS"); else limit=(-max_total_time="$secs"); fi
-for h in ${FUZZ_ONLY:-proto_frames proto_json bvh npy files textgrid rttm prosody_opus config}; do
+for h in ${FUZZ_ONLY:-proto_frames proto_json bvh npy files textgrid rttm prosody_opus config rtp}; do
     exe="$bin/fuzz_$h"
     [ -x "$exe" ] || { echo "$h: not built"; status=1; continue; }
     log="$work/$h.log"

@@ -64,8 +64,10 @@ start)
 test)
     # browser; the cluster test's own redis-server; the tests' real speech (also
     # for keyword spotting); systemd-analyze for the installed unit; the JSON
-    # Schema test (tests/unit/test_schema.py)
-    install_deps chromium redis-server pocketsphinx-testdata espeak-ng systemd python3-jsonschema
+    # Schema test (tests/unit/test_schema.py); GStreamer and ffmpeg, the real RTP
+    # senders of tests/integration/test_rtp_ingest.c
+    install_deps chromium redis-server pocketsphinx-testdata espeak-ng systemd python3-jsonschema \
+        gstreamer1.0-tools gstreamer1.0-plugins-base gstreamer1.0-plugins-good ffmpeg
     npm_deps client-web tests/browser
     build
     exec meson test -C build --print-errorlogs "${@:2}"

@@ -59,6 +59,10 @@ static const code_info CODES[AVP_NCODES] = {
         "the client stayed over its send-queue limit after coalescing"},
     [AVP_ERR_SHUTTING_DOWN] = {"shutting_down", 1, "the server is stopping"},
     [AVP_ERR_INTERNAL] = {"internal", 1, "a server fault; not the client's doing"},
+    [AVP_ERR_BAD_STREAM] = {"bad_stream", 0,
+        "a gateway's declare or undeclare the server cannot take (RTP ingest off, not a "
+        "gateway, another room, the stream or avatar taken, the room full, no such stream); "
+        "nothing changed"},
 };
 
 int avp_error_set(avp_error *err, avp_code code, const char *fmt, ...)
@@ -104,14 +108,16 @@ const char *avp_role_name(avp_role role)
     case AVP_ROLE_LISTENER: return "listener";
     case AVP_ROLE_SPEAKER: return "speaker";
     case AVP_ROLE_BOTH: return "both";
+    case AVP_ROLE_GATEWAY: return "gateway";
+    case AVP_ROLE_GATEWAY_BIT: break;
     }
     return NULL;
 }
 
 int avp_role_parse(const char *s, avp_role *out)
 {
-    for (int r = AVP_ROLE_LISTENER; r <= AVP_ROLE_BOTH; r++)
-        if (strcmp(s, avp_role_name((avp_role)r)) == 0) {
+    for (int r = AVP_ROLE_LISTENER; r <= AVP_ROLE_GATEWAY; r++)
+        if (avp_role_name((avp_role)r) && strcmp(s, avp_role_name((avp_role)r)) == 0) {
             *out = (avp_role)r;
             return 0;
         }

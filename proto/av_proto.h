@@ -52,6 +52,7 @@ typedef enum avp_code {
     AVP_ERR_SLOW_CONSUMER = 23,
     AVP_ERR_SHUTTING_DOWN = 24,
     AVP_ERR_INTERNAL = 25,
+    AVP_ERR_BAD_STREAM = 26,         /* a gateway's declare the server cannot take */
     AVP_NCODES
 } avp_code;
 
@@ -77,11 +78,15 @@ const char *avp_code_meaning(int code);
 
 /* ==== Roles and names ==== */
 
-/* A bit set: listener = receives the room, speaker = sends audio for an avatar. */
+/* A bit set: listener = receives the room, speaker = sends audio for an avatar;
+ * gateway = a trusted backend that listens and declares RTP streams, each an
+ * avatar speaking (PROTOCOL.md, "Gateways and RTP"; issue 20). */
 typedef enum avp_role {
     AVP_ROLE_LISTENER = 1,
     AVP_ROLE_SPEAKER = 2,
     AVP_ROLE_BOTH = 3,
+    AVP_ROLE_GATEWAY_BIT = 4,
+    AVP_ROLE_GATEWAY = 5,          /* AVP_ROLE_GATEWAY_BIT | AVP_ROLE_LISTENER */
 } avp_role;
 
 const char *avp_role_name(avp_role role);        /* NULL if not a role */

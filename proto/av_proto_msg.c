@@ -165,7 +165,7 @@ static int get_role(const vp *p, json_t *o, const char *key, avp_role *out)
     if (get_str(p, o, key, 1, S_ANY, AVP_NAME_MAX, &s) < 0)
         return -1;
     if (avp_role_parse(s, out))
-        return bad(p, key, "must be \"speaker\", \"listener\" or \"both\"");
+        return bad(p, key, "must be \"speaker\", \"listener\", \"both\" or \"gateway\"");
     return 1;
 }
 
@@ -241,6 +241,10 @@ static int parse_style(const vp *p, json_t *o, avp_msg *m)
     }
     m->style.count = n;
     m->style.weights = ws;
+    int r = get_u32(p, o, "ssrc", 0, &m->style.ssrc);
+    if (r < 0)
+        return -1;
+    m->style.has_ssrc = r;
     return get_request_id(p, o, &m->style.id);
 }
 
@@ -248,7 +252,64 @@ static int parse_gesture(const vp *p, json_t *o, avp_msg *m)
 {
     if (get_str(p, o, "name", 1, S_IDENT, 0, &m->gesture.name) < 0)
         return -1;
+    int r = get_u32(p, o, "ssrc", 0, &m->gesture.ssrc);
+    if (r < 0)
+        return -1;
+    m->gesture.has_ssrc = r;
     return get_request_id(p, o, &m->gesture.id);
+}
+
+int avp_source_split(const char *source, char *host_out, size_t cap, unsigned *port)
+{
+    const char *colon = strrchr(source, ':'), *h = source, *he = colon;
+    if (!colon || colon == source || !colon[1] || strlen(colon + 1) > 5)
+        return -1;
+    if (source[0] == '[') { /* [v6]:port */
+        if (colon[-1] != ']')
+            return -1;
+        h = source + 1;
+        he = colon - 1;
+    } else if (memchr(source, ':', (size_t)(colon - source))) {
+        return -1; /* a bare IPv6 address: its port would be ambiguous */
+    }
+    unsigned v = 0;
+    for (const char *d = colon + 1; *d; d++) {
+        if (*d < '0' || *d > '9')
+            return -1;
+        v = v * 10 + (unsigned)(*d - '0');
+    }
+    size_t n = (size_t)(he - h);
+    if (v == 0 || v > 65535 || n == 0 || n >= cap || memchr(h, ']', n) || memchr(h, '[', n))
+        return -1;
+    memcpy(host_out, h, n);
+    host_out[n] = 0;
+    *port = v;
+    return 0;
+}
+
+static int parse_declare(const vp *p, json_t *o, avp_msg *m)
+{
+    avp_declare *d = &m->declare;
+    uint64_t pt;
+    if (get_u32(p, o, "ssrc", 1, &d->ssrc) < 0 ||
+        get_str(p, o, "room", 0, S_IDENT, 0, &d->room) < 0 ||
+        get_str(p, o, "avatar", 1, S_LABEL, AVP_NAME_MAX, &d->avatar) < 0 ||
+        get_uint(p, o, "payload_type", 1, 0, 127, &pt) < 0 ||
+        get_str(p, o, "source", 1, S_TEXT, AVP_SOURCE_MAX, &d->source) < 0)
+        return -1;
+    d->payload_type = (uint32_t)pt;
+    char host[AVP_SOURCE_MAX + 1];
+    unsigned port;
+    if (avp_source_split(d->source, host, sizeof host, &port) != 0)
+        return bad(p, "source", "must be \"host:port\" (\"[IPv6]:port\"), port 1 to 65535");
+    return get_request_id(p, o, &d->id);
+}
+
+static int parse_undeclare(const vp *p, json_t *o, avp_msg *m)
+{
+    if (get_u32(p, o, "ssrc", 1, &m->undeclare.ssrc) < 0)
+        return -1;
+    return get_request_id(p, o, &m->undeclare.id);
 }
 
 static int parse_ping(const vp *p, json_t *o, avp_msg *m)
@@ -418,6 +479,16 @@ static int parse_pong(const vp *p, json_t *o, avp_msg *m)
     return 0;
 }
 
+static int parse_declared(const vp *p, json_t *o, avp_msg *m)
+{
+    avp_declared *d = &m->declared;
+    if (get_u32(p, o, "ssrc", 1, &d->ssrc) < 0 || get_u32(p, o, "avatar_id", 1, &d->avatar_id) < 0 ||
+        get_str(p, o, "avatar", 1, S_LABEL, AVP_NAME_MAX, &d->avatar) < 0 ||
+        get_str(p, o, "room", 1, S_IDENT, 0, &d->room) < 0)
+        return -1;
+    return get_request_id(p, o, &d->id);
+}
+
 static int parse_error(const vp *p, json_t *o, avp_msg *m)
 {
     avp_errmsg *e = &m->error;
@@ -565,13 +636,44 @@ static void build_style(json_t *o, const avp_msg *m)
         if (m->style.weights[i].name)
             set_real(w, m->style.weights[i].name, m->style.weights[i].weight);
     json_object_set_new(o, "weights", w);
+    if (m->style.has_ssrc)
+        set_int(o, "ssrc", m->style.ssrc);
     set_str(o, "id", m->style.id);
 }
 
 static void build_gesture(json_t *o, const avp_msg *m)
 {
     set_str(o, "name", m->gesture.name);
+    if (m->gesture.has_ssrc)
+        set_int(o, "ssrc", m->gesture.ssrc);
     set_str(o, "id", m->gesture.id);
+}
+
+static void build_declare(json_t *o, const avp_msg *m)
+{
+    const avp_declare *d = &m->declare;
+    set_int(o, "ssrc", d->ssrc);
+    set_str(o, "room", d->room);
+    set_str(o, "avatar", d->avatar);
+    set_int(o, "payload_type", d->payload_type);
+    set_str(o, "source", d->source);
+    set_str(o, "id", d->id);
+}
+
+static void build_undeclare(json_t *o, const avp_msg *m)
+{
+    set_int(o, "ssrc", m->undeclare.ssrc);
+    set_str(o, "id", m->undeclare.id);
+}
+
+static void build_declared(json_t *o, const avp_msg *m)
+{
+    const avp_declared *d = &m->declared;
+    set_int(o, "ssrc", d->ssrc);
+    set_int(o, "avatar_id", d->avatar_id);
+    set_str(o, "avatar", d->avatar);
+    set_str(o, "room", d->room);
+    set_str(o, "id", d->id);
 }
 
 static void build_ping(json_t *o, const avp_msg *m) { set_real(o, "client_time", m->ping.client_time); }
@@ -689,6 +791,9 @@ static const msg_kind KINDS[] = {
     [AVP_MSG_KEYWORD] = {"keyword", AVP_TO_CLIENT, parse_keyword, build_keyword},
     [AVP_MSG_PONG] = {"pong", AVP_TO_CLIENT, parse_pong, build_pong},
     [AVP_MSG_ERROR] = {"error", AVP_TO_CLIENT, parse_error, build_error},
+    [AVP_MSG_DECLARE] = {"declare", AVP_TO_SERVER, parse_declare, build_declare},
+    [AVP_MSG_UNDECLARE] = {"undeclare", AVP_TO_SERVER, parse_undeclare, build_undeclare},
+    [AVP_MSG_DECLARED] = {"declared", AVP_TO_CLIENT, parse_declared, build_declared},
 };
 #define NKINDS (sizeof KINDS / sizeof KINDS[0])
 

@@ -44,6 +44,10 @@ typedef enum avp_msg_type {
     AVP_MSG_KEYWORD,
     AVP_MSG_PONG,
     AVP_MSG_ERROR,
+    /* gateways (PROTOCOL.md, "Gateways and RTP") */
+    AVP_MSG_DECLARE,         /* client → server */
+    AVP_MSG_UNDECLARE,       /* client → server */
+    AVP_MSG_DECLARED,        /* server → client */
 } avp_msg_type;
 
 /* "hello" for AVP_MSG_HELLO; NULL for anything else. */
@@ -68,12 +72,42 @@ typedef struct avp_style {
     size_t count;            /* 0: neutral */
     const avp_weight *weights;
     const char *id;          /* NULL, or the request's id: an error answering it echoes it */
+    int has_ssrc;            /* a gateway's request for its stream ssrc's avatar */
+    uint32_t ssrc;
 } avp_style;
 
 typedef struct avp_gesture {
     const char *name;        /* identifier: a gesture of the library */
     const char *id;          /* NULL, or the request's id (as style's) */
+    int has_ssrc;            /* as style's */
+    uint32_t ssrc;
 } avp_gesture;
+
+#define AVP_SOURCE_MAX 64    /* bytes of a declared stream's "host:port" */
+
+/* A gateway's RTP stream: its packets, from source with this SSRC and
+ * payload type, are the voice of `avatar` in `room`. */
+typedef struct avp_declare {
+    uint32_t ssrc;
+    const char *room;        /* identifier; NULL: the gateway's own room */
+    const char *avatar;      /* label */
+    uint32_t payload_type;   /* 0..127 */
+    const char *source;      /* "IPv4:port" or "[IPv6]:port", port 1..65535 */
+    const char *id;          /* NULL, or the request's id */
+} avp_declare;
+
+typedef struct avp_undeclare {
+    uint32_t ssrc;
+    const char *id;
+} avp_undeclare;
+
+typedef struct avp_declared {
+    uint32_t ssrc;
+    uint32_t avatar_id;
+    const char *avatar;
+    const char *room;
+    const char *id;          /* the declare's id, when it had one */
+} avp_declared;
 
 typedef struct avp_ping {
     double client_time;      /* any unit; echoed in pong */
@@ -180,11 +214,19 @@ typedef struct avp_msg {
         avp_keyword keyword;
         avp_pong pong;
         avp_errmsg error;
+        avp_declare declare;
+        avp_undeclare undeclare;
+        avp_declared declared;
     };
     /* set by the parser: the strings and arrays above point into these */
     json_t *json_;
     void *mem_[4];
 } avp_msg;
+
+/* Splits a declare's source "host:port" ("[v6]:port" for IPv6): host
+ * (brackets removed) into host_out (cap bytes), the port into *port.
+ * 0, or -1 when it is not of that form. */
+int avp_source_split(const char *source, char *host_out, size_t cap, unsigned *port);
 
 /* Parses a text frame meant for `dir` (a server passes AVP_TO_SERVER: a
  * server message from a client is AVP_ERR_UNKNOWN_TYPE). On success call

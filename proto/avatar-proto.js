@@ -35,7 +35,7 @@ const ERROR_TABLE = [
   [16, 'room_full', true], [17, 'server_full', true], [18, 'not_speaker', false],
   [19, 'bad_audio', false], [20, 'rate_limited', false], [21, 'unknown_style', false],
   [22, 'unknown_gesture', false], [23, 'slow_consumer', true], [24, 'shutting_down', true],
-  [25, 'internal', true],
+  [25, 'internal', true], [26, 'bad_stream', false],
 ];
 
 export const ERRORS = Object.freeze(ERROR_TABLE.map(([code, name, fatal]) =>
@@ -80,7 +80,7 @@ export const LIMITS = Object.freeze({
   AUDIO_HEADER: 8, RELAY_HEADER: 20, EVENTS_HEADER: 4, EVENT_SIZE: 28, TELEMETRY_HEADER: 24,
   OPUS_MAX: 4000, DURATION_MIN: 480, DURATION_MAX: 2880, DURATION_STEP: 120,
   EVENTS_MAX: 1024, STATES_MAX: 255, TIME_MAX: Number.MAX_SAFE_INTEGER,
-  NAME_MAX: 64, TOKEN_MAX: 1024, CLIENT_MAX: 128, TEXT_MAX: 1024, STYLES_MAX: 32,
+  NAME_MAX: 64, TOKEN_MAX: 1024, SOURCE_MAX: 64, CLIENT_MAX: 128, TEXT_MAX: 1024, STYLES_MAX: 32,
   LIST_MAX: 1024, ROOM_AVATARS_MAX: 65535, DELAY_MAX: 10000000, MESSAGE_MIN: 4096,
 });
 const L = LIMITS;
@@ -441,8 +441,8 @@ class Reader {
   }
   role(key) {
     const v = this.str(key, true, 'any');
-    if (v !== 'speaker' && v !== 'listener' && v !== 'both')
-      this.bad(key, 'must be "speaker", "listener" or "both"');
+    if (v !== 'speaker' && v !== 'listener' && v !== 'both' && v !== 'gateway')
+      this.bad(key, 'must be "speaker", "listener", "both" or "gateway"');
     return v;
   }
   object(key) {
@@ -487,12 +487,30 @@ function style(r) {
       r.bad('weights', `has a tone name that is not 1 to ${L.NAME_MAX} characters of A-Z a-z 0-9 _ . -`);
     return [k, w.checkNum(k, w.raw(k), 0, 1, false)];
   });
-  // id: optional, echoed by the error that answers this request
-  return compact({ type: 'style', weights: Object.fromEntries(weights), id: r.str('id', false, 'label') });
+  // ssrc: a gateway's stream; id: optional, echoed by the error that answers this request
+  return compact({ type: 'style', weights: Object.fromEntries(weights), ssrc: r.u32('ssrc', false),
+    id: r.str('id', false, 'label') });
 }
 
 const gesture = (r) => compact({ type: 'gesture', name: r.str('name', true, 'ident'),
-  id: r.str('id', false, 'label') });
+  ssrc: r.u32('ssrc', false), id: r.str('id', false, 'label') });
+
+// A declare's source: "host:port" or "[IPv6]:port", port 1..65535 (av_proto_msg.c).
+const SOURCE = /^(\[[^\]]+\]|[^:\[\]]+):([0-9]{1,5})$/;
+
+function declare(r) {
+  const d = { type: 'declare', ssrc: r.u32('ssrc'), room: r.str('room', false, 'ident'),
+    avatar: r.str('avatar', true, 'label'), payload_type: r.uint('payload_type', true, 0, 127),
+    source: r.str('source', true, 'text', L.SOURCE_MAX), id: r.str('id', false, 'label') };
+  const m = SOURCE.exec(d.source);
+  if (!m || +m[2] < 1 || +m[2] > 65535 || m[1] === '[]')
+    r.bad('source', 'must be "host:port" ("[IPv6]:port"), port 1 to 65535');
+  return compact(d);
+}
+
+const undeclare = (r) => compact({ type: 'undeclare', ssrc: r.u32('ssrc'), id: r.str('id', false, 'label') });
+const declared = (r) => compact({ type: 'declared', ssrc: r.u32('ssrc'), avatar_id: r.u32('avatar_id'),
+  avatar: r.str('avatar', true, 'label'), room: r.str('room', true, 'ident'), id: r.str('id', false, 'label') });
 const ping = (r) => ({ type: 'ping', client_time: r.num('client_time', -DBL_MAX, DBL_MAX) });
 
 // ==== JSON messages: server → client ====
@@ -580,6 +598,7 @@ const MESSAGES = {
   ping: ['to_server', ping], welcome: ['to_client', welcome], joined: ['to_client', joined],
   left: ['to_client', left], speaking: ['to_client', speaking], keyword: ['to_client', keyword],
   pong: ['to_client', pong], error: ['to_client', error],
+  declare: ['to_server', declare], undeclare: ['to_server', undeclare], declared: ['to_client', declared],
 };
 
 // ==== JSON messages: the entry points ====

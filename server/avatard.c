@@ -45,6 +45,8 @@ static void usage(FILE *out)
         "  -l, --listen ADDR       listen address\n"
         "      --log-level LEVEL   error, warn, info or debug\n"
         "      --workers N         controller threads (0 = one per core)\n"
+        "      --rtp-listen LIST   UDP HOST:PORT[,HOST:PORT...] for RTP from gateways\n"
+        "                          (replaces rtp.listen; \"\" turns RTP ingest off)\n"
         "      --version           print versions and exit\n"
         "  -h, --help              this text\n");
 }
@@ -62,8 +64,26 @@ static void print_versions(void)
  * Read at start and again on SIGHUP (reload.c), from the thread pool. */
 typedef struct sources {
     const char *config, *listen, *level;
+    const char *rtp_listen;   /* --rtp-listen: comma-separated, NULL: the config's */
     int port, workers;
 } sources;
+
+/* --rtp-listen's list replaces rtp.listen. */
+static int set_rtp_listen(avd_config *cfg, const char *list, av_error *err)
+{
+    for (int i = 0; i < cfg->nrtp_listen; i++)
+        free(cfg->rtp_listen[i]);
+    cfg->nrtp_listen = 0;
+    for (const char *p = list; *p;) {
+        size_t n = strcspn(p, ",");
+        if (cfg->nrtp_listen == 8)
+            return av_error_set(err, "--rtp-listen: more than 8 addresses");
+        if (n)
+            cfg->rtp_listen[cfg->nrtp_listen++] = strndup(p, n);
+        p += n + (p[n] == ',');
+    }
+    return 0;
+}
 
 static int read_config(avd_config *cfg, void *ud, av_error *err)
 {
@@ -79,6 +99,8 @@ static int read_config(avd_config *cfg, void *ud, av_error *err)
         free(cfg->listen);
         cfg->listen = strdup(src->listen);
     }
+    if (src->rtp_listen && set_rtp_listen(cfg, src->rtp_listen, err) != 0)
+        return -1;
     if (src->level && avd_log_level_parse(src->level, &cfg->log_level) != 0)
         return av_error_set(err, "--log-level: '%s' is not error, warn, info or debug", src->level);
     return 0;
@@ -102,6 +124,7 @@ int main(int argc, char **argv)
         {"config", required_argument, 0, 'c'}, {"port", required_argument, 0, 'p'},
         {"listen", required_argument, 0, 'l'}, {"log-level", required_argument, 0, 'L'},
         {"workers", required_argument, 0, 'w'}, {"version", no_argument, 0, 'V'},
+        {"rtp-listen", required_argument, 0, 'R'},
         {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
     static sources src = {.port = -1, .workers = -1};
     int c;
@@ -112,6 +135,7 @@ int main(int argc, char **argv)
         case 'l': src.listen = optarg; break;
         case 'L': src.level = optarg; break;
         case 'w': if (parse_int("--workers", optarg, 0, 256, &src.workers)) return 2; break;
+        case 'R': src.rtp_listen = optarg; break;
         case 'V': print_versions(); return 0;
         case 'h': usage(stdout); return 0;
         default: usage(stderr); return 2;

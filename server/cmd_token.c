@@ -1,6 +1,6 @@
 /* avatar token: mint an access token for avatard (auth.enabled in its config).
  *
- *   avatar token --secret S --room R [--avatar A] --role speaker|listener|both [--ttl 3600]
+ *   avatar token --secret S --room R [--avatar A] --role speaker|listener|both|gateway [--ttl 3600]
  *
  * The token format (HMAC-SHA256 over room, avatar, role and expiry) is in
  * proto/PROTOCOL.md, "Tokens"; the codec in proto/av_token.h.
@@ -27,7 +27,7 @@ static void usage(FILE *out)
         "Options:\n"
         "  --secret S      the shared secret (at least 16 characters)\n"
         "  --room R        room name\n"
-        "  --role ROLE     speaker, listener or both\n"
+        "  --role ROLE     speaker, listener, both, or gateway (a backend declaring RTP streams)\n"
         "  --avatar A      the avatar it may speak for (required unless listener)\n"
         "  --ttl SECONDS   lifetime (default 3600)\n"
         "  -h, --help      this text\n");
@@ -71,8 +71,8 @@ int cmd_token(int argc, char **argv)
         return cli_usage_error(cmd, "--ttl must be positive");
     avp_token t = {0};
     if (avp_role_parse(role, &t.role) != 0)
-        return cli_usage_error(cmd, "--role: '%s' is not speaker, listener or both", role);
-    if (t.role != AVP_ROLE_LISTENER && !avatar[0])
+        return cli_usage_error(cmd, "--role: '%s' is not speaker, listener, both or gateway", role);
+    if ((t.role & AVP_ROLE_SPEAKER) && !avatar[0])
         return cli_usage_error(cmd, "--avatar is required for role %s", role);
     snprintf(t.room, sizeof t.room, "%s", room);
     snprintf(t.avatar, sizeof t.avatar, "%s", avatar);

@@ -86,6 +86,8 @@ void avd_config_free(avd_config *cfg)
     free(cfg->cluster.redis);
     free(cfg->cluster.redis_host);
     free(cfg->cluster.node);
+    for (int i = 0; i < cfg->nrtp_listen; i++)
+        free(cfg->rtp_listen[i]);
     room_free(&cfg->default_room);
     for (int i = 0; i < cfg->nrooms; i++)
         room_free(&cfg->rooms[i]);
@@ -437,6 +439,34 @@ static int load_cluster(loader *L, json_t *o, avd_config *cfg)
     return parse_redis_url(L, c);
 }
 
+/* "rtp": {"listen": ["HOST:PORT", ...]} (rtp_ingest.h; issue 20). The
+ * addresses are checked when bound, with the message naming the one. */
+static int load_rtp(loader *L, json_t *o, avd_config *cfg)
+{
+    if (!json_is_object(o))
+        return av_error_set(L->err, "%s: 'rtp' must be an object", L->path);
+    const char *k;
+    json_t *v;
+    json_object_foreach(o, k, v) {
+        if (strcmp(k, "listen") != 0)
+            return av_error_set(L->err, "%s: unknown key 'rtp.%s'", L->path, k);
+        if (!json_is_array(v) || json_array_size(v) > 8)
+            return av_error_set(L->err, "%s: 'rtp.listen' must be an array of up to 8 "
+                                "\"HOST:PORT\" strings", L->path);
+        for (int i = 0; i < cfg->nrtp_listen; i++)
+            free(cfg->rtp_listen[i]);
+        cfg->nrtp_listen = 0;
+        for (size_t i = 0; i < json_array_size(v); i++) {
+            json_t *a = json_array_get(v, i);
+            if (!json_is_string(a))
+                return av_error_set(L->err, "%s: rtp.listen[%zu] must be a \"HOST:PORT\" string",
+                                    L->path, i);
+            cfg->rtp_listen[cfg->nrtp_listen++] = strdup(json_string_value(a));
+        }
+    }
+    return 0;
+}
+
 static int load_top(loader *L, const char *k, json_t *v, avd_config *cfg)
 {
     if (strcmp(k, "listen") == 0)
@@ -471,6 +501,8 @@ static int load_top(loader *L, const char *k, json_t *v, avd_config *cfg)
         return load_tls(L, v, cfg);
     if (strcmp(k, "cluster") == 0)
         return load_cluster(L, v, cfg);
+    if (strcmp(k, "rtp") == 0)
+        return load_rtp(L, v, cfg);
     if (strcmp(k, "allowed_origins") == 0) {
         if (!json_is_array(v) || json_array_size(v) > 32)
             return av_error_set(L->err, "%s: 'allowed_origins' must be an array of up to 32 "

@@ -73,6 +73,8 @@ typedef struct avd_config {
     char *origins[32];
     int create_rooms;         /* rooms not in the config are created on first join */
     avd_cluster_config cluster;
+    int nrtp_listen;          /* rtp.listen: UDP HOST:PORT for RTP ingest (issue 20); */
+    char *rtp_listen[8];      /* none: off (rtp_ingest.h) */
     avd_room_config default_room; /* template for created rooms (name unused) */
     int nrooms;
     avd_room_config rooms[AVD_MAX_ROOMS];

@@ -45,6 +45,10 @@ avatard_sources = files(
   'reload.c',
   'resources.c',
   'room.c',
+  'rtp_ingest.c',     # RTP ingest (issue 20): UDP, recvmmsg, the stream table
+  'rtp_jitter.c',     #   a stream's reorder window and clock
+  'rtp_packet.c',     #   RTP + Opus parsing
+  'gateway.c',        #   gateway sessions' declared streams
   'server.c',
   'session.c',
   'spotter.c',

@@ -109,6 +109,21 @@ static void render_cluster(out *o, avd_metrics *m)
     hist(o, &m->cluster_latency);
 }
 
+static void render_rtp(out *o, avd_metrics *m)
+{
+    metric(o, "avatar_rtp_streams", "gauge", "RTP streams declared by gateways", atomic_load(&m->rtp_streams));
+    metric(o, "avatar_rtp_packets_total", "counter", "UDP datagrams received on rtp.listen", (long long)atomic_load(&m->rtp_packets));
+    metric(o, "avatar_rtp_batches_total", "counter", "recvmmsg calls that brought datagrams", (long long)atomic_load(&m->rtp_batches));
+    metric(o, "avatar_rtp_malformed_total", "counter", "datagrams dropped: not RTP carrying one Opus packet", (long long)atomic_load(&m->rtp_malformed));
+    metric(o, "avatar_rtp_undeclared_total", "counter", "RTP packets dropped: no stream declared for their (source address, SSRC)", (long long)atomic_load(&m->rtp_undeclared));
+    metric(o, "avatar_rtp_wrong_payload_type_total", "counter", "RTP packets dropped: a payload type other than the stream's", (long long)atomic_load(&m->rtp_wrong_payload_type));
+    metric(o, "avatar_rtp_duplicates_total", "counter", "RTP packets dropped as duplicates", (long long)atomic_load(&m->rtp_duplicates));
+    metric(o, "avatar_rtp_late_total", "counter", "RTP packets dropped for coming after their place in the stream", (long long)atomic_load(&m->rtp_late));
+    metric(o, "avatar_rtp_lost_total", "counter", "RTP packets given up as lost (concealed, or a gap)", (long long)atomic_load(&m->rtp_lost));
+    metric(o, "avatar_rtp_fec_total", "counter", "lost RTP packets concealed with the next packet's in-band FEC", (long long)atomic_load(&m->rtp_fec));
+    metric(o, "avatar_rtp_rate_limited_total", "counter", "RTP packets dropped for coming faster than real time", (long long)atomic_load(&m->rtp_rate_limited));
+}
+
 char *avd_metrics_render(size_t *len)
 {
     out o = {0};
@@ -162,6 +177,7 @@ char *avd_metrics_render(size_t *len)
     hist(&o, &m->send_queue);
     if (atomic_load(&m->cluster_enabled))
         render_cluster(&o, m);
+    render_rtp(&o, m); /* RTP ingest (issue 20) */
     if (len)
         *len = o.len;
     return o.s;

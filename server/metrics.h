@@ -36,6 +36,10 @@ typedef struct avd_metrics {
     atomic_ullong writable_renewed;  /* WRITEABLE asks that got no callback for a second */
     atomic_ullong reloads_ok, reloads_failed;          /* SIGHUP (reload.c) */
     atomic_ullong switches, switch_failures, stale_events;
+    /* RTP ingest (rtp_ingest.h, issue 20) */
+    atomic_llong rtp_streams;        /* gauge: declared streams */
+    atomic_ullong rtp_packets, rtp_batches, rtp_malformed, rtp_undeclared, rtp_wrong_payload_type;
+    atomic_ullong rtp_duplicates, rtp_late, rtp_lost, rtp_fec, rtp_rate_limited;
     avd_hist audio, decision, packet_to_event;
     avd_hist batch_wait, send_queue;  /* an event's way out: room batch, then session queue */
     /* cluster mode (cluster.h); rendered only when it is on */

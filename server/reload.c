@@ -241,6 +241,13 @@ static void keep_restart_settings(const avd_config *was, avd_config *now)
     keep_str("web_root", &now->web_root, &was->web_root);
     keep_str("tls.cert", &now->tls_cert, &was->tls_cert);
     keep_str("tls.key", &now->tls_key, &was->tls_key);
+    for (int i = was->nrtp_listen; i < now->nrtp_listen; i++) { /* rtp_ingest.c's sockets */
+        free(now->rtp_listen[i]);
+        now->rtp_listen[i] = NULL;
+    }
+    keep_int("rtp.listen (the number of addresses)", &now->nrtp_listen, was->nrtp_listen);
+    for (int i = 0; i < now->nrtp_listen; i++)
+        keep_str("rtp.listen", &now->rtp_listen[i], &was->rtp_listen[i]);
 }
 
 static void apply(avd_server *srv, job *j)

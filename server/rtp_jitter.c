@@ -38,6 +38,7 @@ static void emit_packet(avd_jitter *j, const avd_rtp_packet *p, uint64_t arrival
                         .dtx = p->dtx, .samples = p->samples, .payload = p->payload,
                         .payload_len = p->payload_len, .arrival_us = arrival_us};
     j->next_seq = (uint16_t)(p->seq + 1);
+    j->recent = j->recent << 1 | 1;
     j->next_ts = p->timestamp + (uint32_t)p->samples;
     j->last_samples = p->samples;
     j->released++;
@@ -72,6 +73,7 @@ static void lose_next(avd_jitter *j, uint64_t arrival_us, avd_jitter_fn fn, void
                         .payload_len = after ? after->pkt.payload_len : 0,
                         .arrival_us = arrival_us};
     j->next_seq++;
+    j->recent <<= 1;
     j->next_ts += (uint32_t)samples;
     j->lost++;
     j->fec += after != NULL;
@@ -123,10 +125,14 @@ int avd_jitter_push(avd_jitter *j, const avd_rtp_packet *p, uint64_t arrival_us,
             j->resyncs++;
         j->next_seq = p->seq;
         j->next_ts = p->timestamp;
+        j->recent = 0;
         d = 0;
     }
     if (d < 0) {
-        j->late++;
+        if (d >= -64 && (j->recent >> (-d - 1) & 1))
+            j->duplicates++;
+        else
+            j->late++;
         return 1;
     }
     if (slot_of(j, p->seq)) {

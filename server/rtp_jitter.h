@@ -61,6 +61,8 @@ typedef struct avd_jitter {
     uint32_t next_ts;            /* its timestamp, as far as is known */
     int last_samples;            /* the last packet's duration: a lost one's guess */
     int held;
+    uint64_t recent;             /* bit i: packet next_seq - 1 - i was released (a later
+                                  * copy of it is a duplicate, not a late packet) */
     avd_jitter_slot slot[AVD_JITTER_SLOTS];
     /* counters */
     uint64_t released, duplicates, late, lost, fec, resyncs;

@@ -8,6 +8,7 @@
 #include "log.h"
 #include "metrics.h"
 #include "reload.h"
+#include "rtp_ingest.h"
 #include "session.h"
 
 #include "av_gesture.h"
@@ -415,6 +416,7 @@ static void begin_shutdown(avd_server *srv, const char *why)
     uv_close((uv_handle_t *)&srv->sigint, close_cb);
     uv_close((uv_handle_t *)&srv->sigterm, close_cb);
     avd_reload_stop(srv);
+    avd_rtp_ingest_stop(srv->rtp); /* rtp_ingest.c; streams end with their gateways */
     uv_timer_stop(&srv->housekeeping);
     uv_close((uv_handle_t *)&srv->housekeeping, close_cb);
     uv_timer_stop(&srv->flush_timer);
@@ -493,6 +495,11 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
         avd_warn("the open-file limit (%lu) is below max_connections + 64 (%lu): connections "
                  "beyond it are refused", got, need);
     uv_loop_init(&srv->loop);
+    if (avd_rtp_ingest_start(srv, err) != 0) { /* rtp_ingest.c: rtp.listen (issue 20) */
+        uv_loop_close(&srv->loop);
+        free_rooms(srv);
+        return -1;
+    }
     void *loops[1] = {&srv->loop};
     struct lws_context_creation_info info;
     memset(&info, 0, sizeof info);
@@ -570,6 +577,8 @@ int avd_server_run(avd_server *srv)
         avd_warn("the event loop closed with handles still open (%s)", uv_strerror(rc));
     avd_cluster_free(srv->cluster);
     srv->cluster = NULL;
+    avd_rtp_ingest_free(srv->rtp); /* rtp_ingest.c: after every gateway has closed */
+    srv->rtp = NULL;
     free_rooms(srv);
     free(srv->sessions);
     free(srv->adm.fd_state);

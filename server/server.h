@@ -54,6 +54,7 @@ typedef struct avd_server {
     /* new connections per address in the current second (per-IP rate) */
     struct { char ip[48]; uint32_t count; uint64_t second; } ip_rate[256];
     avd_admission adm;            /* sockets held, refusals (admission.h) */
+    struct avd_rtp_ingest *rtp;   /* RTP listeners (rtp_ingest.h); NULL: off */
 } avd_server;
 
 /* Loads the rooms, binds and prepares everything; on failure fills err. */

@@ -2,6 +2,7 @@
 #include "session.h"
 #include "clock.h"
 #include "cluster.h"
+#include "gateway.h"
 #include "inputs.h"
 #include "log.h"
 #include "metrics.h"
@@ -197,6 +198,8 @@ static void want_writable(avd_session *s, uint64_t now)
 
 void avd_session_queue(avd_session *s, const void *data, size_t len, int binary, int is_events)
 {
+    if (!s->wsi && s->gateway)
+        s = s->gateway; /* a stream's avatar (gateway.h): its gateway is told */
     if (s->close_code || !s->wsi || queue_append(s, data, len, binary, is_events) != 0)
         return;
     check_backlog(s);
@@ -204,6 +207,8 @@ void avd_session_queue(avd_session *s, const void *data, size_t len, int binary,
 
 void avd_session_kick(avd_session *s)
 {
+    if (!s->wsi && s->gateway)
+        s = s->gateway;
     if (s->q_head && !s->close_code)
         want_writable(s, avd_mono_us());
 }
@@ -497,7 +502,7 @@ static void relay_audio(avd_session *s, const avp_audio *a, uint64_t stamp)
  * packets beyond that are dropped (rate_limited, said at most once a second),
  * so a client sending 10x real time costs the workers no more than one
  * sending in real time. */
-static int within_rate(avd_session *s, uint16_t duration, uint64_t now)
+int avd_session_within_rate(avd_session *s, uint16_t duration, uint64_t now)
 {
     if (s->audio_clock_us) {
         s->audio_ahead_us -= (int64_t)(now - s->audio_clock_us);
@@ -547,7 +552,7 @@ static void on_audio_frame(avd_session *s, const uint8_t *buf, size_t len)
         return;
     }
     uint64_t now = avd_now_us(), mono = avd_mono_us(); /* wire times; durations */
-    if (!within_rate(s, a.duration, mono))
+    if (!avd_session_within_rate(s, a.duration, mono))
         return;
     atomic_fetch_add(&avd_stats.audio_frames_in, 1);
     /* Place the packet on the server clock: it continues the talk spurt
@@ -594,6 +599,10 @@ static void on_text(avd_session *s, const char *text, size_t len)
         p.pong = (avp_pong){.client_time = m.ping.client_time, .server_time = avd_now_us(),
                             .client_time_text = m.ping.client_time_text}; /* echoed unchanged */
         send_text(s, avp_msg_dump(&p, &e));
+    } else if (m.type == AVP_MSG_DECLARE || m.type == AVP_MSG_UNDECLARE ||
+               (m.type == AVP_MSG_STYLE && m.style.has_ssrc) ||
+               (m.type == AVP_MSG_GESTURE && m.gesture.has_ssrc)) {
+        avd_gateway_message(s, &m); /* gateway.c: streams and their avatars' requests */
     } else if (m.type == AVP_MSG_STYLE) {
         s->reply = (avp_error_reply){.id = m.style.id};
         avd_inputs_style(s, &m.style);
@@ -727,6 +736,7 @@ static void on_closed(avd_session *s)
     }
     if (s->key)
         avd_server_unregister(s->srv, s);
+    avd_gateway_closed(s); /* gateway.c: its streams' avatars leave */
     if (r) {
         avd_room_leave(r, s);
         if (s->avatar) {

@@ -70,12 +70,20 @@ struct avd_session {
     int close_code;               /* close after the queue drains (0: open) */
     int close_sent;               /* our close frame is written */
     char close_reason[120];
+    /* gateways (gateway.h, issue 20) */
+    struct avd_rtp_stream *streams; /* a gateway's declared streams */
+    avd_session *gateway;         /* a stream's avatar session: whose gateway its messages go to */
 };
 
 #define AVD_PROTOCOL_RX_CHUNK 4096
 
 int avd_session_callback(struct lws *wsi, enum lws_callback_reasons reason, void *user,
                          void *in, size_t len);
+
+/* The audio rate limit (limits.audio_burst_ms): whether a packet of
+ * duration (48 kHz samples) arriving at now (avd_mono_us) is taken; the
+ * WebSocket path and RTP streams (gateway.c) both. */
+int avd_session_within_rate(avd_session *s, uint16_t duration, uint64_t now);
 
 /* Queues a message (copied) for the session. */
 void avd_session_send(avd_session *s, const void *data, size_t len, int binary, int is_events);

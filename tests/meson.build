@@ -139,6 +139,7 @@ integration_tests = {
   'daemon_keywords' : [libavatar_dep, avproto_dep, lws_dep, jansson_dep, m_dep],
   'daemon_inputs' : [libavatar_dep, avproto_dep, lws_dep, jansson_dep, m_dep],
   'cli_keywords' : [jansson_dep],
+  'rtp_ingest' : [libavatar_dep, avproto_dep, lws_dep, jansson_dep, m_dep], # issue 20
 }
 # An LD_PRELOAD library that steps a process's wall clock (test_daemon_clock_step).
 clock_step_lib = shared_module('clock_step', 'integration' / 'clock_step.c', name_prefix : '')

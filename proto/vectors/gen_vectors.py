@@ -317,6 +317,33 @@ def json_cases():
     msg_bad('welcome_sent_to_the_server', WELCOME, 'unknown_type', 'welcome', dir='to_server')
     msg_bad('hello_sent_to_a_client', hello, 'unknown_type', 'hello', dir='to_client')
 
+    # Gateways and RTP (PROTOCOL.md): a trusted backend declares RTP streams
+    msg_same('hello_gateway', {'type': 'hello', 'room': 'lobby', 'role': 'gateway',
+                               'token': 'eyJ2IjoxfQ.c2ln'})
+    declare = {'type': 'declare', 'ssrc': 3735928559, 'room': 'lobby', 'avatar': 'alice',
+               'payload_type': 111, 'source': '10.0.0.7:5004', 'id': 'd1'}
+    msg_same('declare_every_field', declare)
+    msg_same('declare_minimal_ipv6', {'type': 'declare', 'ssrc': 0, 'avatar': 'Zoë',
+                                      'payload_type': 96, 'source': '[2001:db8::1]:40000'})
+    msg_same('undeclare', {'type': 'undeclare', 'ssrc': 3735928559})
+    msg_same('declared', {'type': 'declared', 'ssrc': 3735928559, 'avatar_id': 7,
+                          'avatar': 'alice', 'room': 'lobby', 'id': 'd1'})
+    msg_same('gesture_for_a_stream', {'type': 'gesture', 'name': 'wave', 'ssrc': 42})
+    msg_same('style_for_a_stream', {'type': 'style', 'weights': {'happy': 1}, 'ssrc': 42})
+    msg_bad('declare_ssrc_too_big', with_(declare, ssrc=4294967296), 'bad_message', "'ssrc'")
+    msg_bad('declare_payload_type_128', with_(declare, payload_type=128), 'bad_message',
+            "'payload_type'")
+    msg_bad('declare_missing_avatar', with_(declare, avatar=None), 'bad_message', "'avatar'")
+    msg_bad('declare_source_without_port', with_(declare, source='10.0.0.7'), 'bad_message',
+            "'source'")
+    msg_bad('declare_source_port_0', with_(declare, source='10.0.0.7:0'), 'bad_message',
+            "'source'")
+    msg_bad('declare_source_bare_ipv6', with_(declare, source='2001:db8::1:5004'), 'bad_message',
+            "'source'", note='an IPv6 address goes in brackets, or its port is ambiguous')
+    msg_bad('declared_sent_to_the_server', {'type': 'declared', 'ssrc': 1, 'avatar_id': 7,
+                                            'avatar': 'a', 'room': 'lobby'},
+            'unknown_type', 'declared', dir='to_server')
+
     msg_same('welcome_full', WELCOME)
     minimal = {'type': 'welcome', 'session': 's-1', 'server_time': 0, 'lookahead_us': 0,
                'playout_delay_us': 0, 'max_message_bytes': 4096, 'role': 'listener',
@@ -454,6 +481,12 @@ def token_cases():
         check('lobby', None, 'listener'),
         check('lobby', 'mallory', 'speaker', 'wrong_role'),
     ])
+    token('token_gateway', 'lobby', '', 'gateway', exp, now, checks=[
+        check('lobby', None, 'gateway'),
+        check('lobby', None, 'listener'),
+        check('lobby', 'alice', 'speaker', 'wrong_role'),
+        check('other', None, 'gateway', 'wrong_room'),
+    ])
     token('token_both_utf8_avatar', 'room-2', 'Zoë', 'both', exp, exp - 1, checks=[
         check('room-2', 'Zoë', 'speaker'),
         check('room-2', None, 'listener'),
@@ -516,7 +549,7 @@ ERRORS = [
     (16, 'room_full', True), (17, 'server_full', True), (18, 'not_speaker', False),
     (19, 'bad_audio', False), (20, 'rate_limited', False), (21, 'unknown_style', False),
     (22, 'unknown_gesture', False), (23, 'slow_consumer', True), (24, 'shutting_down', True),
-    (25, 'internal', True),
+    (25, 'internal', True), (26, 'bad_stream', False),
 ]
 
 

@@ -160,8 +160,8 @@ static void test_reorder_dup_late(void)
     avd_jitter j;
     avd_jitter_init(&j);
     got g = {0};
-    /* 0 1 3 3 2 5 4 1 6: swaps, a duplicate of a held packet, one that
-     * comes after its place (a released packet's duplicate is that too) */
+    /* 0 1 3 3 2 5 4 1 6: swaps, a duplicate of a held packet and one of a
+     * released packet */
     const int order[] = {0, 1, 3, 3, 2, 5, 4, 1, 6};
     int dropped = 0;
     for (size_t i = 0; i < sizeof order / sizeof *order; i++) {
@@ -172,8 +172,8 @@ static void test_reorder_dup_late(void)
     for (int i = 0; ok && i < 7; i++)
         ok = g.seq[i] == (uint16_t)(65534 + i) && !g.lost[i];
     CHECK(ok, "reordered packets released once each, in order (%d released)", g.n);
-    CHECK(dropped == 2 && j.duplicates == 1 && j.late == 1,
-          "the duplicate and the late one dropped (dup %llu late %llu)",
+    CHECK(dropped == 2 && j.duplicates == 2 && j.late == 0,
+          "both duplicates dropped as such (dup %llu late %llu)",
           (unsigned long long)j.duplicates, (unsigned long long)j.late);
     avd_jitter_free(&j);
 }
@@ -226,6 +226,9 @@ static void test_expire_and_gap(void)
     p = pkt_n(600, 590 * 960, 5);
     avd_jitter_push(&j, &p, 5000000, collect, &g);
     CHECK(g.n == 4 && g.seq[3] == 600 && !g.lost[3], "a jump of 587 starts over (no concealment)");
+    p = pkt_n(590, 0, 5);
+    CHECK(avd_jitter_push(&j, &p, 5000000, collect, &g) == 1 && j.late == 1 && j.duplicates == 0,
+          "a packet from before the jump is late, not a duplicate");
     /* a sender that restarted far back */
     p = pkt_n(20, 7, 6);
     avd_jitter_push(&j, &p, 6000000, collect, &g);

@@ -1,7 +1,7 @@
 /* avatar loadtest: drive a running avatard with recorded voices.
  *
  *   avatar loadtest --url ws://HOST:PORT/ --speakers N --listeners M --duration S
- *                   [--ramp S] [--jitter MS] [--room R] [--json] INPUT...
+ *                   [--ramp S] [--jitter MS] [--room R] [--rtp HOST:PORT] [--json] INPUT...
  *
  * Users load-test their world with recorded conversations, and we measure
  * our own capacity the same way. Every recording is Opus-encoded once before
@@ -14,10 +14,13 @@
  * clients on a libuv loop (epoll: a thousand sessions cost no more per
  * wake-up than ten, where lws's own poll() loop scanned every socket each
  * time), paced by a 1 ms timer; the run is bounded (--duration, then a short
- * drain) and talks only to the URL given.
+ * drain) and talks only to the URL given. With --rtp the speakers' voices go
+ * as RTP to the daemon's rtp.listen address instead, declared by one gateway
+ * session (loadtest_rtp.h; issue 20); the listeners check the same things.
  */
 #include "cli.h"
 #include "fd_limit.h"
+#include "loadtest_rtp.h"
 #include "write_first.h"
 #include "av_audio_file.h"
 #include "av_config.h"
@@ -324,6 +327,8 @@ typedef struct lt_conn {
     /* a churning listener (--churn): joins, stays a while, leaves, again */
     int churn, churn_counted;
     double leave_at;
+    /* --rtp (loadtest_rtp.h): the gateway session; a speaker declared by it */
+    int is_gateway, declared;
 } lt_conn;
 
 struct lt_run {
@@ -356,6 +361,10 @@ struct lt_run {
     struct { char reason[64]; long n; } refused_by[8];
     int nrefused_kinds;
     long refused;
+    /* --rtp: speakers send RTP, declared by the gateway session gw */
+    int rtp;
+    lt_rtp udp;
+    lt_conn gw;
 };
 
 /* How long after the ramp the run counts as steady: the joins' burst of
@@ -460,10 +469,44 @@ static void queue_msg(lt_conn *c, const avp_msg *m)
     free(text);
 }
 
+#define RTP_SSRC_BASE 0x41560000u /* speaker i's stream: SSRC base + i */
+#define RTP_PT 111
+
+/* --rtp: packet `pos` as RTP, or (pos < 0) a DTX frame (a TOC byte alone),
+ * which ends the talk spurt as the end-of-talk flag does. The timestamp
+ * follows the packet number, so a silence between spurts keeps its length. */
+static void queue_rtp(lt_conn *c, long pos)
+{
+    const av_opus_stream *s = &c->run->in->rec[c->voice->rec].s;
+    uint32_t samples = (uint32_t)(s->frame_samples * (48000 / s->rate));
+    uint8_t dtx = (uint8_t)(s->data[s->offset[0]] & 0xfc);
+    const uint8_t *payload = pos >= 0 ? s->data + s->offset[pos] : &dtx;
+    size_t n = pos >= 0 ? (size_t)s->len[pos] : 1;
+    if (lt_rtp_queue(&c->run->udp, c, RTP_SSRC_BASE + (uint32_t)c->index, RTP_PT, c->seq,
+                     c->seq * samples, !c->talking, payload, n) != 0)
+        c->run->frames_dropped++;
+    c->seq++;
+}
+
+static void rtp_sent(void *who, uint32_t seq, void *ud)
+{
+    lt_conn *c = who;
+    (void)ud;
+    c->sent_at[seq & (RING - 1)] = mono_s();
+    c->sent_seq[seq & (RING - 1)] = seq & 0xffff; /* events carry the RTP sequence number */
+    c->run->frames_sent++;
+}
+
 /* One audio frame: packet `pos` of the voice's recording, or (pos < 0) a
  * bare end-of-talk marker. */
 static void queue_audio(lt_conn *c, long pos, int end_of_talk)
 {
+    if (c->run->rtp) {
+        queue_rtp(c, pos);
+        if (end_of_talk && pos >= 0)
+            queue_rtp(c, -1);
+        return;
+    }
     const av_opus_stream *s = &c->run->in->rec[c->voice->rec].s;
     avp_audio a = {.flags = end_of_talk ? AVP_AUDIO_END_OF_TALK : 0, .seq = c->seq};
     if (pos >= 0) {
@@ -632,10 +675,40 @@ static void on_welcome(lt_conn *c, const avp_welcome *w, double now)
         avatar_present(c, w->avatars[i].id, now);
 }
 
+/* --rtp: the gateway declared speaker ssrc - RTP_SSRC_BASE; it talks from now on. */
+static void on_declared(lt_run *r, const avp_declared *d, double now)
+{
+    uint32_t i = d->ssrc - RTP_SSRC_BASE;
+    if (i >= (uint32_t)r->nconn || !r->conn[i].is_speaker)
+        return;
+    lt_conn *c = &r->conn[i];
+    lt_avatar *a = avmap_get(&r->ours, d->avatar_id);
+    if (a)
+        a->speaker = c->index;
+    c->state = LT_WELCOMED;
+    c->k = (long)ceil((now - r->t0) / FRAME_S);
+    c->next_due = c->k * FRAME_S;
+}
+
+static void declare_speaker(lt_run *r, lt_conn *c)
+{
+    char name[96], id[32];
+    snprintf(name, sizeof name, "lt%d-%d", (int)getpid(), c->index);
+    snprintf(id, sizeof id, "s%d", c->index);
+    avp_msg m = {.type = AVP_MSG_DECLARE};
+    m.declare = (avp_declare){.ssrc = RTP_SSRC_BASE + (uint32_t)c->index, .avatar = name,
+                              .payload_type = RTP_PT, .source = r->udp.source, .id = id};
+    queue_msg(&r->gw, &m);
+    c->declared = 1;
+}
+
 static void on_message(lt_conn *c, const avp_msg *m, double now)
 {
     lt_run *r = c->run;
     switch (m->type) {
+    case AVP_MSG_DECLARED:
+        on_declared(r, &m->declared, now);
+        break;
     case AVP_MSG_WELCOME:
         on_welcome(c, &m->welcome, now);
         break;
@@ -657,7 +730,8 @@ static void on_message(lt_conn *c, const avp_msg *m, double now)
         break;
     }
     case AVP_MSG_ERROR:
-        note_error(r, "%s %d: server error %s: %s", c->is_speaker ? "speaker" : "listener",
+        note_error(r, "%s %d: server error %s: %s",
+                   c->is_gateway ? "gateway" : c->is_speaker ? "speaker" : "listener",
                    c->index, m->error.name, m->error.message);
         break;
     default:
@@ -685,6 +759,8 @@ static void on_binary(lt_conn *c, const uint8_t *buf, size_t len, double now)
     static avp_event ev[AVP_EVENTS_MAX];
     lt_run *r = c->run;
     avp_error e;
+    if (c->is_gateway)
+        return; /* it gets the room's events too; the listeners check them */
     int type = avp_frame_type(buf, len, AVP_TO_CLIENT, &e);
     if (type == AVP_FRAME_EVENTS) {
         size_t n;
@@ -843,7 +919,8 @@ static void conn_start(lt_run *r, lt_conn *c)
     snprintf(name, sizeof name, "lt%d-%d", (int)getpid(), c->index);
     avp_msg m = {.type = AVP_MSG_HELLO};
     m.hello = (avp_hello){.room = r->room,
-                          .role = c->is_speaker ? AVP_ROLE_SPEAKER : AVP_ROLE_LISTENER,
+                          .role = c->is_gateway ? AVP_ROLE_GATEWAY
+                                  : c->is_speaker ? AVP_ROLE_SPEAKER : AVP_ROLE_LISTENER,
                           .avatar = c->is_speaker ? name : NULL,
                           .client = "avatar-loadtest/" AV_VERSION,
                           .batch = 1}; /* as the web client: waiting messages in one frame */
@@ -945,10 +1022,25 @@ static void every_second(lt_run *r, double now)
     }
 }
 
+static void close_one(lt_conn *c)
+{
+    c->closing = 1;
+    if (c->wsi && c->state >= LT_OPEN)
+        lws_callback_on_writable(c->wsi);
+    else if (c->wsi)
+        lws_set_timeout(c->wsi, PENDING_TIMEOUT_CLOSE_SEND, LWS_TO_KILL_ASYNC);
+}
+
 static void close_all(lt_run *r)
 {
+    if (r->rtp)
+        close_one(&r->gw);
     for (int i = 0; i < r->nconn; i++) {
         lt_conn *c = &r->conn[i];
+        if (r->rtp && c->is_speaker) { /* no socket of its own */
+            c->state = LT_CLOSED;
+            continue;
+        }
         c->closing = 1;
         if (c->wsi && c->state >= LT_OPEN)
             lws_callback_on_writable(c->wsi);
@@ -959,10 +1051,26 @@ static void close_all(lt_run *r)
 
 static int all_closed(const lt_run *r)
 {
+    if (r->rtp && r->gw.state != LT_CLOSED && r->gw.state != LT_IDLE)
+        return 0;
     for (int i = 0; i < r->nconn; i++)
         if (r->conn[i].state != LT_CLOSED && r->conn[i].state != LT_IDLE)
             return 0;
     return 1;
+}
+
+/* --rtp: the gateway connects first and pings now and then (it sends
+ * nothing else once it has declared: the idle timeout must not close it). */
+static void rtp_gateway_step(lt_run *r, double now, double t)
+{
+    lt_conn *g = &r->gw;
+    if (g->state == LT_IDLE && t < r->duration)
+        conn_start(r, g);
+    if (g->state == LT_WELCOMED && now >= g->next_ping && !r->stopping) {
+        g->next_ping = now + 1;
+        avp_msg m = {.type = AVP_MSG_PING, .ping.client_time = floor(real_us())};
+        queue_msg(g, &m);
+    }
 }
 
 /* One pacing step: connect who is due, queue due packets, end the run.
@@ -970,9 +1078,16 @@ static int all_closed(const lt_run *r)
 static int run_step(lt_run *r)
 {
     double now = mono_s(), t = now - r->t0;
+    if (r->rtp)
+        rtp_gateway_step(r, now, t);
     for (int i = 0; i < r->nconn; i++) {
         lt_conn *c = &r->conn[i];
-        if (c->state == LT_IDLE && t >= c->connect_at && t < r->duration)
+        if (r->rtp && c->is_speaker) {
+            if (!c->declared && r->gw.state == LT_WELCOMED && t >= c->connect_at)
+                declare_speaker(r, c);
+            else if (c->state == LT_WELCOMED && !r->ended)
+                speak(r, c, t < r->duration ? t : r->duration);
+        } else if (c->state == LT_IDLE && t >= c->connect_at && t < r->duration)
             conn_start(r, c);
         else if (c->is_speaker && c->state == LT_WELCOMED && !r->ended)
             speak(r, c, t < r->duration ? t : r->duration);
@@ -983,6 +1098,8 @@ static int run_step(lt_run *r)
             if (r->conn[i].is_speaker && r->conn[i].state == LT_WELCOMED && r->conn[i].talking)
                 queue_audio(&r->conn[i], -1, 1);
     }
+    if (r->rtp)
+        lt_rtp_flush(&r->udp, rtp_sent, r); /* this tick's packets, in sendmmsg batches */
     if (r->ended && !r->stopping && t >= r->duration + DRAIN_S) {
         r->stopping = 1;
         close_all(r);
@@ -1063,11 +1180,16 @@ static int run_setup(lt_run *r, int nspeakers, int nlisteners)
         c->pos0 = copy ? (long)(frac * n) % n : 0;
         c->connect_at = nspeakers > 1 ? r->ramp * s / (nspeakers - 1) : 0;
         c->seq = (uint32_t)rand_r(&r->rng);
+        if (r->rtp) {
+            c->seq &= 0xffff; /* RTP: 16 bits on the wire, and events say those */
+            c->state = LT_CONNECTING; /* until the gateway's declare is answered */
+        }
         c->sent_at = calloc(RING, sizeof *c->sent_at);
         c->sent_seq = calloc(RING, sizeof *c->sent_seq);
         if (!c->sent_at || !c->sent_seq)
             return -1;
     }
+    r->gw = (lt_conn){.run = r, .index = -1, .is_gateway = 1};
     /* each session holds a socket; no fd_limit_per_thread (see fd_limit.h) */
     avd_fd_limit_raise((unsigned long)r->nconn + 64);
     if (uv_loop_init(&r->loop) != 0)
@@ -1105,6 +1227,8 @@ static void run_free(lt_run *r)
     }
     for (int i = 0; i < r->nconn; i++)
         conn_free(&r->conn[i]);
+    conn_free(&r->gw);
+    lt_rtp_close(&r->udp);
     free(r->conn);
     free(r->ours.slot);
     free(r->ev_lat.v);
@@ -1209,7 +1333,7 @@ static void usage(FILE *out)
 {
     fprintf(out,
         "usage: avatar loadtest --url ws://HOST:PORT/ --speakers N --listeners M --duration S\n"
-        "                       [--ramp S] [--jitter MS] [--churn K] [--room R] [--json]\n"
+        "                       [--ramp S] [--jitter MS] [--churn K] [--room R] [--rtp HOST:PORT] [--json]\n"
         "                       INPUT...\n"
         "\n"
         "Replays recorded voices against a running avatard as N speaking avatars, with M\n"
@@ -1237,6 +1361,8 @@ static void usage(FILE *out)
         "                   and leaving, all run long (checked like the others; counted\n"
         "                   as churn joins/leaves)\n"
         "  --room R         the room (default lobby)\n"
+        "  --rtp HOST:PORT  speakers send RTP to the daemon's rtp.listen address, declared by\n"
+        "                   one gateway session (the daemon needs RTP ingest on; issue 20)\n"
         "  --json           the summary as JSON on stdout\n"
         "  -h, --help       this text\n"
         "\n"
@@ -1282,7 +1408,7 @@ static int parse_url(const char *url, char **host, int *port, char **path)
 int cmd_loadtest(int argc, char **argv)
 {
     enum { O_URL = 1, O_SPK, O_LIS, O_DUR, O_RAMP, O_JIT, O_ROOM, O_JSON, O_CONV, O_RTTM, O_VOICE,
-           O_VOICES, O_CHURN };
+           O_VOICES, O_CHURN, O_RTP };
     static const struct option longopts[] = {
         {"url", required_argument, 0, O_URL}, {"speakers", required_argument, 0, O_SPK},
         {"listeners", required_argument, 0, O_LIS}, {"duration", required_argument, 0, O_DUR},
@@ -1290,9 +1416,9 @@ int cmd_loadtest(int argc, char **argv)
         {"room", required_argument, 0, O_ROOM}, {"json", no_argument, 0, O_JSON},
         {"conversation", required_argument, 0, O_CONV}, {"rttm", required_argument, 0, O_RTTM},
         {"voice", required_argument, 0, O_VOICE}, {"voices", required_argument, 0, O_VOICES},
-        {"churn", required_argument, 0, O_CHURN},
+        {"churn", required_argument, 0, O_CHURN}, {"rtp", required_argument, 0, O_RTP},
         {"help", no_argument, 0, 'h'}, {0, 0, 0, 0}};
-    const char *url = NULL, *room = "lobby", *conv = NULL;
+    const char *url = NULL, *room = "lobby", *conv = NULL, *rtp = NULL;
     int nspk = -1, nlis = -1, nchurn = 0, as_json = 0, c, rc = CLI_USAGE;
     double duration = 0, ramp = 0, jitter = 0;
     lt_inputs in = {0};
@@ -1309,6 +1435,7 @@ int cmd_loadtest(int argc, char **argv)
         case O_ROOM: room = optarg; break;
         case O_CHURN: bad = cli_parse_int(CMD, "--churn", optarg, &nchurn); break;
         case O_JSON: as_json = 1; break;
+        case O_RTP: rtp = optarg; break;
         case O_CONV:
             if (conv) {
                 cli_usage_error(CMD, "--conversation %s has no --rttm", conv);
@@ -1382,7 +1509,10 @@ int cmd_loadtest(int argc, char **argv)
     r.in = &in;
     r.nchurn = nchurn;
     r.rng = (unsigned)getpid() ^ (unsigned)time(NULL);
-    if (run_setup(&r, nspk, nlis) != 0) {
+    r.udp.fd = -1;
+    if (rtp && lt_rtp_open(&r.udp, rtp) != 0) {
+        rc = CLI_USAGE;
+    } else if ((r.rtp = rtp != NULL, run_setup(&r, nspk, nlis)) != 0) {
         fprintf(stderr, "avatar %s: cannot set up the client (out of memory or sockets)\n", CMD);
         rc = CLI_FAIL;
     } else {

@@ -11,6 +11,7 @@ avatar_cli_sources = files(
   'cmd_render.c',
   'cmd_model.c',
   'cmd_loadtest.c',
+  'loadtest_rtp.c',   # loadtest --rtp: RTP with sendmmsg (issue 20)
   'cmd_keywords.c',
   'fd_limit.c',
   'poll_modify.c',

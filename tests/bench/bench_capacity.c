@@ -17,7 +17,12 @@
  * override the speaker steps and their length; BENCH_CAPACITY_FANOUT=0 skips
  * the fan-out steps. Last, 100 talking speakers with keyword spotting off and on
  * (BENCH_CAPACITY_KEYWORDS=0 skips them): the p99 event latency with spotting
- * beside the same run's without. Prints figures; never fails on speed.
+ * beside the same run's without. Then the RTP steps (issue 20): the same voices
+ * sent as RTP by `avatar loadtest --rtp` (one gateway session declaring every
+ * speaker, sendmmsg from one socket) to the daemon's rtp.listen, at 900,
+ * 1,500, 2,000 and 2,500 talking speakers (BENCH_CAPACITY_RTP_STEPS; "" or
+ * BENCH_CAPACITY_RTP=0 skips them), against the same decode-alone baseline.
+ * Prints figures; never fails on speed.
  */
 #include "bench_proc.h"
 #include "recv_floor.h"
@@ -34,6 +39,7 @@ typedef struct step {
     int conversation; /* dev00 with its RTTM turns instead of --voices */
     const char *label;
     int keywords;     /* the lobby spots the reference config's keywords */
+    int rtp;          /* the speakers send RTP (loadtest --rtp), not WebSocket audio */
 } step;
 
 typedef struct outcome {
@@ -54,13 +60,31 @@ static const char *bin_dir(void)
     "\"huge\": [\"spread\"]}, \"keyword_thresholds\": {\"bye\": 1e-10, \"this\": 1e-10, " \
     "\"that\": 1e-10, \"no\": 1e-10, \"big\": 1e-10, \"huge\": 1e-10}"
 
-static int write_config(const char *path, int relay, int keywords)
+/* The RTP steps' UDP port (free when picked; the daemon binds it). */
+static int rtp_port;
+
+static int pick_udp_port(void)
 {
-    char text[8192];
-    snprintf(text, sizeof text, "{\"port\": 0, \"log_level\": \"warn\", \"limits\": "
+    int fd = socket(AF_INET, SOCK_DGRAM, 0);
+    struct sockaddr_in a = {.sin_family = AF_INET};
+    inet_pton(AF_INET, "127.0.0.1", &a.sin_addr);
+    socklen_t n = sizeof a;
+    int port = fd >= 0 && bind(fd, (struct sockaddr *)&a, sizeof a) == 0 &&
+               getsockname(fd, (struct sockaddr *)&a, &n) == 0 ? ntohs(a.sin_port) : 0;
+    if (fd >= 0)
+        close(fd);
+    return port;
+}
+
+static int write_config(const char *path, int relay, int keywords, int rtp)
+{
+    char text[8192], rtp_key[80] = "";
+    if (rtp)
+        snprintf(rtp_key, sizeof rtp_key, "\"rtp\": {\"listen\": [\"127.0.0.1:%d\"]}, ", rtp_port);
+    snprintf(text, sizeof text, "{%s\"port\": 0, \"log_level\": \"warn\", \"limits\": "
              "{\"max_connections\": 4096, \"max_speakers_per_room\": 4096, "
              "\"connections_per_ip\": 100000}, \"rooms\": {\"lobby\": "
-             "{\"controller\": \"%s\", \"model\": \"%s\", \"voice_relay\": %s%s}}}",
+             "{\"controller\": \"%s\", \"model\": \"%s\", \"voice_relay\": %s%s}}}", rtp_key,
              daemon_fixture("AVATAR_FIXTURE_CONTROLLER"), daemon_fixture("AVATAR_FIXTURE_MODEL"),
              relay ? "true" : "false", keywords ? LOBBY_KEYWORDS : "");
     av_test_write(path, text);
@@ -81,7 +105,7 @@ static double frames_in(int port)
 static int run_loadtest(const step *st, const daemon_proc *d, double seconds, outcome *o)
 {
     const char *ami = av_test_data("speech/ami");
-    char tool[4200], url[64], spk[16], lis[16], dur[32], wav[4200], rttm[4200];
+    char tool[4200], url[64], spk[16], lis[16], dur[32], wav[4200], rttm[4200], rtp[64];
     snprintf(tool, sizeof tool, "%s/avatar", bin_dir());
     snprintf(url, sizeof url, "ws://127.0.0.1:%d/", d->port);
     snprintf(spk, sizeof spk, "%d", st->speakers);
@@ -89,8 +113,10 @@ static int run_loadtest(const step *st, const daemon_proc *d, double seconds, ou
     snprintf(dur, sizeof dur, "%g", seconds);
     snprintf(wav, sizeof wav, "%s/dev00.wav", ami);
     snprintf(rttm, sizeof rttm, "%s/debug.development.rttm", ami);
+    snprintf(rtp, sizeof rtp, "127.0.0.1:%d", rtp_port);
     const char *argv[] = {tool, "loadtest", "--url", url, "--speakers", spk, "--listeners", lis,
                           "--duration", dur, "--ramp", "2", "--json",
+                          st->rtp ? "--rtp" : "--room", st->rtp ? rtp : "lobby",
                           st->conversation ? "--conversation" : "--voices",
                           st->conversation ? wav : ami, st->conversation ? "--rttm" : NULL,
                           rttm, NULL};
@@ -161,9 +187,9 @@ static double num(json_t *o, const char *path1, const char *path2)
 static void run_step(const step *st, const char *cfg_dir, double seconds, double dec_us)
 {
     char cfg[4200];
-    snprintf(cfg, sizeof cfg, "%s/capacity-%s%s.json", cfg_dir, st->relay ? "relay" : "norelay",
-             st->keywords ? "-keywords" : "");
-    write_config(cfg, st->relay, st->keywords);
+    snprintf(cfg, sizeof cfg, "%s/capacity-%s%s%s.json", cfg_dir, st->relay ? "relay" : "norelay",
+             st->keywords ? "-keywords" : "", st->rtp ? "-rtp" : "");
+    write_config(cfg, st->relay, st->keywords, st->rtp);
     daemon_proc d;
     const char *args[] = {"--config", cfg, NULL};
     if (daemon_start(&d, args) != 0) {
@@ -189,11 +215,11 @@ static void run_step(const step *st, const char *cfg_dir, double seconds, double
     daemon_stop(&d, NULL);
 }
 
-static int parse_steps(int *out, int max)
+static int parse_steps(const char *var, const char *dflt, int *out, int max)
 {
-    const char *s = getenv("BENCH_CAPACITY_STEPS");
+    const char *s = getenv(var);
     if (!s)
-        s = "100 300 500 700 900";
+        s = dflt;
     int n = 0;
     char *end;
     for (long v = strtol(s, &end, 10); end != s && n < max; v = strtol(s, &end, 10)) {
@@ -230,28 +256,39 @@ int main(void)
            "daemon CPU", "us/packet", "ratio", "RSS/spk", "p50 ms", "p99 ms", "steady", "late",
            "errors", "relayed", "relay p99", "lost", "tool CPU");
     int steps[16];
-    int nsteps = parse_steps(steps, 16);
+    int nsteps = parse_steps("BENCH_CAPACITY_STEPS", "100 300 500 700 900", steps, 16);
     for (int i = 0; i < nsteps; i++) {
         char label[64];
         snprintf(label, sizeof label, "%d speakers", steps[i]);
-        step st = {steps[i], 1, 0, 0, label, 0};
+        step st = {steps[i], 1, 0, 0, label, 0, 0};
         run_step(&st, av_test_tmpdir(), seconds, dec_us);
     }
     const char *fan = getenv("BENCH_CAPACITY_FANOUT");
     if (!fan || atoi(fan)) {
-        step a = {100, 1000, 0, 0, "100 spk + 1000 lis", 0};
+        step a = {100, 1000, 0, 0, "100 spk + 1000 lis", 0, 0};
         run_step(&a, av_test_tmpdir(), seconds, dec_us);
-        step b = {2, 500, 1, 1, "dev00 turns + 500 lis", 0};
+        step b = {2, 500, 1, 1, "dev00 turns + 500 lis", 0, 0};
         run_step(&b, av_test_tmpdir(), seconds, dec_us);
     }
     /* Issue 23, item 14: keyword spotting on its own threads below the
      * controllers; the same-run baseline is the same step without it. */
     const char *kw = getenv("BENCH_CAPACITY_KEYWORDS");
     if (!kw || atoi(kw)) {
-        step off = {100, 1, 0, 0, "100 spk, spotting off", 0};
+        step off = {100, 1, 0, 0, "100 spk, spotting off", 0, 0};
         run_step(&off, av_test_tmpdir(), seconds, dec_us);
-        step on = {100, 1, 0, 0, "100 spk, spotting on", 1};
+        step on = {100, 1, 0, 0, "100 spk, spotting on", 1, 0};
         run_step(&on, av_test_tmpdir(), seconds, dec_us);
+    }
+    /* Issue 20: voice over RTP from a gateway, the same voices and baseline. */
+    const char *rtp_env = getenv("BENCH_CAPACITY_RTP");
+    int rtp_steps[16], nrtp = !rtp_env || atoi(rtp_env)
+        ? parse_steps("BENCH_CAPACITY_RTP_STEPS", "900 1500 2000 2500", rtp_steps, 16) : 0;
+    rtp_port = nrtp ? pick_udp_port() : 0;
+    for (int i = 0; i < nrtp; i++) {
+        char label[64];
+        snprintf(label, sizeof label, "RTP %d speakers", rtp_steps[i]);
+        step st = {rtp_steps[i], 1, 0, 0, label, 0, 1};
+        run_step(&st, av_test_tmpdir(), seconds, dec_us);
     }
     printf("(daemon CPU and us/packet: between 10%% and 90%% of the step's audio packets "
            "received, all daemon threads; ratio: us/packet over decode alone; RSS/spk: peak RSS growth per speaker; "

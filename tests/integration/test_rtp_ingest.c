@@ -16,7 +16,9 @@
  *     rtpopuspay ! udpsink) and ffmpeg (-c:a libopus -f rtp) send the same
  *     recording, each for a declared avatar, and its events come back;
  *   - the gateway disappears: its avatars leave, the stream gauge falls to
- *     zero, and its streams' packets are undeclared from then on.
+ *     zero, and its streams' packets are undeclared from then on;
+ *   - `avatar loadtest --rtp` drives the daemon this way: its listeners get
+ *     events for every speaker's avatar, none late, no error.
  * The GStreamer and ffmpeg parts skip without the tools (setup.sh installs
  * them) and fail under CI=true. */
 #include "av_test.h"
@@ -389,6 +391,29 @@ static void test_gateway_gone(wsc_client *ls)
     close(fd);
 }
 
+/* ==== The load tool's RTP mode ==== */
+
+static void test_loadtest_rtp(void)
+{
+    char cmd[8400], out[16384];
+    snprintf(cmd, sizeof cmd, "%s/avatar loadtest --url ws://127.0.0.1:%d/ --speakers 8 "
+             "--listeners 2 --duration 4 --ramp 1 --rtp 127.0.0.1:%d --voice %s --json 2>&1",
+             getenv("AVATAR_BIN"), daemon_.port, rtp_port, speech_wav());
+    long packets0 = metric("avatar_rtp_packets_total");
+    int rc = av_test_run(cmd, out, sizeof out);
+    json_t *j = json_loads(strchr(out, '{') ? strchr(out, '{') : out, JSON_DISABLE_EOF_CHECK, NULL);
+    CHECK(rc == 0 && j, "loadtest --rtp ran clean (exit %d): %.300s", rc, out);
+    long sent = (long)json_integer_value(json_object_get(j, "audio_frames_sent"));
+    CHECK(sent > 8 * 4 * 40 && metric("avatar_rtp_packets_total") - packets0 == sent,
+          "its %ld RTP packets all reached the daemon", sent);
+    CHECK(json_integer_value(json_object_get(j, "events_received")) > 0 &&
+          json_integer_value(json_object_get(json_object_get(j, "event_latency_ms"), "samples")) > 0,
+          "events with their latency from RTP packet to event");
+    CHECK(json_integer_value(json_object_get(j, "late_events")) == 0 &&
+          json_integer_value(json_object_get(j, "errors")) == 0, "none late, no errors");
+    json_decref(j);
+}
+
 int main(void)
 {
     load_speech();
@@ -414,6 +439,7 @@ int main(void)
     test_gstreamer(&gw, &ls);
     test_ffmpeg(&gw, &ls);
     test_gateway_gone(&ls);
+    test_loadtest_rtp();
     wsc_client_free(&gw);
     wsc_client_free(&ls);
     wsc_client_free(&sp);

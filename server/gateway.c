@@ -99,7 +99,7 @@ static int start_avatar(avd_session *g, avd_rtp_stream *st, const char *name, av
     vs->hello_done = 1;
     vs->gateway = g;
     vs->all_index = -1;
-    snprintf(vs->id, sizeof vs->id, "%.12s/%u", g->id, st->ssrc);
+    snprintf(vs->id, sizeof vs->id, "ssrc %u", st->ssrc); /* what its errors say (session.c) */
     avd_room_join(r, vs);
     vs->avatar = avd_room_add_avatar(r, name, vs);
     if (!vs->avatar)
@@ -163,6 +163,7 @@ static void declare(avd_session *g, const avp_declare *d)
     st->ssrc = d->ssrc;
     st->payload_type = (uint8_t)d->payload_type;
     st->gateway = g;
+    st->vs.srv = g->srv; /* free_stream needs it whatever fails next */
     avd_jitter_init(&st->jitter);
     atomic_fetch_add(&avd_stats.rtp_streams, 1);
     if (source_addr(d->source, &st->source, &st->source_len) != 0) {
@@ -285,6 +286,7 @@ void avd_gateway_packet(avd_rtp_stream *st, const avd_rtp_packet *p, uint64_t no
         return;
     }
     st->last_packet_mono_us = mono;
+    st->gateway->last_rx_us = mono; /* its streams' voices keep the gateway from idling out */
     uint64_t dup = st->jitter.duplicates, late = st->jitter.late, lost = st->jitter.lost,
              fec = st->jitter.fec;
     avd_jitter_push(&st->jitter, p, now, on_ordered, st);

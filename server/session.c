@@ -242,6 +242,14 @@ void avd_session_error(avd_session *s, avp_code code, const char *fmt, ...)
     va_start(ap, fmt);
     vsnprintf(e.msg, sizeof e.msg, fmt, ap);
     va_end(ap);
+    if (s->gateway) { /* a stream's avatar (gateway.h): its gateway is told which stream */
+        char m[sizeof e.msg];
+        int n = snprintf(m, sizeof m, "stream %s: ", s->id);
+        if (n > 0 && (size_t)n < sizeof m) {
+            snprintf(m + n, sizeof m - (size_t)n, "%.*s", (int)(sizeof m - (size_t)n - 1), e.msg);
+            memcpy(e.msg, m, sizeof e.msg);
+        }
+    }
     atomic_fetch_add(&avd_stats.errors_sent, 1);
     avd_debug("session %s: error %s: %s", s->id, avp_code_name(code), e.msg);
     send_text(s, avp_msg_dump_error_reply(&e, &s->reply));

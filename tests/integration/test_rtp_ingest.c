@@ -220,6 +220,16 @@ static void test_own_sender(wsc_client *gw, wsc_client *ls)
           "a second declare of the stream is refused: %s", why);
     CHECK(declare(gw, 1112, "own", 111, src_port, why, sizeof why) == 0 &&
           strstr(why, "already speaking"), "a declare of a speaking avatar is refused: %s", why);
+    uint32_t named = 0;
+    {
+        int from_gw = gw->nmsgs;
+        wsc_send_text(gw, "{\"type\":\"declare\",\"ssrc\":7,\"avatar\":\"h\",\"payload_type\":111,"
+                          "\"source\":\"example.com:5004\",\"id\":\"byname\"}");
+        int i = wait_text_from(gw, from_gw, "\"byname\"", 5);
+        named = i >= 0 && strstr((const char *)gw->msgs[i].data, "\"declared\"") ? 1 : 0;
+        CHECK(i >= 0 && !named && strstr((const char *)gw->msgs[i].data, "not an IP address"),
+              "a source by host name is refused: %s", i >= 0 ? (const char *)gw->msgs[i].data : "-");
+    }
     CHECK(!gw->closed, "refusals leave the gateway open");
 
     /* spoofed: none of these is the declared (source, SSRC, payload type) */
@@ -262,6 +272,18 @@ static void test_own_sender(wsc_client *gw, wsc_client *ls)
     CHECK(wait_text_from(ls, from, needle, 2) >= 0, "the talk spurt ends when the packets stop");
     CHECK(metric("avatar_rtp_packets_total") > 0 && metric("avatar_rtp_batches_total") > 0,
           "packets and recvmmsg batches counted");
+
+    /* 3 s of voice at once: beyond limits.audio_burst_ms (1 s) it is dropped,
+     * and the gateway is told which stream */
+    long limited0 = metric("avatar_rtp_rate_limited_total");
+    gfrom = gw->nmsgs;
+    for (int p = 0; p < 150; p++)
+        send_speech(fd, 1000 + p, 1111, 111);
+    CHECK(wait_text_from(gw, gfrom, "\"rate_limited\"", 3) >= 0 &&
+          wait_text_from(gw, gfrom, "stream ssrc 1111:", 1) >= 0,
+          "the gateway is told stream 1111 is rate-limited");
+    long limited = metric("avatar_rtp_rate_limited_total") - limited0;
+    CHECK(limited >= 90 && limited <= 110, "about 100 of its 150 packets dropped (%ld)", limited);
     close(fd);
     close(other);
 }

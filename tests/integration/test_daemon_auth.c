@@ -108,6 +108,18 @@ int main(void)
     expect_refused("bob's token used for carol", "speaker", "carol", tok, "wrong_avatar");
     mint(SECRET, "lobby", "", AVP_ROLE_LISTENER, 3600, tok);
     expect_refused("listener token used to speak", "speaker", "dave", tok, "wrong_role");
+    /* issue 20: a backend's gateway token; no other token makes a gateway */
+    mint(SECRET, "lobby", "", AVP_ROLE_GATEWAY, 3600, tok);
+    wsc_client gw;
+    join(&gw, "gateway", NULL, tok);
+    CHECK(wsc_find(&gw, 0, "\"welcome\"") >= 0 && wsc_find(&gw, 0, "\"role\":\"gateway\"") >= 0,
+          "a gateway token is welcomed as gateway");
+    wsc_close(&gw);
+    wsc_wait(&world, 3, is_closed, &gw);
+    wsc_client_free(&gw);
+    expect_refused("gateway token used to speak", "speaker", "fay", tok, "wrong_role");
+    mint(SECRET, "lobby", "fay", AVP_ROLE_BOTH, 3600, tok);
+    expect_refused("both token used as gateway", "gateway", NULL, tok, "wrong_role");
     mint(SECRET, "lobby", "erin", AVP_ROLE_SPEAKER, -10, tok);
     expect_refused("expired token", "speaker", "erin", tok, "token_expired");
     tok[strlen(tok) - 2] ^= 1;

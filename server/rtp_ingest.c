@@ -1,11 +1,11 @@
 /* rtp_ingest: UDP sockets, recvmmsg batches, the stream table (see rtp_ingest.h). */
 #include "rtp_ingest.h"
 #include "clock.h"
-#include "gateway.h"
 #include "log.h"
 #include "metrics.h"
 #include "rtp_packet.h"
-#include "server.h"
+
+#include "av_proto_msg.h"
 
 #include <arpa/inet.h>
 #include <errno.h>
@@ -31,13 +31,12 @@ typedef struct rtp_socket {
 } rtp_socket;
 
 struct avd_rtp_ingest {
-    avd_server *srv;
     int nsocks;
     rtp_socket socks[AVD_RTP_LISTEN_MAX];
     uv_timer_t timer;
     int stopped;
-    avd_rtp_stream *table[TABLE_BUCKETS];
-    avd_rtp_stream *all;         /* every stream, for the timer */
+    avd_rtp_source *table[TABLE_BUCKETS];
+    avd_rtp_source *all;         /* every stream, for the timer */
     /* one batch's buffers, reused (loop thread only) */
     struct mmsghdr msgs[BATCH];
     struct iovec iov[BATCH];
@@ -69,19 +68,19 @@ static unsigned bucket(uint32_t ssrc, const struct sockaddr_storage *a)
     return (ssrc * 2654435761u ^ addr_port(a)) % TABLE_BUCKETS;
 }
 
-static avd_rtp_stream *lookup(avd_rtp_ingest *in, uint32_t ssrc, const struct sockaddr_storage *from)
+static avd_rtp_source *lookup(avd_rtp_ingest *in, uint32_t ssrc, const struct sockaddr_storage *from)
 {
-    for (avd_rtp_stream *st = in->table[bucket(ssrc, from)]; st; st = st->hnext)
+    for (avd_rtp_source *st = in->table[bucket(ssrc, from)]; st; st = st->hnext)
         if (st->ssrc == ssrc && same_addr(&st->source, from))
             return st;
     return NULL;
 }
 
-int avd_rtp_ingest_add(avd_rtp_ingest *in, avd_rtp_stream *st)
+int avd_rtp_ingest_add(avd_rtp_ingest *in, avd_rtp_source *st)
 {
     if (!in || lookup(in, st->ssrc, &st->source))
         return -1;
-    avd_rtp_stream **b = &in->table[bucket(st->ssrc, &st->source)];
+    avd_rtp_source **b = &in->table[bucket(st->ssrc, &st->source)];
     st->hnext = *b;
     *b = st;
     st->prev = NULL;
@@ -92,11 +91,11 @@ int avd_rtp_ingest_add(avd_rtp_ingest *in, avd_rtp_stream *st)
     return 0;
 }
 
-void avd_rtp_ingest_remove(avd_rtp_ingest *in, avd_rtp_stream *st)
+void avd_rtp_ingest_remove(avd_rtp_ingest *in, avd_rtp_source *st)
 {
     if (!in)
         return;
-    for (avd_rtp_stream **p = &in->table[bucket(st->ssrc, &st->source)]; *p; p = &(*p)->hnext)
+    for (avd_rtp_source **p = &in->table[bucket(st->ssrc, &st->source)]; *p; p = &(*p)->hnext)
         if (*p == st) {
             *p = st->hnext;
             if (st->prev)
@@ -123,7 +122,7 @@ static void on_datagram(avd_rtp_ingest *in, const uint8_t *buf, size_t len,
         avd_debug("rtp: dropped: %s", why);
         return;
     }
-    avd_rtp_stream *st = lookup(in, p.ssrc, from);
+    avd_rtp_source *st = lookup(in, p.ssrc, from);
     if (!st) {
         atomic_fetch_add(&avd_stats.rtp_undeclared, 1);
         return;
@@ -132,7 +131,7 @@ static void on_datagram(avd_rtp_ingest *in, const uint8_t *buf, size_t len,
         atomic_fetch_add(&avd_stats.rtp_wrong_payload_type, 1);
         return;
     }
-    avd_gateway_packet(st, &p, now, mono);
+    st->packet(st, &p, now, mono);
 }
 
 /* One recvmmsg batch; how many datagrams it brought (0: none waiting). */
@@ -172,9 +171,9 @@ static void on_tick(uv_timer_t *t)
 {
     avd_rtp_ingest *in = t->data;
     uint64_t now = avd_now_us(), mono = avd_mono_us();
-    for (avd_rtp_stream *st = in->all, *next; st; st = next) {
+    for (avd_rtp_source *st = in->all, *next; st; st = next) {
         next = st->next;
-        avd_gateway_tick(st, now, mono);
+        st->tick(st, now, mono);
     }
 }
 
@@ -215,16 +214,15 @@ static int open_socket(const char *spec, av_error *err)
     return fd;
 }
 
-int avd_rtp_ingest_start(avd_server *srv, av_error *err)
+int avd_rtp_ingest_start(uv_loop_t *loop, const avd_config *cfg, avd_rtp_ingest **out,
+                         av_error *err)
 {
-    const avd_config *cfg = srv->cfg;
-    srv->rtp = NULL;
+    *out = NULL;
     if (!cfg->nrtp_listen)
         return 0;
     avd_rtp_ingest *in = calloc(1, sizeof *in);
     if (!in)
         return av_error_set(err, "rtp: out of memory");
-    in->srv = srv;
     for (int i = 0; i < cfg->nrtp_listen && i < AVD_RTP_LISTEN_MAX; i++) {
         int fd = open_socket(cfg->rtp_listen[i], err);
         if (fd < 0) {
@@ -240,15 +238,17 @@ int avd_rtp_ingest_start(avd_server *srv, av_error *err)
     }
     for (int i = 0; i < in->nsocks; i++) {
         rtp_socket *s = &in->socks[i];
-        uv_poll_init(&srv->loop, &s->poll, s->fd);
+        /* foreign to the socket seam (socket_events.h: never registered as
+         * owned): read-only, started once, so its event mask never changes */
+        uv_poll_init(loop, &s->poll, s->fd);
         s->poll.data = s;
         uv_poll_start(&s->poll, UV_READABLE, on_readable);
         avd_info("rtp: listening on udp %s", s->name);
     }
-    uv_timer_init(&srv->loop, &in->timer);
+    uv_timer_init(loop, &in->timer);
     in->timer.data = in;
     uv_timer_start(&in->timer, on_tick, TICK_MS, TICK_MS);
-    srv->rtp = in;
+    *out = in;
     return 0;
 }
 

@@ -84,30 +84,39 @@ test('gesture_due', executable('test_gesture_due', 'unit' / 'test_gesture_due.c'
 test('gesture_listens', executable('test_gesture_listens', 'unit' / 'test_gesture_listens.c',
     include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
   suite : 'unit', env : test_env, depends : [default_controller])
+test('loop_guard', executable('test_loop_guard', 'unit' / 'test_loop_guard.c',
+    include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),
+  suite : 'unit', env : test_env, depends : [default_controller])
 # A server part that is pure computation: the queue behind a room's flush lanes.
-test('event_lanes', executable('test_event_lanes',
-    ['unit' / 'test_event_lanes.c', meson.project_source_root() / 'server' / 'event_lanes.c'],
-    include_directories : [test_inc, config_inc, include_directories('../server')],
-    dependencies : [libavatar_dep, avproto_dep]),
+test('event_lanes', executable('test_event_lanes', 'unit' / 'test_event_lanes.c',
+    include_directories : [test_inc], dependencies : [avd_dep]),
   suite : 'unit', env : test_env)
 # RTP ingest's pure parts (issue 20): the RTP + Opus parser, the reorder window.
-rtp_pure_sources = [meson.project_source_root() / 'server' / 'rtp_packet.c',
-                    meson.project_source_root() / 'server' / 'rtp_jitter.c']
-test('rtp', executable('test_rtp', ['unit' / 'test_rtp.c'] + rtp_pure_sources,
-    include_directories : [test_inc, config_inc, include_directories('../server')],
-    dependencies : [opus_dep, m_dep]),
+test('rtp', executable('test_rtp', 'unit' / 'test_rtp.c',
+    include_directories : [test_inc], dependencies : [avd_dep]),
   suite : 'unit', env : test_env)
-# server/poll_modify.c and write_first.c on real sockets, each also with
+# Daemon parts without a daemon: a client's send queue, a room's broadcast.
+foreach name : ['send_queue', 'room']
+  test(name, executable('test_' + name, 'unit' / 'test_' + name + '.c',
+      include_directories : [test_inc], dependencies : [avd_dep]),
+    suite : 'unit', env : test_env)
+endforeach
+# The daemon's include graph has no cycle (one module: a .c and its .h).
+test('include_graph', python_prog,
+  args : [files('unit' / 'test_include_graph.py'), meson.project_source_root() / 'server'],
+  suite : 'unit')
+# server/'s poll_modify and write_first on real sockets, each also with
 # itself turned off (every request then goes to epoll as libuv would).
-poll_sources = [meson.project_source_root() / 'server' / 'poll_modify.c',
-                meson.project_source_root() / 'server' / 'write_first.c']
 foreach name, off_var : {'poll_modify' : 'AVATAR_POLL_MODIFY', 'write_first' : 'AVATAR_WRITE_FIRST'}
-  exe = executable('test_' + name, ['unit' / 'test_' + name + '.c'] + poll_sources,
-    include_directories : [test_inc, config_inc, include_directories('../server')],
-    dependencies : [libuv_dep, dependency('dl')])
+  exe = executable('test_' + name, 'unit' / 'test_' + name + '.c',
+    include_directories : [test_inc], dependencies : [avd_dep])
   test(name, exe, suite : 'unit', env : test_env)
   test(name + '_off', exe, suite : 'unit', env : environment({off_var : '0'}))
 endforeach
+# The tool's command tree: every group's --help lists every sub-command it runs.
+test('cli_commands', executable('test_cli_commands', 'unit' / 'test_cli_commands.c',
+    include_directories : [test_inc], dependencies : [avatar_cli_dep]),
+  suite : 'unit', env : test_env, depends : [avatar_exe])
 test('semantic', executable('test_semantic',
     'unit' / 'test_semantic.c',
     include_directories : [test_inc, config_inc], dependencies : [libavatar_dep]),

@@ -8,15 +8,13 @@ fuzz_harnesses = {
   'textgrid' : [[], []],
   'rttm' : [[], []],
   'prosody_opus' : [[], []],
-  'rtp' : [[meson.project_source_root() / 'server' / 'rtp_packet.c',
-            meson.project_source_root() / 'server' / 'rtp_jitter.c'], [opus_dep]],
-  'config' : [[meson.project_source_root() / 'server' / 'config.c',
-               meson.project_source_root() / 'server' / 'log.c'], [avproto_dep]],
+  'rtp' : [[], [avd_dep]],
+  'config' : [[], [avd_dep]],
 }
 fuzz_exes = []
 foreach name, spec : fuzz_harnesses
   fuzz_exes += executable('fuzz_' + name, ['fuzz_' + name + '.c'] + spec[0],
-    include_directories : [test_inc, config_inc, include_directories('../../server')],
+    include_directories : [test_inc, config_inc],
     dependencies : [libavatar_dep] + spec[1],
     link_args : ['-fsanitize=fuzzer'])
 endforeach

@@ -104,11 +104,15 @@ static void switch_room(avd_server *srv, avd_room *room, avd_resources *res)
                   res->library_dir);
     avd_room_set_res(room, res);
     int speakers = 0;
-    for (int i = 0; i < srv->host.nsessions; i++) /* rare: a walk over all is fine */
-        if (avd_session_room(srv->sessions[i]) == room && avd_session_speaker(srv->sessions[i])) {
-            avd_workers_switch(srv->host.workers, avd_session_speaker(srv->sessions[i]), res);
+    /* by the room's avatars, not the open sessions: a gateway's stream
+     * (gateway.h) speaks through a session with no socket, never listed there */
+    for (int i = 0; i < avd_room_navatars(room); i++) {
+        avd_session *owner = avd_room_avatar(room, i)->owner; /* NULL: remote (cluster.h) */
+        if (owner && avd_session_speaker(owner)) {
+            avd_workers_switch(srv->host.workers, avd_session_speaker(owner), res);
             speakers++;
         }
+    }
     if (lib_changed) {
         /* What the avatars play now is of the old library: the next events say.
          * Events of it still waiting for their lane would follow the new

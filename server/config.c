@@ -82,6 +82,8 @@ void avd_config_free(avd_config *cfg)
     free(cfg->cluster.redis);
     free(cfg->cluster.redis_host);
     free(cfg->cluster.node);
+    for (int i = 0; i < cfg->nrtp_listen; i++)
+        free(cfg->rtp_listen[i]);
     room_free(&cfg->default_room);
     for (int i = 0; i < cfg->nrooms; i++)
         room_free(&cfg->rooms[i]);
@@ -263,6 +265,8 @@ static const avd_config_key KEYS[] = {
         "new connections per second from one address"),
     {"allowed_origins", AVD_SCOPE_TOP, AVD_KEY_ORIGINS, TOP(origins), 0, 32, 0, NULL,
      "browsers' Origin must be one of these (empty: any)"},
+    {"rtp.listen", AVD_SCOPE_TOP, AVD_KEY_ADDRESSES, TOP(rtp_listen), 0, 8, 0, NULL,
+     "UDP HOST:PORT addresses for RTP ingest from gateways (empty: off)"},
     BOOL(AVD_SCOPE_TOP, "cluster.enabled", TOP(cluster.enabled), 0, "cluster mode over Redis"),
     {"cluster.redis", AVD_SCOPE_TOP, AVD_KEY_STRING, TOP(cluster.redis), 0, 0, 0, NULL,
      "redis://HOST[:PORT]"},
@@ -375,6 +379,26 @@ static int get_origins(loader *L, json_t *v, avd_config *cfg)
     return 0;
 }
 
+/* "rtp.listen": ["HOST:PORT", ...] (rtp_ingest.h). The addresses are
+ * checked when bound, with the message naming the one. */
+static int get_addresses(loader *L, json_t *v, const char *key, int max, avd_config *cfg)
+{
+    if (!json_is_array(v) || (int)json_array_size(v) > max)
+        return av_error_set(L->err, "%s: '%s' must be an array of up to %d \"HOST:PORT\" "
+                            "strings", L->path, key, max);
+    for (int i = 0; i < cfg->nrtp_listen; i++)
+        free(cfg->rtp_listen[i]);
+    cfg->nrtp_listen = 0;
+    for (size_t i = 0; i < json_array_size(v); i++) {
+        json_t *a = json_array_get(v, i);
+        if (!json_is_string(a))
+            return av_error_set(L->err, "%s: %s[%zu] must be a \"HOST:PORT\" string", L->path,
+                                key, i);
+        cfg->rtp_listen[cfg->nrtp_listen++] = strdup(json_string_value(a));
+    }
+    return 0;
+}
+
 /* One value by its row: `key` is its full dotted name for messages, base the
  * struct the row's offset is in; cfg for the keys that fill several fields. */
 static int load_value(loader *L, const avd_config_key *k, json_t *v, const char *key, void *base,
@@ -398,6 +422,8 @@ static int load_value(loader *L, const avd_config_key *k, json_t *v, const char 
         return 0;
     case AVD_KEY_ORIGINS:
         return get_origins(L, v, cfg);
+    case AVD_KEY_ADDRESSES:
+        return get_addresses(L, v, key, (int)k->max, cfg);
     case AVD_KEY_KEYWORDS:
         return get_keywords(L, v, key, base);
     case AVD_KEY_KEYWORD_THRESHOLDS:

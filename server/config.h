@@ -75,6 +75,8 @@ typedef struct avd_config {
     char *origins[32];
     int create_rooms;         /* rooms not in the config are created on first join */
     avd_cluster_config cluster;
+    int nrtp_listen;          /* rtp.listen: UDP HOST:PORT for RTP ingest (issue 20); */
+    char *rtp_listen[8];      /* none: off (rtp_ingest.h) */
     avd_room_config default_room; /* template for created rooms (name unused) */
     int nrooms;
     avd_room_config rooms[AVD_MAX_ROOMS];
@@ -90,6 +92,7 @@ typedef enum avd_key_type {
     AVD_KEY_THRESHOLD, /* number in (0, 1e100] */
     AVD_KEY_LOG_LEVEL, /* error, warn, info, debug */
     AVD_KEY_ORIGINS,   /* array of at most max strings */
+    AVD_KEY_ADDRESSES, /* array of at most max "HOST:PORT" strings */
     AVD_KEY_KEYWORDS,  /* object: word -> array of gesture names */
     AVD_KEY_KEYWORD_THRESHOLDS, /* object: word of "keywords" -> threshold */
     AVD_KEY_ROOM,      /* a room object */

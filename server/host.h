@@ -13,9 +13,12 @@
 
 #include <stdint.h>
 
+#include "av_proto_msg.h"
 #include "config.h"
 #include "room.h"
 #include "worker.h"
+
+struct avd_rtp_ingest;
 
 typedef struct avd_host avd_host;
 
@@ -32,6 +35,13 @@ struct avd_host {
     /* s opened (it counts in nsessions; returns its serial, for its id) / closed. */
     unsigned long long (*opened)(avd_host *h, avd_session *s);
     void (*closed)(avd_host *h, avd_session *s);
+    /* Gateways (gateway.h, issue 20): the RTP listeners (NULL: ingest off),
+     * what a session hands on of the messages about streams (a declare, an
+     * undeclare, a style or gesture naming an SSRC), and that it is closing
+     * (its streams end). The server plugs in gateway.c here. */
+    struct avd_rtp_ingest *rtp;
+    void (*gateway_message)(avd_host *h, avd_session *s, const avp_msg *m);
+    void (*gateway_closed)(avd_host *h, avd_session *s);
 };
 
 #endif

@@ -21,6 +21,10 @@ avd_sources = files(
   'reload.c',
   'resources.c',
   'room.c',
+  'rtp_ingest.c',     # RTP ingest (issue 20): UDP, recvmmsg, the stream table
+  'rtp_jitter.c',     #   a stream's reorder window and clock
+  'rtp_packet.c',     #   RTP + Opus parsing
+  'gateway.c',        #   gateway sessions' declared streams
   'send_queue.c',
   'server.c',
   'session.c',

@@ -104,11 +104,15 @@ static void switch_room(avd_server *srv, avd_room *room, avd_resources *res)
                   res->library_dir);
     avd_room_set_res(room, res);
     int speakers = 0;
-    for (int i = 0; i < srv->host.nsessions; i++) /* rare: a walk over all is fine */
-        if (avd_session_room(srv->sessions[i]) == room && avd_session_speaker(srv->sessions[i])) {
-            avd_workers_switch(srv->host.workers, avd_session_speaker(srv->sessions[i]), res);
+    /* by the room's avatars, not the open sessions: a gateway's stream
+     * (gateway.h) speaks through a session with no socket, never listed there */
+    for (int i = 0; i < avd_room_navatars(room); i++) {
+        avd_session *owner = avd_room_avatar(room, i)->owner; /* NULL: remote (cluster.h) */
+        if (owner && avd_session_speaker(owner)) {
+            avd_workers_switch(srv->host.workers, avd_session_speaker(owner), res);
             speakers++;
         }
+    }
     if (lib_changed) {
         /* What the avatars play now is of the old library: the next events say.
          * Events of it still waiting for their lane would follow the new
@@ -240,6 +244,13 @@ static void keep_restart_settings(const avd_config *was, avd_config *now)
     keep_str("web_root", &now->web_root, &was->web_root);
     keep_str("tls.cert", &now->tls_cert, &was->tls_cert);
     keep_str("tls.key", &now->tls_key, &was->tls_key);
+    for (int i = was->nrtp_listen; i < now->nrtp_listen; i++) { /* rtp_ingest.c's sockets */
+        free(now->rtp_listen[i]);
+        now->rtp_listen[i] = NULL;
+    }
+    keep_int("rtp.listen (the number of addresses)", &now->nrtp_listen, was->nrtp_listen);
+    for (int i = 0; i < now->nrtp_listen; i++)
+        keep_str("rtp.listen", &now->rtp_listen[i], &was->rtp_listen[i]);
 }
 
 static void apply(avd_server *srv, job *j)

@@ -8,6 +8,8 @@
 #include "http.h"
 #include "log.h"
 #include "metrics.h"
+#include "gateway.h"
+#include "rtp_ingest.h"
 #include "session.h"
 
 #include "av_proto_msg.h"
@@ -287,6 +289,7 @@ static void begin_shutdown(avd_server *srv, const char *why)
     uv_close((uv_handle_t *)&srv->sigterm, close_cb);
     if (srv->on_stopping)
         srv->on_stopping(srv);
+    avd_rtp_ingest_stop(srv->host.rtp); /* rtp_ingest.c; streams end with their gateways */
     uv_timer_stop(&srv->housekeeping);
     uv_close((uv_handle_t *)&srv->housekeeping, close_cb);
     uv_timer_stop(&srv->flush_timer);
@@ -352,7 +355,8 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
     memset(srv, 0, sizeof *srv);
     srv->host = (avd_host){.cfg = cfg, .room = host_room, .register_key = host_register_key,
                            .unregister_key = host_unregister_key, .opened = host_opened,
-                           .closed = host_closed};
+                           .closed = host_closed, .gateway_message = avd_gateway_message,
+                           .gateway_closed = avd_gateway_closed};
     srv->adm.cfg = cfg;
     avd_metrics_init();
     if (load_rooms(srv, err) != 0) {
@@ -368,6 +372,11 @@ int avd_server_start(avd_server *srv, const avd_config *cfg, av_error *err)
         avd_warn("the open-file limit (%lu) is below max_connections + 64 (%lu): connections "
                  "beyond it are refused", got, need);
     uv_loop_init(&srv->loop);
+    if (avd_rtp_ingest_start(&srv->loop, cfg, &srv->host.rtp, err) != 0) { /* rtp.listen (issue 20) */
+        uv_loop_close(&srv->loop);
+        free_rooms(srv);
+        return -1;
+    }
     protocols[2].per_session_data_size = avd_session_size(); /* opaque to all but session.c */
     void *loops[1] = {&srv->loop};
     struct lws_context_creation_info info;
@@ -448,6 +457,8 @@ int avd_server_run(avd_server *srv)
         avd_warn("the event loop closed with handles still open (%s)", uv_strerror(rc));
     avd_cluster_free(srv->cluster);
     srv->cluster = NULL;
+    avd_rtp_ingest_free(srv->host.rtp); /* rtp_ingest.c: after every gateway has closed */
+    srv->host.rtp = NULL;
     free_rooms(srv);
     free(srv->sessions);
     avd_dispatch_free(&srv->dispatch);

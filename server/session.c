@@ -50,6 +50,9 @@ struct avd_session {
     int close_code;               /* close after the queue drains (0: open) */
     int close_sent;               /* our close frame is written */
     char close_reason[120];
+    /* gateways (gateway.h, issue 20) */
+    struct avd_rtp_stream *streams; /* a gateway's declared streams (gateway.c's list) */
+    avd_session *gateway;         /* a stream's avatar (no socket): whose gateway it tells */
 };
 
 size_t avd_session_size(void) { return sizeof(avd_session); }
@@ -58,6 +61,12 @@ avd_avatar *avd_session_avatar(const avd_session *s) { return s->avatar; }
 avd_speaker *avd_session_speaker(const avd_session *s) { return s->speaker; }
 int avd_session_slot(const avd_session *s) { return s->slot; }
 void avd_session_set_slot(avd_session *s, int slot) { s->slot = slot; }
+avd_host *avd_session_host(const avd_session *s) { return s->host; }
+const char *avd_session_id(const avd_session *s) { return s->id; }
+avp_role avd_session_role(const avd_session *s) { return s->role; }
+void avd_session_answering(avd_session *s, const char *id) { s->reply = (avp_error_reply){.id = id}; }
+void avd_session_touch(avd_session *s, uint64_t mono) { s->last_rx_us = mono; }
+struct avd_rtp_stream **avd_session_streams(avd_session *s) { return &s->streams; }
 
 int avd_session_listening(const avd_session *s)
 {
@@ -111,6 +120,8 @@ static void want_writable(avd_session *s, uint64_t now)
 
 void avd_session_queue(avd_session *s, const void *data, size_t len, int binary, int is_events)
 {
+    if (!s->wsi && s->gateway)
+        s = s->gateway; /* a stream's avatar (gateway.h): its gateway is told */
     if (s->close_code || !s->wsi || avd_sq_append(&s->q, data, len, binary, is_events) != 0)
         return;
     check_backlog(s);
@@ -118,6 +129,8 @@ void avd_session_queue(avd_session *s, const void *data, size_t len, int binary,
 
 void avd_session_kick(avd_session *s)
 {
+    if (!s->wsi && s->gateway)
+        s = s->gateway;
     if (s->q.head && !s->close_code)
         want_writable(s, avd_mono_us());
 }
@@ -193,6 +206,14 @@ void avd_session_error(avd_session *s, avp_code code, const char *fmt, ...)
     va_start(ap, fmt);
     vsnprintf(e.msg, sizeof e.msg, fmt, ap);
     va_end(ap);
+    if (s->gateway) { /* a stream's avatar (gateway.h): its gateway is told which stream */
+        char m[sizeof e.msg];
+        int n = snprintf(m, sizeof m, "stream %s: ", s->id);
+        if (n > 0 && (size_t)n < sizeof m) {
+            snprintf(m + n, sizeof m - (size_t)n, "%.*s", (int)(sizeof m - (size_t)n - 1), e.msg);
+            memcpy(e.msg, m, sizeof e.msg);
+        }
+    }
     atomic_fetch_add(&avd_stats.errors_sent, 1);
     avd_debug("session %s: error %s: %s", s->id, avp_code_name(code), e.msg);
     send_text(s, avp_msg_dump_error_reply(&e, &s->reply));
@@ -435,6 +456,19 @@ static avd_inputs_from inputs_from(avd_session *s)
                              .error = inputs_error, .ud = s};
 }
 
+void avd_session_input(avd_session *s, const avp_msg *m)
+{
+    avd_inputs_from f = inputs_from(s);
+    if (m->type == AVP_MSG_STYLE) {
+        s->reply = (avp_error_reply){.id = m->style.id};
+        avd_inputs_style(&f, &m->style);
+    } else if (m->type == AVP_MSG_GESTURE) {
+        s->reply = (avp_error_reply){.id = m->gesture.id};
+        avd_inputs_gesture(&f, &m->gesture);
+    }
+    s->reply = (avp_error_reply){0};
+}
+
 static void broadcast_speaking(avd_session *s, int speaking, uint64_t now)
 {
     avd_room_announce_speaking(s->room, s->avatar, speaking, now);
@@ -456,7 +490,7 @@ static void relay_audio(avd_session *s, const avp_audio *a, uint64_t stamp)
  * packets beyond that are dropped (rate_limited, said at most once a second),
  * so a client sending 10x real time costs the workers no more than one
  * sending in real time. */
-static int within_rate(avd_session *s, uint16_t duration, uint64_t now)
+int avd_session_within_rate(avd_session *s, uint16_t duration, uint64_t now)
 {
     if (s->audio_clock_us) {
         s->audio_ahead_us -= (int64_t)(now - s->audio_clock_us);
@@ -506,7 +540,7 @@ static void on_audio_frame(avd_session *s, const uint8_t *buf, size_t len)
         return;
     }
     uint64_t now = avd_now_us(), mono = avd_mono_us(); /* wire times; durations */
-    if (!within_rate(s, a.duration, mono))
+    if (!avd_session_within_rate(s, a.duration, mono))
         return;
     atomic_fetch_add(&avd_stats.audio_frames_in, 1);
     /* Place the packet on the server clock: it continues the talk spurt
@@ -554,14 +588,13 @@ static void on_text(avd_session *s, const char *text, size_t len)
         p.pong = (avp_pong){.client_time = m.ping.client_time, .server_time = avd_now_us(),
                             .client_time_text = m.ping.client_time_text}; /* echoed unchanged */
         send_text(s, avp_msg_dump(&p, &e));
-    } else if (m.type == AVP_MSG_STYLE) {
-        s->reply = (avp_error_reply){.id = m.style.id};
-        avd_inputs_from f = inputs_from(s);
-        avd_inputs_style(&f, &m.style);
-    } else if (m.type == AVP_MSG_GESTURE) {
-        s->reply = (avp_error_reply){.id = m.gesture.id};
-        avd_inputs_from f = inputs_from(s);
-        avd_inputs_gesture(&f, &m.gesture);
+    } else if (m.type == AVP_MSG_DECLARE || m.type == AVP_MSG_UNDECLARE ||
+               (m.type == AVP_MSG_STYLE && m.style.has_ssrc) ||
+               (m.type == AVP_MSG_GESTURE && m.gesture.has_ssrc)) {
+        if (s->host->gateway_message) /* gateway.c: streams and their avatars' requests */
+            s->host->gateway_message(s->host, s, &m);
+    } else if (m.type == AVP_MSG_STYLE || m.type == AVP_MSG_GESTURE) {
+        avd_session_input(s, &m);
     }
     s->reply = (avp_error_reply){0};
     avp_msg_free(&m);
@@ -674,28 +707,36 @@ void avd_session_check_timeouts(avd_session *s, uint64_t now)
                           s->host->cfg->hello_timeout_ms);
 }
 
+/* Its speaker off the workers, its key given back, out of its room (its
+ * avatar leaves): a closing session's end, and a gateway stream's. */
+static void leave_all(avd_session *s)
+{
+    if (s->speaker && s->host->workers) /* after shutdown stopped them, they freed every speaker */
+        avd_workers_remove(s->host->workers, s->speaker);
+    s->speaker = NULL;
+    if (s->key)
+        s->host->unregister_key(s->host, s->key);
+    s->key = 0;
+    avd_room *r = s->room;
+    if (r) {
+        leave_room(s, r);
+        if (s->avatar)
+            avd_room_announce_left(r, s->avatar);
+    }
+    s->avatar = NULL;
+}
+
 static void on_closed(avd_session *s)
 {
     if (!s || !s->host)
         return; /* refused before it was established: nothing was set up */
-    avd_room *r = s->room;
     if (s->counted_listener)
         atomic_fetch_sub(&avd_stats.listeners, 1);
-    if (s->speaker) {
-        if (s->host->workers) /* after shutdown stopped them, they freed every speaker */
-            avd_workers_remove(s->host->workers, s->speaker);
-        s->speaker = NULL;
+    if (s->speaker)
         atomic_fetch_sub(&avd_stats.speakers, 1);
-    }
-    if (s->key)
-        s->host->unregister_key(s->host, s->key);
-    if (r) {
-        leave_room(s, r);
-        if (s->avatar) {
-            avd_room_announce_left(r, s->avatar);
-            s->avatar = NULL;
-        }
-    }
+    if (s->streams && s->host->gateway_closed)
+        s->host->gateway_closed(s->host, s); /* gateway.c: its streams' avatars leave */
+    leave_all(s);
     avd_sq_clear(&s->q);
     free(s->rx);
     s->host->closed(s->host, s);
@@ -730,3 +771,47 @@ int avd_session_callback(struct lws *wsi, enum lws_callback_reasons reason, void
 }
 
 void avd_session_welcome(avd_session *s) { send_welcome(s); }
+
+/* ==== A gateway's stream: a speaker without a socket (gateway.h) ==== */
+
+/* What become_speaker makes of a WebSocket session, without the socket; the
+ * gateway checked the room's limits (gateway.c, declare_refused). */
+avd_session *avd_session_open_stream(avd_session *g, const char *avatar, const char *id,
+                                     av_error *err)
+{
+    avd_session *vs = calloc(1, sizeof *vs);
+    if (!vs) {
+        av_error_set(err, "out of memory");
+        return NULL;
+    }
+    vs->host = g->host;
+    vs->role = AVP_ROLE_SPEAKER;
+    vs->hello_done = 1;
+    vs->gateway = g;
+    vs->slot = -1;              /* not among the host's open sessions: no timeouts of its own */
+    snprintf(vs->id, sizeof vs->id, "%s", id); /* what its errors say (avd_session_error) */
+    join_room(vs, g->room);
+    vs->avatar = avd_room_add_avatar(vs->room, avatar, vs);
+    if (!vs->avatar) {
+        av_error_set(err, "out of memory");
+        avd_session_close_stream(vs);
+        return NULL;
+    }
+    vs->key = vs->host->register_key(vs->host, vs);
+    vs->speaker = avd_workers_add(vs->host->workers, vs->key, avd_room_res(vs->room),
+                                  avd_room_keywords_get(vs->room), avd_now_us(),
+                                  vs->host->cfg->look_ahead_ms / 1000.0, err);
+    if (!vs->speaker) {
+        avd_session_close_stream(vs);
+        return NULL;
+    }
+    return vs;
+}
+
+void avd_session_close_stream(avd_session *vs)
+{
+    if (!vs)
+        return;
+    leave_all(vs); /* a stream's speaker is not counted in avatar_speakers: not a connection */
+    free(vs);
+}

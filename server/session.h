@@ -39,11 +39,40 @@ int avd_session_listening(const avd_session *s);
 /* Where the host keeps it in its list of open sessions. */
 int avd_session_slot(const avd_session *s);
 void avd_session_set_slot(avd_session *s, int slot);
+/* Its host, its id (logs and errors), its role (after its hello). */
+avd_host *avd_session_host(const avd_session *s);
+const char *avd_session_id(const avd_session *s);
+avp_role avd_session_role(const avd_session *s);
+/* The error sent next answers the request `id` (NULL: none). */
+void avd_session_answering(avd_session *s, const char *id);
+/* Something arrived for it (its idle timeout starts again), at mono (avd_mono_us). */
+void avd_session_touch(avd_session *s, uint64_t mono);
+/* A style or gesture from it (or for it, from its gateway), answered as its own. */
+void avd_session_input(avd_session *s, const avp_msg *m);
+
+/* ==== Gateways' streams (gateway.h, issue 20) ==== */
+
+/* A gateway's declared streams (gateway.c's list; the session only keeps it). */
+struct avd_rtp_stream **avd_session_streams(avd_session *s);
+/* A declared stream's avatar: a session with no socket that speaks as
+ * `avatar` in the gateway g's room, exactly what a speaking WebSocket
+ * session is to the room, the workers and the results. What it would be
+ * sent (an error about its audio, "stream ID: ..."; events do not go to a
+ * speaker) goes to g. id names it. NULL with err filled. */
+avd_session *avd_session_open_stream(avd_session *g, const char *avatar, const char *id,
+                                     av_error *err);
+/* Its avatar leaves the room; it is freed. */
+void avd_session_close_stream(avd_session *vs);
 
 #define AVD_PROTOCOL_RX_CHUNK 4096
 
 int avd_session_callback(struct lws *wsi, enum lws_callback_reasons reason, void *user,
                          void *in, size_t len);
+
+/* The audio rate limit (limits.audio_burst_ms): whether a packet of
+ * duration (48 kHz samples) arriving at now (avd_mono_us) is taken; the
+ * WebSocket path and RTP streams (gateway.c) both. */
+int avd_session_within_rate(avd_session *s, uint16_t duration, uint64_t now);
 
 /* Queues a message (copied) for the session. */
 void avd_session_send(avd_session *s, const void *data, size_t len, int binary, int is_events);

@@ -84,6 +84,10 @@ endforeach
 test('event_lanes', executable('test_event_lanes', 'unit' / 'test_event_lanes.c',
     include_directories : [test_inc], dependencies : [avd_dep]),
   suite : 'unit', env : test_env)
+# RTP ingest's pure parts (issue 20): the RTP + Opus parser, the reorder window.
+test('rtp', executable('test_rtp', 'unit' / 'test_rtp.c',
+    include_directories : [test_inc], dependencies : [avd_dep]),
+  suite : 'unit', env : test_env)
 # Daemon parts without a daemon: a client's send queue, a room's broadcast.
 foreach name : ['send_queue', 'room']
   test(name, executable('test_' + name, 'unit' / 'test_' + name + '.c',
@@ -144,6 +148,7 @@ integration_tests = [
   'daemon_keywords',
   'daemon_inputs',
   'cli_keywords',
+  'rtp_ingest',
 ]
 # An LD_PRELOAD library that steps a process's wall clock (test_daemon_clock_step).
 clock_step_lib = shared_module('clock_step', 'integration' / 'clock_step.c', name_prefix : '')

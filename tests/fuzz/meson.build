@@ -8,6 +8,7 @@ fuzz_harnesses = {
   'textgrid' : [[], []],
   'rttm' : [[], []],
   'prosody_opus' : [[], []],
+  'rtp' : [[], [avd_dep]],
   'config' : [[], [avd_dep]],
 }
 fuzz_exes = []

@@ -22,13 +22,8 @@
  * The GStreamer and ffmpeg parts skip without the tools (setup.sh installs
  * them) and fail under CI=true. */
 #include "av_test.h"
-#include "speech_fixture.h"
-#include "daemon_harness.h"
-#include "ws_client.h"
+#include "daemon_fixture.h"
 #include "gesture_events.h"
-
-#include "av_audio_file.h"
-#include "av_opus.h"
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -110,9 +105,7 @@ static int join(wsc_client *c, const char *role)
 {
     if (wsc_connect(&world, c, AVP_SUBPROTOCOL) != 0)
         return -1;
-    char msg[200];
-    snprintf(msg, sizeof msg, "{\"type\":\"hello\",\"room\":\"lobby\",\"role\":\"%s\"}", role);
-    wsc_send_text(c, msg);
+    fx_hello(c, "lobby", role, NULL, NULL);
     return wait_text_from(c, 0, "\"welcome\"", 5) >= 0 ? 0 : -1;
 }
 
@@ -154,26 +147,6 @@ static int wait_speaking_event(wsc_client *c, int from, uint32_t avatar, double 
 }
 
 static long metric(const char *name) { return daemon_metric(daemon_.port, name); }
-
-/* ==== Speech ==== */
-
-static void load_speech(void)
-{
-    float *pcm;
-    size_t n;
-    int rate;
-    av_error err;
-    if (av_audio_read_all(speech_wav(), 16000, &pcm, &n, &rate, &err) != 0) {
-        fprintf(stderr, "FAIL: %s\n", err.msg);
-        exit(1);
-    }
-    av_opus_options o = AV_OPUS_OPTIONS_DEFAULT;
-    if (av_opus_encode(pcm, n, &o, &speech, &err) != 0) {
-        fprintf(stderr, "FAIL: %s\n", err.msg);
-        exit(1);
-    }
-    free(pcm);
-}
 
 /* ==== Our own sender: reordered, duplicated, lost ==== */
 
@@ -436,17 +409,16 @@ static void test_loadtest_rtp(void)
     json_decref(j);
 }
 
-int main(void)
+/* One daemon with an RTP listener; each step builds on the one before. */
+static void rtp_ingest(void)
 {
-    load_speech();
+    fx_load_speech(&speech, 0);
     rtp_port = free_udp_port();
     char extra[200];
     snprintf(extra, sizeof extra, "\"workers\": 2, \"rtp\": {\"listen\": [\"127.0.0.1:%d\"]}, ",
              rtp_port);
-    if (daemon_start_lobby(&daemon_, "rtp_ingest", extra) != 0) {
-        fprintf(stderr, "FAIL: the daemon did not start with rtp.listen\n");
-        return 1;
-    }
+    REQUIRE(daemon_start_lobby(&daemon_, "rtp_ingest", extra) == 0,
+            "the daemon starts with rtp.listen");
     CHECK(wsc_world_init(&world, daemon_.port) == 0, "client context");
     wsc_client gw = {0}, ls = {0}, sp = {0};
     CHECK(join(&gw, "gateway") == 0, "a gateway joins");
@@ -468,5 +440,10 @@ int main(void)
     wsc_world_free(&world);
     CHECK(daemon_stop(&daemon_, NULL) == 0, "the daemon stops cleanly");
     av_opus_stream_free(&speech);
-    return av_test_end();
+}
+
+int main(int argc, char **argv)
+{
+    static const av_test_case cases[] = {AV_CASE(rtp_ingest)};
+    return AV_TEST_RUN(argc, argv, cases);
 }

@@ -7,7 +7,8 @@
  *    nothing to follow: with the guard off it loops (the failure the guard
  *    exists for, asserted so this test cannot pass vacuously); with the
  *    guard on no cycle of up to 6 segments repeats more than twice in a row,
- *    and the decisions still follow the policy (the same first choice). */
+ *    and the guard changes nothing before the first entry it rules out: the
+ *    two controllers enter the same segments up to there, and differ there. */
 #include "gesture_fixture.h"
 #include "av_loop_guard.h"
 
@@ -82,6 +83,20 @@ static int worst_repeats(const int *seg, int n, int *period)
     return worst;
 }
 
+/* The index of the first entry of seg[] that the guard would rule out (n: none). */
+static int first_banned_entry(const int *seg, int n)
+{
+    av_loop_guard lg;
+    av_loop_guard_reset(&lg);
+    for (int j = 0; j < n; j++) {
+        int nb;
+        if (banned_has(&lg, seg[j], &nb))
+            return j;
+        av_loop_guard_enter(&lg, seg[j]);
+    }
+    return n;
+}
+
 /* Entered segments over 40 s of a steady voice then 30 s of silence. */
 static int run(files *f, int guard, int *seg)
 {
@@ -126,7 +141,12 @@ static void controller_never_loops(void)
           "the case the guard is for", roff, poff);
     CHECK(ron <= AV_LOOP_MAX_REPEATS, "with the guard no cycle repeats more than %d times "
           "(a %d-cycle %d times)", AV_LOOP_MAX_REPEATS, pon, ron);
-    CHECK(off[0] == on[0], "the first choice is the policy's (%d, %d)", off[0], on[0]);
+    int j0 = first_banned_entry(off, noff);
+    CHECK(j0 < noff && j0 < non && memcmp(on, off, (size_t)j0 * sizeof *on) == 0 &&
+              on[j0] != off[j0],
+          "the guard changes nothing before entry %d, the first it rules out, and that one "
+          "(%d there without the guard, %d with it)", j0, j0 < noff ? off[j0] : -1,
+          j0 < non ? on[j0] : -1);
     unload(&f);
 }
 

@@ -27,6 +27,8 @@ struct avd_rtp_stream {
     int in_spurt;                       /* packets since the last end of talk */
     uint64_t last_packet_mono_us;       /* avd_mono_us of the last packet taken */
     uint32_t last_seq;                  /* extended: the audio_seq of its events */
+    uint64_t now_us, mono_us;           /* the clocks of the packet or tick being handled:
+                                         * read once per batch (rtp_ingest.c) */
 };
 
 static void on_packet(avd_rtp_source *src, const avd_rtp_packet *p, uint64_t now, uint64_t mono);
@@ -238,13 +240,13 @@ static void on_ordered(void *ud, const avd_jitter_out *o)
     avd_rtp_stream *st = ud;
     avd_avatar *a = avd_session_avatar(st->vs);
     avd_speaker *sp = avd_session_speaker(st->vs);
-    uint64_t now = avd_now_us(), mono = avd_mono_us();
+    uint64_t now = st->now_us, mono = st->mono_us;
     st->last_seq = o->seq;
-    uint32_t duration_us = (uint32_t)((uint64_t)o->samples * 1000000u / AVD_RTP_OPUS_RATE);
     if (o->dtx) { /* DTX: silence, as an end-of-talk flag on the WebSocket path */
         end_spurt(st, now);
         return;
     }
+    uint32_t duration_us = (uint32_t)((uint64_t)o->samples * 1000000u / AVD_RTP_OPUS_RATE);
     if (o->lost) {
         if (!st->in_spurt)
             return; /* nothing to conceal between talk spurts */
@@ -263,6 +265,27 @@ static void on_ordered(void *ud, const avd_jitter_out *o)
                       o->arrival_us, duration_us, o->seq, 0);
 }
 
+/* The window's counters, to publish what one push or expiry added. */
+typedef struct jitter_counts { uint64_t duplicates, late, lost, fec; } jitter_counts;
+
+static jitter_counts counts_of(const avd_jitter *j)
+{
+    return (jitter_counts){j->duplicates, j->late, j->lost, j->fec};
+}
+
+static void publish_counts(const avd_jitter *j, jitter_counts before)
+{
+    jitter_counts now = counts_of(j);
+    if (now.duplicates != before.duplicates)
+        atomic_fetch_add(&avd_stats.rtp_duplicates, now.duplicates - before.duplicates);
+    if (now.late != before.late)
+        atomic_fetch_add(&avd_stats.rtp_late, now.late - before.late);
+    if (now.lost != before.lost)
+        atomic_fetch_add(&avd_stats.rtp_lost, now.lost - before.lost);
+    if (now.fec != before.fec)
+        atomic_fetch_add(&avd_stats.rtp_fec, now.fec - before.fec);
+}
+
 static void on_packet(avd_rtp_source *src, const avd_rtp_packet *p, uint64_t now, uint64_t mono)
 {
     avd_rtp_stream *st = (avd_rtp_stream *)src;
@@ -272,13 +295,11 @@ static void on_packet(avd_rtp_source *src, const avd_rtp_packet *p, uint64_t now
     }
     st->last_packet_mono_us = mono;
     avd_session_touch(st->gateway, mono); /* its streams' voices keep the gateway from idling out */
-    uint64_t dup = st->jitter.duplicates, late = st->jitter.late, lost = st->jitter.lost,
-             fec = st->jitter.fec;
+    st->now_us = now;
+    st->mono_us = mono;
+    jitter_counts before = counts_of(&st->jitter);
     avd_jitter_push(&st->jitter, p, now, on_ordered, st);
-    atomic_fetch_add(&avd_stats.rtp_duplicates, st->jitter.duplicates - dup);
-    atomic_fetch_add(&avd_stats.rtp_late, st->jitter.late - late);
-    atomic_fetch_add(&avd_stats.rtp_lost, st->jitter.lost - lost);
-    atomic_fetch_add(&avd_stats.rtp_fec, st->jitter.fec - fec);
+    publish_counts(&st->jitter, before);
 }
 
 /* Every 20 ms (rtp_ingest.c): holes held too long given up, a talk spurt
@@ -287,10 +308,11 @@ static void on_tick(avd_rtp_source *src, uint64_t now, uint64_t mono)
 {
     avd_rtp_stream *st = (avd_rtp_stream *)src;
     if (st->jitter.held) {
-        uint64_t lost = st->jitter.lost, fec = st->jitter.fec;
+        st->now_us = now;
+        st->mono_us = mono;
+        jitter_counts before = counts_of(&st->jitter);
         avd_jitter_expire(&st->jitter, now, HOLD_US, on_ordered, st);
-        atomic_fetch_add(&avd_stats.rtp_lost, st->jitter.lost - lost);
-        atomic_fetch_add(&avd_stats.rtp_fec, st->jitter.fec - fec);
+        publish_counts(&st->jitter, before);
     }
     if (st->in_spurt && mono - st->last_packet_mono_us > SILENCE_END_US)
         end_spurt(st, now);

@@ -160,15 +160,15 @@ char *avd_metrics_render(size_t *len)
         "avatar_socket_seam{part=\"write_first\",off_reason=\"%s\"} %d\n",
         seam.poll_modify_off ? seam.poll_modify_off : "", seam.poll_modify,
         seam.write_first_off ? seam.write_first_off : "", seam.write_first);
-    avd_sockev_stats pm = avd_sockev_get_stats(), wf = pm; /* loop thread */
+    avd_sockev_stats pm = avd_sockev_get_stats(); /* loop thread */
     metric(&o, "avatar_poll_changes_in_place_total", "counter", "socket event-mask changes made with one epoll_ctl (server/net/poll_modify.c)", (long long)pm.modified);
     metric(&o, "avatar_poll_changes_unneeded_total", "counter", "socket event-mask changes asked for that changed nothing (no syscall)", (long long)pm.unchanged);
     metric(&o, "avatar_poll_changes_libuv_total", "counter", "socket event-mask changes left to libuv's uv_poll_start", (long long)pm.passed);
     metric(&o, "avatar_poll_changes_foreign_total", "counter", "socket event-mask changes for sockets the seam does not own (hiredis's): libuv's", (long long)pm.foreign);
-    metric(&o, "avatar_write_first_presumed_total", "counter", "requests for POLLOUT answered by one poll() per loop turn instead of epoll_ctl (server/net/write_first.c)", (long long)wf.presumed);
-    metric(&o, "avatar_write_first_writable_total", "counter", "... of them writable at once: the writable callback in the same turn", (long long)wf.writable);
-    metric(&o, "avatar_write_first_not_writable_total", "counter", "... of them with a full socket: given to epoll", (long long)wf.not_writable);
-    metric(&o, "avatar_write_first_forgotten_total", "counter", "... of them withdrawn, stopped or closed before their turn", (long long)wf.forgotten);
+    metric(&o, "avatar_write_first_presumed_total", "counter", "requests for POLLOUT answered by one poll() per loop turn instead of epoll_ctl (server/net/write_first.c)", (long long)pm.presumed);
+    metric(&o, "avatar_write_first_writable_total", "counter", "... of them writable at once: the writable callback in the same turn", (long long)pm.writable);
+    metric(&o, "avatar_write_first_not_writable_total", "counter", "... of them with a full socket: given to epoll", (long long)pm.not_writable);
+    metric(&o, "avatar_write_first_forgotten_total", "counter", "... of them withdrawn, stopped or closed before their turn", (long long)pm.forgotten);
     metric(&o, "avatar_rate_limited_total", "counter", "audio packets dropped for coming faster than real time", (long long)atomic_load(&m->rate_limited));
     put(&o, "# HELP avatar_reloads_total config reloads (SIGHUP), by outcome\n# TYPE avatar_reloads_total counter\n"
         "avatar_reloads_total{result=\"ok\"} %llu\navatar_reloads_total{result=\"failed\"} %llu\n",

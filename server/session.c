@@ -120,8 +120,6 @@ static void want_writable(avd_session *s, uint64_t now)
 
 void avd_session_queue(avd_session *s, const void *data, size_t len, int binary, int is_events)
 {
-    if (!s->wsi && s->gateway)
-        s = s->gateway; /* a stream's avatar (gateway.h): its gateway is told */
     if (s->close_code || !s->wsi || avd_sq_append(&s->q, data, len, binary, is_events) != 0)
         return;
     check_backlog(s);
@@ -129,8 +127,6 @@ void avd_session_queue(avd_session *s, const void *data, size_t len, int binary,
 
 void avd_session_kick(avd_session *s)
 {
-    if (!s->wsi && s->gateway)
-        s = s->gateway;
     if (s->q.head && !s->close_code)
         want_writable(s, avd_mono_us());
 }
@@ -202,21 +198,17 @@ void avd_session_close(avd_session *s, int code, const char *reason)
 void avd_session_error(avd_session *s, avp_code code, const char *fmt, ...)
 {
     avp_error e = {.code = code};
+    /* a stream's avatar (gateway.h) has no socket: its gateway is told which stream */
+    size_t n = s->gateway ? (size_t)snprintf(e.msg, sizeof e.msg, "stream %s: ", s->id) : 0;
+    if (n >= sizeof e.msg)
+        n = 0;
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(e.msg, sizeof e.msg, fmt, ap);
+    vsnprintf(e.msg + n, sizeof e.msg - n, fmt, ap);
     va_end(ap);
-    if (s->gateway) { /* a stream's avatar (gateway.h): its gateway is told which stream */
-        char m[sizeof e.msg];
-        int n = snprintf(m, sizeof m, "stream %s: ", s->id);
-        if (n > 0 && (size_t)n < sizeof m) {
-            snprintf(m + n, sizeof m - (size_t)n, "%.*s", (int)(sizeof m - (size_t)n - 1), e.msg);
-            memcpy(e.msg, m, sizeof e.msg);
-        }
-    }
     atomic_fetch_add(&avd_stats.errors_sent, 1);
     avd_debug("session %s: error %s: %s", s->id, avp_code_name(code), e.msg);
-    send_text(s, avp_msg_dump_error_reply(&e, &s->reply));
+    send_text(s->gateway ? s->gateway : s, avp_msg_dump_error_reply(&e, &s->reply));
     if (avp_code_fatal(code) || s->reply.fatal)
         avd_session_close(s, AVP_CLOSE_BASE + (int)code, avp_code_name(code));
 }

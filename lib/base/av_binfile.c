@@ -128,18 +128,6 @@ void av_bfw_f32(av_bfw *w, float v)
     av_bfw_u32(w, u);
 }
 
-void av_bfw_f64s(av_bfw *w, const double *v, size_t n)
-{
-    for (size_t i = 0; i < n; i++)
-        av_bfw_f64(w, v[i]);
-}
-
-void av_bfw_f32s(av_bfw *w, const float *v, size_t n)
-{
-    for (size_t i = 0; i < n; i++)
-        av_bfw_f32(w, v[i]);
-}
-
 void av_bfw_str(av_bfw *w, const char *s)
 {
     size_t n = s ? strlen(s) : 0;
@@ -308,18 +296,6 @@ float av_bfc_f32(av_bfcur *c)
     float v;
     memcpy(&v, &u, 4);
     return v;
-}
-
-void av_bfc_f64s(av_bfcur *c, double *v, size_t n)
-{
-    for (size_t i = 0; i < n; i++)
-        v[i] = av_bfc_f64(c);
-}
-
-void av_bfc_f32s(av_bfcur *c, float *v, size_t n)
-{
-    for (size_t i = 0; i < n; i++)
-        v[i] = av_bfc_f32(c);
 }
 
 char *av_bfc_str(av_bfcur *c)

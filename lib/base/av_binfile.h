@@ -52,8 +52,6 @@ void av_bfw_u32(av_bfw *w, uint32_t v);
 void av_bfw_i32(av_bfw *w, int32_t v);
 void av_bfw_f64(av_bfw *w, double v);
 void av_bfw_f32(av_bfw *w, float v);
-void av_bfw_f64s(av_bfw *w, const double *v, size_t n);
-void av_bfw_f32s(av_bfw *w, const float *v, size_t n);
 void av_bfw_str(av_bfw *w, const char *s); /* u32 length + bytes */
 void av_bfw_bytes(av_bfw *w, const void *p, size_t n);
 /* Closes the last section and writes the file atomically; frees the buffer. */
@@ -86,8 +84,6 @@ uint32_t av_bfc_u32(av_bfcur *c);
 int32_t av_bfc_i32(av_bfcur *c);
 double av_bfc_f64(av_bfcur *c);
 float av_bfc_f32(av_bfcur *c);
-void av_bfc_f64s(av_bfcur *c, double *v, size_t n);
-void av_bfc_f32s(av_bfcur *c, float *v, size_t n);
 char *av_bfc_str(av_bfcur *c); /* malloc'd, NULL (and bad) on error */
 /* A count that the rest of the section must be able to hold at elem_size each. */
 uint32_t av_bfc_count(av_bfcur *c, size_t elem_size);

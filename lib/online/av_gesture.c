@@ -112,31 +112,33 @@ static void settle(av_gesture *g)
         g->known_s = s;
 }
 
-int av_gesture_feed_opus(av_gesture *g, const unsigned char *pkt, int len, double t,
-                         av_error *err)
+/* One Opus packet at t, or (lost) a lost one of `samples` samples, concealed
+ * from the next packet's FEC (pkt) when it is given, else by PLC. */
+static int feed_opus(av_gesture *g, const unsigned char *pkt, int len, int lost, int samples,
+                     double t, av_error *err)
 {
     if (place_audio(g, t, 1, err) != 0)
         return -1;
     long long before = av_prosody_hops(g->pro);
-    if (av_prosody_feed_opus(g->pro, pkt, len, err) != 0)
+    int rc = lost ? av_prosody_feed_opus_fec(g->pro, pkt, len, samples, err)
+                         : av_prosody_feed_opus(g->pro, pkt, len, err);
+    if (rc != 0)
         return -1;
     g->audio_end_s += (av_prosody_hops(g->pro) - before) * AV_PROSODY_HOP_S;
     settle(g);
     return 0;
 }
 
+int av_gesture_feed_opus(av_gesture *g, const unsigned char *pkt, int len, double t,
+                         av_error *err)
+{
+    return feed_opus(g, pkt, len, 0, 0, t, err);
+}
+
 int av_gesture_feed_opus_lost(av_gesture *g, const unsigned char *next, int next_len,
                               double duration_s, double t, av_error *err)
 {
-    if (place_audio(g, t, 1, err) != 0)
-        return -1;
-    long long before = av_prosody_hops(g->pro);
-    int samples = (int)(duration_s * g->opt.rate + 0.5);
-    if (av_prosody_feed_opus_fec(g->pro, next, next_len, samples, err) != 0)
-        return -1;
-    g->audio_end_s += (av_prosody_hops(g->pro) - before) * AV_PROSODY_HOP_S;
-    settle(g);
-    return 0;
+    return feed_opus(g, next, next_len, 1, (int)(duration_s * g->opt.rate + 0.5), t, err);
 }
 
 int av_gesture_feed_pcm(av_gesture *g, const float *pcm, size_t n, double t, av_error *err)

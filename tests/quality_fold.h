@@ -343,8 +343,7 @@ static inline int qf_online(const qf_fold *f, const av_model *m, const av_contro
                             const av_library *lib, const char *libdir, const qf_take *test,
                             const av_motion_stats *real, qf_row *row, av_error *err)
 {
-    double beta = getenv("QF_BETA") ? atof(getenv("QF_BETA")) : AV_BELIEF_SHARPNESS; /* tuning */
-    return qf_online_beta(f, m, ctl, lib, libdir, test, real, beta, row, err);
+    return qf_online_beta(f, m, ctl, lib, libdir, test, real, AV_BELIEF_SHARPNESS, row, err);
 }
 
 static inline int qf_run(const qf_take *train, int ntrain, const qf_take *test, uint64_t seed,

@@ -584,7 +584,7 @@ static void test_remote_lanes(void)
            fmin, fmax, n, longer, LANE_WAIT_S);
     CHECK(nmsgs >= 5 && took == PUBLISHES, "node a's %d event messages are published again (%d "
           "of %d)", nmsgs, took, PUBLISHES);
-    CHECK(all == HALL_LISTENERS, "all %d listeners of node b got the %d events (%d did)",
+    CHECK(sent > 0 && all == HALL_LISTENERS, "all %d listeners of node b got the %d events (%d did)",
           HALL_LISTENERS, sent, all);
     CHECK(longer >= LANE_WAITS, "remote events waited for their lane turns on node b: %ld of %ld "
           "batch waits over %s s", longer, n, LANE_WAIT_S);

@@ -57,6 +57,10 @@ static void check_fold(const char *name, const qf_result *r, int fold)
     const qf_row *on = &r->row[QF_ONLINE], *off = &r->row[QF_OFFLINE];
     const qf_row *blind = &r->row[QF_BLIND], *rnd = &r->row[QF_RANDOM];
     const qf_row *gen = &r->row[QF_GENERATED], *soft = &r->row[QF_ONLINE_UNSHARP];
+    static const int used[] = {QF_ONLINE, QF_OFFLINE, QF_BLIND, QF_RANDOM, QF_GENERATED,
+                               QF_ONLINE_UNSHARP};
+    for (size_t i = 0; i < sizeof used / sizeof *used; i++) /* an unmeasured row reads 0 */
+        REQUIRE(r->row[used[i]].done, "%s: row '%s' measured", name, qf_row_names[used[i]]);
     printf("%s: online r %.3f (z %.2f), beta 1 %.3f, offline %.3f, blind %.3f, random %.3f, "
            "generated %.3f, Hellinger %.3f, loop %dx%d\n", name, on->c.r, on->c.z, soft->c.r,
            off->c.r, blind->c.r, rnd->c.r, gen->c.r, on->hellinger, on->v.loop_repeats,

@@ -201,8 +201,17 @@ static void test_loss_fec(void)
     float pcm[960];
     for (int i = 0; i < 2; i++)
         CHECK(opus_decode_float(dec, opus_pkt[i], opus_len[i], pcm, 960, 0) == 960, "decoded");
+    OpusDecoder *plc = opus_decoder_create(48000, 1, &e); /* the same history, then PLC */
+    float concealed[960];
+    for (int i = 0; i < 2; i++)
+        CHECK(opus_decode_float(plc, opus_pkt[i], opus_len[i], concealed, 960, 0) == 960,
+              "decoded");
     int n = opus_decode_float(dec, opus_pkt[3], opus_len[3], pcm, g.samples[2], 1);
     CHECK(n == 960, "opus_decode(decode_fec=1) of the lent packet gives 960 samples (%d)", n);
+    CHECK(opus_decode_float(plc, NULL, 0, concealed, 960, 0) == 960 &&
+              memcmp(pcm, concealed, sizeof pcm) != 0,
+          "the lent packet's FEC is not what PLC would have made of the gap");
+    opus_decoder_destroy(plc);
     opus_decoder_destroy(dec);
     avd_jitter_free(&j);
 }

@@ -152,8 +152,11 @@ static void test_slow_consumer_cut(void)
         avd_sq_pop(&q);
     CHECK(avd_sq_check(&q, limit, t0 + 10, snapshot, NULL) == AVD_SQ_OK && !q.over_since_us,
           "drained below the limit: no longer over");
-    CHECK(avd_sq_check(&q, limit, t0 + 2 * AVD_SQ_SLOW_GRACE_US, snapshot, NULL) == AVD_SQ_OK,
-          "and never cut for the earlier time over");
+    uint64_t t1 = t0 + 2 * AVD_SQ_SLOW_GRACE_US; /* over again, long after t0 */
+    while (q.bytes <= limit)
+        avd_sq_append(&q, text, sizeof text, 0, 0);
+    CHECK(avd_sq_check(&q, limit, t1, snapshot, NULL) == AVD_SQ_OVER && q.over_since_us == t1,
+          "over again later: a new grace from then, never cut for the earlier time over");
     avd_sq_clear(&q);
 }
 
